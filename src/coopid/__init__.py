@@ -1,0 +1,37 @@
+"""coopid: cooperative multi-arm manipulation on Pinocchio.
+
+Several arms rigidly hold one object; a closed-chain inverse-dynamics controller moves the
+object along a trajectory on a fixed, free-floating or free-flying base.
+
+>>> import coopid
+>>> system = coopid.load_system("paper", base="floating")
+>>> controller = coopid.CooperativeController(system, coopid.CircleTrajectory(), kp=16, kd=10)
+>>> result = coopid.simulate(system, controller, t_final=0.01, dt=0.001)
+>>> result.object_error.shape
+(11, 3)
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .controller import ControlOutput, CooperativeController, Gains
+from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
+from .exceptions import (CoopidError, GraspViolation, InvalidArgument, ModelError, OutputExists,
+                         ResultFormatError, UnknownName)
+from .models import PRESETS, ArmSpec, GraspSpec, SystemSpec, load_system, models_dir
+from .results import SimulationResult
+from .simulator import SimulationConfig, State, simulate
+from .system import BASE_MODES, System
+from .trajectories import (CircleTrajectory, ConstantPose, FigureEightTrajectory,
+                           QuinticTrajectory, Trajectory, TrajectoryPoint)
+
+__all__ = sorted([
+    "ArmSpec", "BASE_MODES", "CircleTrajectory", "ConstantPose", "ControlOutput", "CoopidError",
+    "CooperativeController", "FigureEightTrajectory", "Gains", "GraspSpec", "GraspViolation",
+    "InvalidArgument", "ModelError", "OutputExists", "PRESETS", "QuinticTrajectory",
+    "ResultFormatError", "SimulationConfig", "SimulationResult", "State", "System", "SystemSpec",
+    "Terms", "Trajectory", "TrajectoryPoint", "UnknownName", "__version__", "compute_terms",
+    "forward_dynamics", "kinetic_energy", "load_system", "models_dir", "simulate",
+    "total_momentum",
+])

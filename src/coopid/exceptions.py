@@ -1,0 +1,75 @@
+"""Errors that coopid raises for mistakes a user can act on.
+
+Every error derives from :class:`CoopidError`. Subclasses keep the offending values as
+attributes and, where there is a finite set of valid choices, list them in the message.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class CoopidError(Exception):
+    """Root of all coopid errors."""
+
+
+class InvalidArgument(CoopidError, ValueError):
+    """An argument has a value coopid cannot use.
+
+    Attributes:
+        name: Name of the argument.
+        value: The value that was given.
+    """
+
+    def __init__(self, name: str, value: object, expected: str) -> None:
+        self.name = name
+        self.value = value
+        super().__init__(f"`{name}` must be {expected}, got {value!r}")
+
+
+class UnknownName(CoopidError, KeyError):
+    """A name (preset, frame, joint, base mode...) that does not exist.
+
+    Attributes:
+        kind: What kind of name it is ("frame", "joint", "preset", ...).
+        name: The name that was asked for.
+        valid: The names that exist.
+    """
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = tuple(valid)
+        super().__init__(f"unknown {kind} {name!r}; valid: {', '.join(map(repr, self.valid))}")
+
+    def __str__(self) -> str:  # KeyError would quote the message otherwise
+        return str(self.args[0])
+
+
+class ModelError(CoopidError):
+    """A robot or object description that coopid cannot simulate (not planar, ...)."""
+
+
+class GraspViolation(CoopidError):
+    """A configuration in which an end-effector is not on its grasp frame.
+
+    Attributes:
+        grasp: Name of the violated grasp ("arm1_ee -> object_grasp1").
+        residual: Norm of the pose error between the two frames.
+    """
+
+    def __init__(self, grasp: str, residual: float, tolerance: float) -> None:
+        self.grasp = grasp
+        self.residual = residual
+        super().__init__(
+            f"grasp {grasp} is violated in the initial configuration: pose residual "
+            f"{residual:.3e} exceeds {tolerance:.0e}; fix the initial joint angles or object pose"
+        )
+
+
+class ResultFormatError(CoopidError):
+    """A saved result that is missing, corrupt or from an incompatible version."""
+
+
+class OutputExists(CoopidError):
+    """An output path that exists and would be overwritten without ``force``."""

@@ -1,0 +1,270 @@
+"""Integrate the closed-chain dynamics with a Runge-Kutta-Munthe-Kaas method of order four.
+
+The state is (q, v): q on the configuration manifold (planar joints are SE(2), nq = 4,
+nv = 3, velocities in the body frame) and v in its tangent space. A plain RK4 that adds the
+stage velocities in the tangent space at the start of the step is only second order for such
+joints. coopid writes each stage as ``q_i = q_n (+) theta_i`` (``pinocchio.integrate``) and
+integrates ``theta' = dexp^{-1}_theta v`` instead, with the inverse right Jacobian of the
+exponential given by ``pinocchio.dIntegrate`` (RKMK4, Munthe-Kaas 1998). This keeps order four
+on any Lie group joint.
+
+At every stage the grasp constraints are solved with the dynamics (:mod:`coopid.dynamics`).
+Drift is handled by projection: when the pose or velocity residual of the grasps exceeds
+``projection_tolerance`` at the start of a step, q is projected back onto the grasp manifold
+(Gauss-Newton) and v onto its tangent space (in the metric of M, so no kinetic energy is
+added). Baumgarte stabilisation is available too (``baumgarte=(kp, kd)``, off by default).
+
+The controller is sampled once per ``control_period`` and held (zero-order hold, the paper's
+Table 1: controller once per step, then the Runge-Kutta step), or evaluated at every stage
+(``control_period=None``, a continuous-time input).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
+from .exceptions import InvalidArgument
+from .grasp import base_wrenches, split_wrench
+from .results import SimulationResult
+from .system import System
+
+__all__ = ["SimulationConfig", "State", "simulate", "STEP"]
+
+#: ``control_period`` default: sample the controller once per integration step.
+STEP = "step"
+_ARG1 = pin.ArgumentPosition.ARG1
+
+
+class State(NamedTuple):
+    """What a controller sees: time, configuration, velocity and the dynamics terms there."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    terms: Terms
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Settings of one simulation (stored with its result).
+
+    Attributes:
+        t_final: Duration [s].
+        dt: Integration step [s].
+        control_period: Controller sampling period [s], a multiple of ``dt``; ``None`` for
+            a continuous-time input evaluated at every stage.
+        baumgarte: Gains (kp [1/s^2], kd [1/s]) of Baumgarte drift correction.
+        projection_tolerance: Grasp residual that triggers a projection [m, rad, m/s].
+        divergence_residual: Grasp residual after projection that stops the run.
+        max_state: Largest |v| entry before a run counts as diverged.
+    """
+
+    t_final: float = 4.0  # [s]
+    dt: float = 1e-3  # [s]
+    control_period: float | None = 1e-3  # [s]
+    baumgarte: tuple[float, float] = (0.0, 0.0)
+    projection_tolerance: float = 1e-10
+    divergence_residual: float = 1e-6
+    max_state: float = 1e6
+
+    def __post_init__(self) -> None:
+        for name in ("t_final", "dt"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InvalidArgument(name, value, "a positive finite number of seconds")
+        if self.dt > self.t_final:
+            raise InvalidArgument("dt", self.dt, f"at most t_final = {self.t_final}")
+        cp = self.control_period
+        if cp is not None:
+            ratio = cp / self.dt if isinstance(cp, (int, float)) and cp > 0 else float("nan")
+            if not (math.isfinite(ratio) and abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1):
+                raise InvalidArgument("control_period", cp,
+                                      f"None or a positive multiple of dt = {self.dt}")
+        kp, kd = self.baumgarte
+        if not (kp >= 0 and kd >= 0 and math.isfinite(kp) and math.isfinite(kd)):
+            raise InvalidArgument("baumgarte", self.baumgarte, "two non-negative finite gains")
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.t_final / self.dt))
+
+    @property
+    def hold_steps(self) -> int | None:
+        """Steps between controller samples (None: continuous)."""
+        return None if self.control_period is None else int(round(self.control_period / self.dt))
+
+
+def _project(system: System, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Project (q, v) onto the grasp manifold and its tangent space."""
+    zero = np.zeros_like(v)
+    for _ in range(20):
+        terms = compute_terms(system, q, zero)
+        if np.abs(terms.perr).max() <= 0.01 * tol:
+            break
+        q = pin.integrate(system.model, q, -np.linalg.lstsq(terms.Jc, terms.perr, rcond=None)[0])
+    terms = compute_terms(system, q, v)
+    Minv_Jt = np.linalg.solve(terms.M, terms.Jc.T)
+    v = v - Minv_Jt @ np.linalg.solve(terms.Jc @ Minv_Jt, terms.Jc @ v)
+    return q, v
+
+
+def simulate(
+    system: System,
+    controller: Callable[[float, Any], Any],
+    t_final: float = 4.0,
+    dt: float = 1e-3,
+    control_period: float | None | str = STEP,
+    trajectory: Any = None,
+    *,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+    baumgarte: tuple[float, float] = (0.0, 0.0),
+    projection_tolerance: float = 1e-10,
+    seed: int | None = None,
+) -> SimulationResult:
+    """Simulate a cooperative system under a controller.
+
+    Args:
+        system: From :func:`coopid.load_system`.
+        controller: ``controller(t, state) -> inputs`` (``state`` has ``.q``, ``.v``, ``.t``
+            and ``.terms``); inputs in the order of ``system.input_names``. Controllers with a
+            ``command(t, state)`` method returning commanded and applied inputs (such as
+            :class:`~coopid.CooperativeController`) have both recorded; otherwise the
+            inputs are applied as given (the simulator does not saturate them).
+        t_final: Duration [s].
+        dt: RKMK4 step [s].
+        control_period: ``"step"`` (default): sample the controller once per step and hold it
+            (the paper's Table 1); a multiple of ``dt``: sample at that period; ``None``: call
+            it at every Runge-Kutta stage (continuous-time input).
+        trajectory: Desired object trajectory for ``desired_pose`` and ``object_error``; the
+            controller's ``trajectory`` when not given.
+        q0, v0: Initial state; the system's (at rest) by default. Must satisfy the grasps.
+        baumgarte: Baumgarte gains (kp, kd); off by default.
+        projection_tolerance: Grasp residual that triggers a projection.
+        seed: Recorded with the result (the simulation itself is deterministic).
+
+    Returns:
+        A :class:`~coopid.results.SimulationResult`. A run that diverges stops there, with
+        ``diverged`` set and the reason in ``reason``; its rows stop at the last good sample.
+    """
+    if not isinstance(system, System):
+        raise InvalidArgument("system", system, "a coopid System (from coopid.load_system)")
+    if not callable(controller):
+        raise InvalidArgument("controller", controller, "a callable controller(t, state) -> inputs")
+    cp = dt if isinstance(control_period, str) and control_period == STEP else control_period
+    if isinstance(cp, str):
+        raise InvalidArgument("control_period", control_period, "'step', None or a multiple of dt")
+    config = SimulationConfig(t_final=t_final, dt=dt, control_period=cp, baumgarte=baumgarte,
+                              projection_tolerance=projection_tolerance)
+    trajectory = trajectory if trajectory is not None else getattr(controller, "trajectory", None)
+    model, nu = system.model, system.nu
+    q = system.q0.copy() if q0 is None else np.array(q0, dtype=float)
+    v = system.v0.copy() if v0 is None else np.array(v0, dtype=float)
+    if q.shape != (model.nq,) or v.shape != (model.nv,):
+        raise InvalidArgument("q0/v0", (q.shape, v.shape), f"shapes ({model.nq},) and ({model.nv},)")
+    system.check_grasps(q)
+
+    command = getattr(controller, "command", None)
+
+    def control(t: float, state: State) -> tuple[np.ndarray, np.ndarray]:
+        if command is not None:
+            out = command(t, state)
+            return np.asarray(out.commanded, float), np.asarray(out.applied, float)
+        u = np.asarray(controller(t, state), dtype=float).reshape(-1)
+        return u, u
+
+    n = config.n_steps + 1
+    rec = SimulationResult.allocate(system, n, dt)
+    hold = config.hold_steps
+    bg = config.baumgarte
+    projections, diverged, reason = 0, False, ""
+    u = u_cmd = np.zeros(nu)
+    start = time.perf_counter()
+    k = 0
+    try:
+        for k in range(n):
+            t = k * dt
+            terms = compute_terms(system, q, v)
+            if max(np.abs(terms.perr).max(), np.abs(terms.vrel).max()) > projection_tolerance:
+                q, v = _project(system, q, v, projection_tolerance)
+                terms = compute_terms(system, q, v)
+                projections += 1
+                residual = np.abs(terms.perr).max()
+                if not residual <= config.divergence_residual:
+                    diverged, reason = True, f"grasp residual {residual:.2e} at t = {t:.4f} s after projection"
+                    break
+            state = State(t, q, v, terms)
+            if hold is None or k % hold == 0:
+                u_cmd, u = control(t, state)
+                if u.shape != (nu,):
+                    raise InvalidArgument("controller", f"output of shape {u.shape}",
+                                          f"{nu} inputs ({', '.join(system.input_names)})")
+                if not np.all(np.isfinite(u)):
+                    diverged, reason = True, f"non-finite controller output at t = {t:.4f} s"
+                    break
+            vdot, lam = forward_dynamics(terms, u, bg)
+            _record(rec, k, system, terms, trajectory, u, u_cmd, vdot, lam)
+            if k == n - 1:
+                break
+            q, v = _rkmk4_step(system, state, vdot, dt, u, None if hold is not None else control, bg)
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > config.max_state:
+                diverged, reason = True, f"state diverged in the step from t = {t:.4f} s"
+                k += 1
+                break
+    except np.linalg.LinAlgError as exc:
+        diverged, reason = True, f"singular dynamics at t = {k * dt:.4f} s ({exc})"
+    wall = time.perf_counter() - start
+    n_rows = n if not diverged else k
+    return rec.finish(
+        n_rows,
+        config=asdict(config),
+        controller=controller.describe() if hasattr(controller, "describe") else repr(controller),
+        trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
+        diverged=diverged, reason=reason, wall_time=wall, projections=projections, seed=seed,
+    )
+
+
+def _rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float, u: np.ndarray,
+                control: Callable | None, bg: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """One RKMK4 step from stage 1 (state ``s1``, acceleration ``a1``)."""
+    model, q0, v0 = system.model, s1.q, s1.v
+    kth, kv = [v0], [a1]
+    for c in (0.5, 0.5, 1.0):
+        theta = c * dt * kth[-1]
+        qi = pin.integrate(model, q0, theta)
+        vi = v0 + c * dt * kv[-1]
+        terms = compute_terms(system, qi, vi)
+        ui = u if control is None else control(s1.t + c * dt, State(s1.t + c * dt, qi, vi, terms))[1]
+        ai, _ = forward_dynamics(terms, ui, bg)
+        kth.append(np.linalg.solve(pin.dIntegrate(model, q0, theta, _ARG1), vi))
+        kv.append(ai)
+    w = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
+    theta = sum(wi * ki for wi, ki in zip(w, kth))
+    return pin.integrate(model, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv))
+
+
+def _record(rec: SimulationResult, k: int, system: System, terms: Terms, trajectory: Any,
+            u: np.ndarray, u_cmd: np.ndarray, vdot: np.ndarray, lam: np.ndarray) -> None:
+    rec.q[k], rec.v[k] = terms.q, terms.v
+    rec.object_pose[k], rec.object_velocity[k] = terms.object_pose, terms.object_velocity
+    rec.base_pose[k], rec.base_velocity[k] = terms.base_pose, terms.base_velocity
+    if trajectory is not None:
+        rec.desired_pose[k] = trajectory.sample(rec.t[k]).pose
+    rec.joint_torque[k], rec.commanded_torque[k] = u, u_cmd
+    f = terms.wrench_on_object(lam).ravel()
+    f_m, f_i = split_wrench(terms.G, f)
+    shape = (len(system.grasps), 3)
+    rec.grasp_wrench[k], rec.motion_wrench[k], rec.internal_wrench[k] = (
+        f.reshape(shape), f_m.reshape(shape), f_i.reshape(shape))
+    rec.base_wrench[k] = base_wrenches(terms, vdot, lam)
+    rec.constraint_residual[k] = np.abs(terms.perr).max()
+    rec.velocity_residual[k] = np.abs(terms.vrel).max()
+    rec.momentum[k] = total_momentum(system, terms.q, terms.v)
+    rec.kinetic_energy[k] = kinetic_energy(system, terms.q, terms.v)

@@ -1,0 +1,221 @@
+"""A loaded cooperative system: one Pinocchio model of base, arms and object.
+
+:class:`System` knows which configuration (``q``) and velocity (``v``) entries belong to the
+base, to each arm and to the object, which frames are grasped together, which inputs are
+actuated and their limits, and the initial state. It is built by
+:func:`coopid.load_system`; its fields are read-only by convention.
+
+coopid simulates planar systems: all motion is in the world x-y plane, so a pose is
+(x, y, angle) and a wrench is (fx, fy, mz). The spatial (6D) quantities that Pinocchio
+returns are reduced to these three components with :data:`PLANAR_AXES`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import GraspViolation, ModelError, UnknownName
+
+if TYPE_CHECKING:
+    from .models import SystemSpec
+
+__all__ = ["BASE_MODES", "PLANAR_AXES", "GRASP_TOLERANCE", "Grasp", "System"]
+
+#: The base modes :func:`coopid.load_system` accepts.
+BASE_MODES = ("fixed", "floating", "flying")
+#: Components (vx, vy, wz) of a Pinocchio spatial vector (linear first) that planar motion uses.
+PLANAR_AXES = (0, 1, 5)
+#: Largest grasp pose residual accepted in an initial configuration.
+GRASP_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A rigid grasp between an end-effector frame and an object frame (Pinocchio ids)."""
+
+    label: str
+    ee_frame: int
+    object_frame: int
+
+
+def planar_pose(M: pin.SE3) -> np.ndarray:
+    """(x, y, angle about z) of a placement."""
+    R = M.rotation
+    return np.array([M.translation[0], M.translation[1], math.atan2(R[1, 0], R[0, 0])])
+
+
+@dataclass(eq=False)
+class System:
+    """A base with arms holding one object, as one Pinocchio model.
+
+    Attributes:
+        spec: The :class:`~coopid.models.SystemSpec` it was built from.
+        base: ``"fixed"``, ``"floating"`` or ``"flying"``.
+        model: The combined Pinocchio model (robot, then object).
+        visual_model: Its visual geometry.
+        q0, v0: Initial configuration and velocity (at rest).
+        grasps: The grasps, in the order of the spec.
+        arm_v: Velocity indices of each arm's joints, in spec order.
+        base_v, object_v: Velocity indices of the base (empty when fixed) and object joints.
+        base_q, object_q: Their configuration indices.
+        S: Actuation matrix (nu x nv): the generalised force of inputs ``u`` is ``S.T @ u``.
+        input_names, input_limit: Name and symmetric limit of every input.
+        nu, nc: Number of inputs and of grasp constraint rows (3 per grasp).
+    """
+
+    spec: SystemSpec
+    base: str
+    model: pin.Model
+    visual_model: pin.GeometryModel
+    q0: np.ndarray
+    v0: np.ndarray = field(init=False)
+    grasps: tuple[Grasp, ...] = field(init=False)
+    arm_v: tuple[np.ndarray, ...] = field(init=False)
+    base_q: np.ndarray = field(init=False)
+    base_v: np.ndarray = field(init=False)
+    object_q: np.ndarray = field(init=False)
+    object_v: np.ndarray = field(init=False)
+    base_frame: int = field(init=False)
+    object_frame: int = field(init=False)
+    arm_root_joints: tuple[int, ...] = field(init=False)
+    S: np.ndarray = field(init=False)
+    input_names: tuple[str, ...] = field(init=False)
+    input_limit: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        model, spec = self.model, self.spec
+        self.data = model.createData()
+        self.v0 = np.zeros(model.nv)
+        self.base_frame = self.frame_id(spec.base_frame)
+        self.object_frame = self.frame_id(spec.object_frame)
+        self.grasps = tuple(
+            Grasp(g.label, self.frame_id(g.ee_frame), self.frame_id(g.object_frame))
+            for g in spec.grasps
+        )
+
+        def joint_slices(jid: int) -> tuple[np.ndarray, np.ndarray]:
+            iq, iv = model.idx_qs[jid], model.idx_vs[jid]
+            return np.arange(iq, iq + model.nqs[jid]), np.arange(iv, iv + model.nvs[jid])
+
+        self.object_q, self.object_v = joint_slices(model.getJointId("object_root_joint"))
+        if self.base == "fixed":
+            self.base_q = self.base_v = np.zeros(0, dtype=int)
+        else:
+            self.base_q, self.base_v = joint_slices(model.getJointId("base_root_joint"))
+
+        arm_v, roots, names, limits = [], [], [], []
+        if self.base == "flying":
+            names += ["base_fx", "base_fy", "base_mz"]
+            limits += list(spec.base_wrench_limit)
+        for arm in spec.arms:
+            ids = []
+            for jname in arm.joints:
+                if not model.existJointName(jname):
+                    raise UnknownName("joint", jname, list(model.names[1:]))
+                jid = model.getJointId(jname)
+                if model.nvs[jid] != 1:
+                    raise ModelError(f"arm joint {jname!r} has nv={model.nvs[jid]}; expected 1")
+                ids.append(model.idx_vs[jid])
+                names.append(jname)
+                limits.append(float(model.effortLimit[model.idx_vs[jid]]))
+            arm_v.append(np.array(ids))
+            roots.append(model.getJointId(arm.joints[0]))
+        self.arm_v, self.arm_root_joints = tuple(arm_v), tuple(roots)
+        self.input_names, self.input_limit = tuple(names), np.array(limits)
+
+        actuated = np.concatenate(([self.base_v] if self.base == "flying" else []) + list(arm_v))
+        self.S = np.zeros((len(actuated), model.nv))
+        self.S[np.arange(len(actuated)), actuated.astype(int)] = 1.0
+        self._check_planar()
+        self.check_grasps(self.q0)
+
+    # -- sizes and lookups ------------------------------------------------------------------
+    @property
+    def nu(self) -> int:
+        return self.S.shape[0]
+
+    @property
+    def nc(self) -> int:
+        return 3 * len(self.grasps)
+
+    @property
+    def controlled_variables(self) -> tuple[str, ...]:
+        """Names of the pose variables the controller tracks (object, then base if flying)."""
+        names = ("object_x", "object_y", "object_gamma")
+        return names + (("base_x", "base_y", "base_theta") if self.base == "flying" else ())
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio id of a named frame; lists the frames that exist when it is unknown."""
+        if not self.model.existFrame(name):
+            raise UnknownName("frame", name, [f.name for f in self.model.frames])
+        return self.model.getFrameId(name)
+
+    # -- kinematics ---------------------------------------------------------------------------
+    def placements(self, q: np.ndarray) -> pin.Data:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data
+
+    def object_pose(self, q: np.ndarray) -> np.ndarray:
+        """(x, y, gamma) of the object frame in the world, gamma in (-pi, pi]."""
+        return planar_pose(self.placements(q).oMf[self.object_frame])
+
+    def base_pose(self, q: np.ndarray) -> np.ndarray:
+        """(x, y, theta) of the base frame in the world."""
+        return planar_pose(self.placements(q).oMf[self.base_frame])
+
+    def grasp_errors(self, q: np.ndarray) -> np.ndarray:
+        """Pose error of each grasp, (n_grasps, 6): log of the end-effector in the grasp frame."""
+        data = self.placements(q)
+        return np.array([pin.log6(data.oMf[g.object_frame].actInv(data.oMf[g.ee_frame])).vector
+                         for g in self.grasps])
+
+    def check_grasps(self, q: np.ndarray, tolerance: float = GRASP_TOLERANCE) -> None:
+        """Raise :class:`GraspViolation` naming the first grasp whose residual exceeds tolerance."""
+        for grasp, err in zip(self.grasps, self.grasp_errors(q)):
+            residual = float(np.linalg.norm(err))
+            if not residual <= tolerance:
+                raise GraspViolation(grasp.label, residual, tolerance)
+
+    def _check_planar(self) -> None:
+        """Refuse models whose frames can move out of the x-y plane."""
+        rng = np.random.default_rng(0)
+        q = pin.randomConfiguration(self.model, -np.ones(self.model.nq), np.ones(self.model.nq))
+        v = rng.standard_normal(self.model.nv)
+        pin.forwardKinematics(self.model, self.data, q, v)
+        pin.updateFramePlacements(self.model, self.data)
+        for fid, frame in enumerate(self.model.frames):
+            w = pin.getFrameVelocity(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+            if np.abs(w[[2, 3, 4]]).max() > 1e-9:
+                raise ModelError(
+                    f"frame {frame.name!r} moves out of the x-y plane; coopid simulates planar "
+                    "systems (revolute joints about z, planar root joints)"
+                )
+
+    def input_groups(self) -> dict[str, list[int]]:
+        """Indices of the inputs of each arm (and of the base wrench when flying)."""
+        groups: dict[str, list[int]] = {"base": [0, 1, 2]} if self.base == "flying" else {}
+        i = len(groups.get("base", []))
+        for arm in self.spec.arms:
+            groups[arm.name] = list(range(i, i + len(arm.joints)))
+            i += len(arm.joints)
+        return groups
+
+    def describe(self) -> dict:
+        """A JSON-friendly description stored with results."""
+        return {
+            "name": self.spec.name,
+            "base": self.base,
+            "nq": self.model.nq,
+            "nv": self.model.nv,
+            "inputs": list(self.input_names),
+            "input_limit": self.input_limit.tolist(),
+            "input_groups": self.input_groups(),
+            "grasps": [g.label for g in self.grasps],
+            "gravity": list(self.spec.gravity),
+            "q0": self.q0.tolist(),
+        }
