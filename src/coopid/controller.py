@@ -189,10 +189,11 @@ class CooperativeController:
         sol = kkt_solve(terms, rhs)  # [v'; lam] = A u + b
         Av, bv, Al, bl = sol[:nv, :nu], sol[:nv, nu], sol[nv:, :nu], sol[nv:, nu]
 
-        NW = internal_basis(terms.G).T @ terms.wrench_map()
+        Nt = internal_basis(terms.G).T  # internal coordinates of end-effector wrenches f
+        NW = Nt @ terms.wrench_map()  # ... of the multipliers lam (f = W lam)
         rows = [terms.J_object @ Av, NW @ Al]
         rhs_t = [a - terms.drift_object - terms.J_object @ bv,
-                 NW @ (self.internal_setpoint(terms)) - NW @ bl]
+                 Nt @ self.internal_setpoint(terms) - NW @ bl]
         if self.flying:
             eb = self.base_pose - terms.base_pose
             eb[2] = wrap_angle(eb[2])

@@ -67,6 +67,9 @@ def atomic_directory(dest: str | os.PathLike, write, force: bool = False) -> Pat
         raise OutputExists(f"{dest} exists; pass force=True (--force) to replace it")
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; give it a normal folder's mode
     try:
         write(tmp)
         if dest.exists():

@@ -1,0 +1,163 @@
+"""The ``coopid`` command line.
+
+One function per subcommand; :func:`main` takes ``argv`` so tests call ``main([...])``.
+Errors a user can make (bad values, an existing output folder, a missing run) print one
+line on stderr and return exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+
+from .exceptions import CoopidError
+
+__all__ = ["main"]
+
+_TRAJECTORIES = ("circle", "figure8", "hold")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return value
+
+
+def _nonnegative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a non-negative finite number, got {text!r}")
+    return value
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _control_period(text: str) -> float | str | None:
+    if text in ("step", "continuous"):
+        return "step" if text == "step" else None
+    return _positive(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="coopid", description=__doc__.splitlines()[0])
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"coopid {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    sim = sub.add_parser("simulate", help="run the paper's scenario (or a variant) and save the result",
+                         description="Simulate the cooperative system under the computed-torque "
+                                     "controller, save the result folder and print a summary.")
+    sim.add_argument("--system", default="paper", help="system preset (default: paper)")
+    sim.add_argument("--base", default="fixed", choices=("fixed", "floating", "flying"))
+    sim.add_argument("--kp", type=_nonnegative, default=16.0, help="proportional gain [1/s^2] (16)")
+    sim.add_argument("--kd", type=_nonnegative, default=10.0, help="derivative gain [1/s] (10)")
+    sim.add_argument("--base-kp", type=_nonnegative, default=16.0, help="station-keeping kp, flying base")
+    sim.add_argument("--base-kd", type=_nonnegative, default=10.0, help="station-keeping kd, flying base")
+    sim.add_argument("--torque-limit", type=_positive, default=50.0, help="|T| limit [N m] (50; inf: none)")
+    sim.add_argument("--internal-force", type=_finite, default=0.0,
+                     help="squeeze set point [N] between the two grasps (0)")
+    sim.add_argument("--trajectory", default="circle", choices=_TRAJECTORIES)
+    sim.add_argument("--t-final", type=_positive, default=4.0, help="duration [s] (4)")
+    sim.add_argument("--dt", type=_positive, default=0.001, help="RKMK4 step [s] (0.001)")
+    sim.add_argument("--control-period", type=_control_period, default="step",
+                     help="'step' (controller once per step, held), 'continuous', or a period [s]")
+    sim.add_argument("--out", required=True, help="result folder to create")
+    sim.add_argument("--force", action="store_true", help="replace --out if it exists")
+    sim.set_defaults(func=cmd_simulate)
+    return parser
+
+
+def _trajectory(name: str, system):
+    from .trajectories import CircleTrajectory, ConstantPose, FigureEightTrajectory
+
+    if name == "circle":
+        return CircleTrajectory()
+    if name == "figure8":
+        return FigureEightTrajectory()
+    return ConstantPose(tuple(system.object_pose(system.q0)))
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .controller import CooperativeController
+    from .exceptions import OutputExists
+    from .models import load_system
+    from .simulator import simulate
+
+    out = Path(args.out)
+    if out.exists() and not args.force:  # refuse before spending the run's time
+        raise OutputExists(f"{out} exists; pass --force to replace it")
+    system = load_system(args.system, base=args.base)
+    controller = CooperativeController(
+        system, _trajectory(args.trajectory, system), kp=args.kp, kd=args.kd,
+        torque_limit=args.torque_limit, internal_force=args.internal_force,
+        base_kp=args.base_kp, base_kd=args.base_kd)
+    result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
+                      control_period=args.control_period)
+    result.save(out, force=args.force)
+    print(format_summary(result, out))
+    return 1 if result.diverged else 0
+
+
+def format_summary(result, out) -> str:
+    """Human-readable summary of a simulation result."""
+    s = result.summary()
+    sys_ = result.meta["system"]
+    g = result.meta.get("controller", {}).get("gains", {}) if isinstance(result.meta.get("controller"), dict) else {}
+    lines = [f"coopid simulate: system {sys_['name']!r}, {sys_['base']} base"
+             + (f", kp {g['kp'][0]:g}, kd {g['kd'][0]:g}" if g else "")]
+    lines.append(f"  saved to            {out}")
+    lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
+    if s["final_error"] is not None:
+        fe, me = s["final_error"], s["max_error"]
+        lines.append(f"  final object error  x {fe[0]:.3e} m, y {fe[1]:.3e} m, gamma {fe[2]:.3e} rad")
+        lines.append(f"  max object error    x {me[0]:.3e} m, y {me[1]:.3e} m, gamma {me[2]:.3e} rad")
+    st = s["settling_time"]
+    lines.append("  settling time       " + (f"{st:.3f} s (all errors < 1 mm / 1 mrad from then on)"
+                                             if st is not None else "not settled (errors >= 1 mm at the end)"))
+    for name, value in s["max_input"].items():
+        unit = "N / N m" if name == "base" else "N m"
+        lines.append(f"  max |input| {name:<8}{value:.3f} {unit}")
+    lines.append(f"  saturated samples   {100 * s['saturated_fraction']:.1f} %")
+    lines.append(f"  max grasp residual  {s['max_constraint_residual']:.3e}")
+    lines.append(f"  wall time           {s['wall_time']:.2f} s")
+    if s["diverged"]:
+        lines.append(f"  DIVERGED: {s['reason']}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the coopid command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except CoopidError as exc:
+        print(f"coopid {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"coopid {args.command}: interrupted; nothing was written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
