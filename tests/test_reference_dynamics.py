@@ -65,9 +65,10 @@ OUT_OF_PLANE = [2, 3, 4]
 # Proximal solver settings: converges in 4 to 5 proximal iterations to ~1e-15.
 PROX_ACCURACY, PROX_MU, PROX_MAX_ITER = 1e-12, 1e-6, 100
 
-# Instantaneous tolerances, relative to max(1, largest entry). Measured agreement is ~1e-14
+# Instantaneous tolerances, relative to max(1, largest entry). Measured agreement is <= 5e-15
 # (double precision round-off of two different factorisations); 1e-9 leaves room for a
-# different BLAS while still being 1000x below the smallest mutant error below.
+# different BLAS while staying over 300x below the smallest mutant error (a 1 ppm torque
+# error: 3.7e-7 fixed, 1.3e-6 floating) and ~1e9x below the others.
 RTOL_INSTANT = 1e-9
 
 # Trajectory settings and tolerances.
@@ -253,11 +254,21 @@ def test_forward_dynamics_matches_pinocchio_constraint_dynamics(system, referenc
         # The reference's constraint forces satisfy its equations of motion (a check on the
         # reference and on the sign convention, with Pinocchio's own Jacobian).
         J = pin.getConstraintsJacobian(system.model, reference.data, reference.models, reference.datas)
+        # Pinocchio's weld Jacobian, restricted to the planar rows, is coopid's Jc.
+        rows = np.concatenate([6 * k + np.array(PLANAR) for k in range(len(system.grasps))])
+        assert np.abs(J[rows] - terms.Jc).max() <= 1e-12 * max(1.0, np.abs(J).max()), label
+        assert np.abs(np.delete(J, rows, axis=0)).max() <= 1e-12, label
         pin.crba(system.model, reference.data, q)
         M = np.triu(reference.data.M) + np.triu(reference.data.M, 1).T
         nle = pin.nonLinearEffects(system.model, reference.data, q, v)
         residual = M @ a_ref + nle - system.S.T @ u - J.T @ f_ref.ravel()
         assert np.abs(residual).max() <= 1e-9 * max(1.0, np.abs(nle).max(), np.abs(u).max()), label
+        # coopid's recorded grasp wrenches (what each end-effector exerts on the object, world
+        # axes, at the grasp point) are minus Pinocchio's force on contact frame 1 rotated to
+        # the world by oMc1 (the end-effector and grasp origins coincide on the manifold).
+        wrench = np.array([np.concatenate((-(cd.oMc1.rotation @ f[:3])[:2], [-(cd.oMc1.rotation @ f[3:])[2]]))
+                           for cd, f in zip(reference.datas, f_ref)])
+        assert scaled_error(terms.wrench_on_object(lam), wrench) <= RTOL_INSTANT, label
     print(f"\n[{system.base}] max scaled error: acceleration {worst_a:.2e}, multipliers {worst_lam:.2e}")
 
 
@@ -344,7 +355,8 @@ def test_simulation_matches_pinocchio_rk4(system, coopid_run, reference_runs):
         if name == "object":  # the base moves too little for a clean order estimate
             assert err_2h / err_h > 3.0, f"reference not converging at 2nd order: {err_2h / err_h:.2f}"
     err_q = max(np.abs(pin.difference(model, a, b)).max() for a, b in zip(q_r, coopid_run.q))
-    print(f"[{system.base}] configuration: |Richardson (-) coopid| = {err_q:.2e}, reference drift {drift:.2e}")
+    print(f"[{system.base}] configuration: |Richardson (-) coopid| = {err_q:.2e}, "
+          f"reference drift {drift:.2e}")
     assert err_q <= TOL_Q_RICHARDSON, f"configuration error {err_q:.2e}"
 
 
