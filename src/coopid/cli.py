@@ -82,7 +82,109 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", required=True, help="result folder to create")
     sim.add_argument("--force", action="store_true", help="replace --out if it exists")
     sim.set_defaults(func=cmd_simulate)
+
+    from .plots import add_plot_parser
+
+    add_plot_parser(sub)
+
+    tune = sub.add_parser("tune", help="tune kp and kd with the paper's HEA (or another optimiser)",
+                          description="Tune the controller's gains on the fitness of eq. 14 (0.5 s "
+                                      "rollouts at 5 ms), checkpointing every generation.")
+    tune.add_argument("--system", default="paper", help="system preset (default: paper)")
+    tune.add_argument("--base", default="fixed", choices=("fixed", "floating", "flying"))
+    tune.add_argument("--optimizer", default="hea", choices=("hea", "cmaes", "de", "random"))
+    tune.add_argument("--space", default="paper",
+                      choices=("paper", "per-variable", "paper+base", "per-variable+base"),
+                      help="gain parametrisation (paper: one kp, one kd)")
+    tune.add_argument("--popsize", type=_int_at_least(2), default=20, help="individuals (20)")
+    tune.add_argument("--generations", type=_int_at_least(1), default=30, help="generations (30)")
+    tune.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    tune.add_argument("--workers", type=_int_at_least(1), default=1, help="local worker processes (1)")
+    tune.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    tune.add_argument("--torque-limit", type=_positive, default=50.0, help="|T| limit [N m] (50)")
+    tune.add_argument("--no-validation", action="store_true", help="skip the 4 s run with the tuned gains")
+    tune.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tune.add_argument("--out", required=True, help="tuning folder to create")
+    tune.add_argument("--resume", action="store_true", help="continue an interrupted run of the same --out")
+    tune.add_argument("--force", action="store_true", help="replace --out if it exists")
+    tune.set_defaults(func=cmd_tune)
     return parser
+
+
+def _int_at_least(low: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+
+    return parse
+
+
+def partial_folder(out) -> "Path":
+    """Where an unfinished tuning of ``out`` keeps its checkpoint."""
+    from pathlib import Path
+
+    out = Path(out)
+    return out.parent / f".{out.name}.partial"
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    import shutil
+    from pathlib import Path
+
+    from .exceptions import CoopidError, OutputExists
+    from .models import load_system
+    from .tuning.tune import tune_gains
+
+    out = Path(args.out)
+    partial = partial_folder(out)
+    if out.exists() and not args.force:
+        raise OutputExists(f"{out} exists; pass --force to replace it")
+    if args.resume and not partial.is_dir():
+        raise CoopidError(f"nothing to resume: no interrupted run of {out} ({partial} is missing)")
+    if partial.exists() and not args.resume:
+        if not args.force:
+            raise OutputExists(f"an interrupted run of {out} is in {partial}; pass --resume to continue it "
+                               "or --force to start again")
+        shutil.rmtree(partial)
+    system = load_system(args.system, base=args.base)
+    try:
+        result = tune_gains(system, args.optimizer, popsize=args.popsize, generations=args.generations,
+                            seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
+                            fitness_options={"torque_limit": args.torque_limit}, checkpoint_dir=partial,
+                            resume=args.resume, progress=not args.no_progress, validate=not args.no_validation)
+    except KeyboardInterrupt:
+        print(f"coopid tune: interrupted; continue with the same command and --resume "
+              f"(checkpoint in {partial})", file=sys.stderr)
+        return 130
+    result.save(out, force=args.force)
+    shutil.rmtree(partial, ignore_errors=True)
+    print(format_tuning(result, out))
+    return 0
+
+
+def format_tuning(result, out) -> str:
+    """Human-readable summary of a tuning result."""
+    m = result.meta
+    gains = ", ".join(f"{k} {v:.6g}" for k, v in result.best_gains.items())
+    lines = [f"coopid tune: {m['config']['optimizer']} on {m['config']['base']} base, "
+             f"popsize {m['config']['popsize']}, {m['config']['generations']} generations, seed {m['seed']}",
+             f"  saved to            {out}",
+             f"  best gains          {gains}",
+             f"  best fitness        {result.best_fitness:.6f}",
+             f"  evaluations         {m['evaluations']} ({m['rollouts']} rollouts run, {m['replayed']} replayed)",
+             f"  wall time           {m['wall_time']:.2f} s ({m['rollouts'] / max(m['wall_time'], 1e-9):.0f} rollouts/s)"]
+    if result.validation is not None:
+        s = result.validation.summary()
+        st = s["settling_time"]
+        lines.append(f"  validation (4 s)    settling {st:.3f} s" if st is not None else
+                     "  validation (4 s)    not settled")
+        lines.append(f"                      saturated samples {100 * s['saturated_fraction']:.1f} %")
+    return "\n".join(lines)
 
 
 def _trajectory(name: str, system):
