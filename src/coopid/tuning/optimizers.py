@@ -39,17 +39,19 @@ class SearchDomain:
     Attributes:
         init_low, init_high: Initialisation domain (the paper's (0, 50)).
         lower, upper: Box of the bounded optimisers (DE, random search) [0.001, 1000].
-        min_gene: Genes are raised to at least this before evaluation (the paper's 0.001).
+        min_gene: Genes are raised to at least this before evaluation (the paper's 0.001);
+            None for problems without a sign constraint (e.g. benchmark functions).
     """
 
     init_low: float = 0.0
     init_high: float = 50.0
     lower: float = 0.001
     upper: float = 1000.0
-    min_gene: float = 0.001
+    min_gene: float | None = 0.001
 
     def __post_init__(self) -> None:
-        vals = (self.init_low, self.init_high, self.lower, self.upper, self.min_gene)
+        vals = (self.init_low, self.init_high, self.lower, self.upper) + (
+            () if self.min_gene is None else (self.min_gene,))
         if not all(np.isfinite(vals)):
             raise InvalidArgument("domain", vals, "finite bounds")
         if not (self.init_high > self.init_low and self.upper > self.lower):
@@ -57,8 +59,9 @@ class SearchDomain:
 
 
 def _hea(evaluate, end, dim, popsize, generations, seed, dom):
-    opt = HEA(dim, HEAParams(popsize=popsize, init_low=dom.init_low, init_high=dom.init_high,
-                             repair_value=dom.min_gene), seed=seed, max_generations=generations)
+    repair = {"repair": None} if dom.min_gene is None else {"repair_value": dom.min_gene}
+    opt = HEA(dim, HEAParams(popsize=popsize, init_low=dom.init_low, init_high=dom.init_high, **repair),
+              seed=seed, max_generations=generations)
     X = opt.ask()
     opt.tell(X, evaluate(X))
     end(opt.fitness)
@@ -128,6 +131,7 @@ def run_optimizer(name: str, evaluate: Evaluate, end_generation: EndGeneration, 
     dom = domain or SearchDomain()
 
     def repaired(X: np.ndarray) -> np.ndarray:
-        return evaluate(np.maximum(np.asarray(X, float), dom.min_gene))
+        X = np.asarray(X, float)
+        return evaluate(X if dom.min_gene is None else np.maximum(X, dom.min_gene))
 
     OPTIMIZERS[name](repaired, end_generation, dim, int(popsize), int(generations), int(seed), dom)

@@ -58,6 +58,7 @@ class RolloutOutcome:
         errors: Errors of the controlled variables at every step, (P, n_steps, n_vars),
             when recorded.
         pinocchio_time: Wall time spent inside the Pinocchio calls [s].
+        projections: Number of (individual, step) pairs whose state was projected.
     """
 
     fitness: np.ndarray
@@ -65,6 +66,7 @@ class RolloutOutcome:
     reasons: tuple[str, ...]
     errors: np.ndarray | None = None
     pinocchio_time: float = 0.0
+    projections: int = 0
 
 
 def _planar(M: pin.SE3) -> tuple[complex, complex]:
@@ -333,6 +335,7 @@ class BatchRollout:
             return np.linalg.solve(Kp, rhs[..., None])[..., 0][:, :nv]
 
         u = np.zeros((P, nu))
+        projections = 0
         for step in range(self.n_steps):
             idx = np.flatnonzero(alive)
             if len(idx) == 0:
@@ -349,16 +352,15 @@ class BatchRollout:
                 sel, js = np.flatnonzero(need), idx[need]
                 Jn = Jc[sel]
                 dq = -np.einsum("pcn,pc->pn", Jn, np.linalg.solve(Jn @ Jn.transpose(0, 2, 1), perr[sel][..., None])[..., 0])
-                qa[sel] = self._integrate(qa[sel], dq)
-                pinocchio_round(qa[sel], va[sel], js, True)
-                _, _, _, _, Jn, _ = terms(js, va[sel])
                 MiJt = np.linalg.solve(M[js], Jn.transpose(0, 2, 1))
                 lam = np.linalg.solve(Jn @ MiJt, np.einsum("pcn,pn->pc", Jn, va[sel])[..., None])[..., 0]
+                qa[sel] = self._integrate(qa[sel], dq)
                 va[sel] = va[sel] - np.einsum("pnc,pc->pn", MiJt, lam)
                 pinocchio_round(qa[sel], va[sel], js, True)
                 q[js], v[js] = qa[sel], va[sel]
                 Kp, hi, Ji, dJi, Jc, drift = terms(idx, va)
                 res[sel] = np.abs(grasp_error(qa[sel], js)).max(axis=1)
+                projections += len(sel)
             # ---- controller (once per step, held) ---------------------------------------
             zo, po = self._obj.pose(qa)
             To, vo, ao = self._point_task(Ji, dJi, va, self._obj.mask, zo, po)
@@ -435,7 +437,7 @@ class BatchRollout:
             q[idx] = self._integrate(qa, theta)
             v[idx] = va + self.dt / 6 * (kv[0] + 2 * kv[1] + 2 * kv[2] + kv[3])
         fitness[~alive] = np.inf
-        return RolloutOutcome(fitness, ~alive, tuple(reasons), errors, pin_time[0])
+        return RolloutOutcome(fitness, ~alive, tuple(reasons), errors, pin_time[0], projections)
 
     # -- helpers -----------------------------------------------------------------------------
     def _gains(self, name: str, value, P: int | None = None) -> np.ndarray:
