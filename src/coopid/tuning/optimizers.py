@@ -93,8 +93,13 @@ def _cmaes(evaluate, end, dim, popsize, generations, seed, dom):
 def _de(evaluate, end, dim, popsize, generations, seed, dom):
     from scipy.optimize import differential_evolution
 
+    first = [True]
+
     def batch(xT):  # vectorized: (dim, S) -> (S,)
         f = evaluate(np.ascontiguousarray(xT.T))
+        if first[0]:  # the initial population is generation 0
+            first[0] = False
+            end(f)
         return np.where(np.isfinite(f), f, 1e300)
 
     def callback(intermediate_result=None):
