@@ -84,8 +84,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=cmd_simulate)
 
     from .plots import add_plot_parser
+    from .replay import add_replay_parser
 
     add_plot_parser(sub)
+    add_replay_parser(sub)
 
     tune = sub.add_parser("tune", help="tune kp and kd with the paper's HEA (or another optimiser)",
                           description="Tune the controller's gains on the fitness of eq. 14 (0.5 s "
@@ -108,7 +110,45 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--resume", action="store_true", help="continue an interrupted run of the same --out")
     tune.add_argument("--force", action="store_true", help="replace --out if it exists")
     tune.set_defaults(func=cmd_tune)
+
+    rep = sub.add_parser("reproduce", help="the whole paper: runs, tunings, figures, replay and report",
+                         description="Run the hand-tuned and HEA-tuned controllers on the fixed and "
+                                     "free-floating base, write every figure, an HTML replay and report.md.")
+    rep.add_argument("--out", required=True, help="folder to create (e.g. results/)")
+    rep.add_argument("--force", action="store_true", help="replace --out if it exists")
+    rep.add_argument("--seed", type=int, default=0, help="HEA seed (0)")
+    rep.add_argument("--workers", type=_int_at_least(1), default=1, help="local worker processes (1)")
+    rep.add_argument("--popsize", type=_int_at_least(2), default=20, help="HEA individuals (20)")
+    rep.add_argument("--generations", type=_int_at_least(1), default=30, help="HEA generations (30)")
+    rep.add_argument("--t-final", type=_positive, default=4.0, help="duration of the shown runs [s] (4)")
+    rep.add_argument("--quick", action="store_true",
+                     help="a small version for smoke tests (6 x 3 HEA, 1 s runs, PNG only)")
+    rep.set_defaults(func=cmd_reproduce)
     return parser
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .exceptions import OutputExists
+    from .reproduce import ReproduceConfig, reproduce
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise OutputExists(f"{out} exists; pass --force to replace it")
+    if args.quick:
+        cfg = ReproduceConfig(popsize=6, generations=3, seed=args.seed, t_final=1.0, workers=args.workers,
+                              formats=("png",))
+    else:
+        cfg = ReproduceConfig(popsize=args.popsize, generations=args.generations, seed=args.seed,
+                              t_final=args.t_final, workers=args.workers)
+    try:
+        path = reproduce(out, cfg, force=args.force, progress=lambda text: print(text, flush=True))
+    except KeyboardInterrupt:
+        print("coopid reproduce: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    print(f"coopid reproduce: report in {path / 'report.md'}, replay in {path / 'replay.html'}")
+    return 0
 
 
 def _int_at_least(low: int):

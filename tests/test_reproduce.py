@@ -1,0 +1,59 @@
+"""coopid reproduce: the report's numbers are the saved results' numbers."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import coopid
+from coopid.cli import main
+from coopid.reproduce import report_numbers
+from coopid.tuning.fitness import fitness
+from coopid.tuning.tune import TuningResult
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro") / "results"
+    assert main(["reproduce", "--out", str(out), "--quick"]) == 0
+    return out
+
+
+def test_everything_is_written(folder):
+    for name in ("report.md", "report.json", "replay.html"):
+        assert (folder / name).is_file()
+    for run in ("hand-fixed", "hand-floating", "tuned-fixed", "tuned-floating", "paper-gains-fixed"):
+        assert (folder / "runs" / run / "result.npz").is_file()
+        assert (folder / "figures" / run / "object_pose.png").stat().st_size > 10_000
+    assert (folder / "figures" / "hand-floating" / "base_motion.png").is_file()
+    assert (folder / "figures" / "tuning-fixed" / "fitness_history.png").is_file()
+    assert not list(folder.parent.glob(".results.*"))  # no temporary folder left
+
+
+def test_report_numbers_are_the_saved_ones(folder):
+    report = json.loads((folder / "report.json").read_text())
+    text = (folder / "report.md").read_text()
+    hand = coopid.SimulationResult.load(folder / "runs" / "hand-fixed")
+    floating = coopid.SimulationResult.load(folder / "runs" / "hand-floating")
+    # recomputed here from the arrays, not from the summary
+    peak_arm1 = float(np.abs(hand.joint_torque[:, :3]).max())
+    assert report["runs"]["hand-fixed"]["max_input"]["arm1"] == pytest.approx(peak_arm1, rel=1e-12)
+    assert f"{peak_arm1:.3g} N m" in text
+    disp = float(np.hypot(floating.base_pose[:, 0], floating.base_pose[:, 1]).max())
+    assert report["runs"]["hand-floating"]["base_displacement"] == pytest.approx(disp, rel=1e-12)
+    assert f"{disp:.3g} m" in text
+    tuned = TuningResult.load(folder / "tuning" / "fixed")
+    assert report["tuning"]["fixed"]["best_fitness"] == tuned.best_fitness
+    system = coopid.load_system("paper")
+    assert tuned.best_fitness == pytest.approx(fitness(system, tuned.best_gains["kp"], tuned.best_gains["kd"]),
+                                               rel=1e-12)
+    assert f"kp {tuned.best_gains['kp']:.5g}" in text
+    assert report_numbers(folder)["runs"] == report["runs"]  # the report is reproducible from the files
+    assert "Where coopid differs from the paper" in text
+
+
+def test_existing_output_is_refused(folder, capsys):
+    assert main(["reproduce", "--out", str(folder), "--quick"]) == 2
+    assert "exists" in capsys.readouterr().err
