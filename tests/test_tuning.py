@@ -16,7 +16,7 @@ import pytest
 import coopid
 from coopid.cli import main
 from coopid.tuning.evaluate import ExecutorEvaluator, ProcessEvaluator, connect_dask
-from coopid.tuning.fitness import GAIN_SPACES, FitnessProblem, batch_fitness, fitness
+from coopid.tuning.fitness import GAIN_SPACES, FitnessBatch, FitnessProblem, batch_fitness, fitness
 from coopid.tuning.optimizers import SearchDomain
 from coopid.tuning.rollout import BatchRollout
 from coopid.tuning.tune import TuningResult, tune_gains
@@ -261,7 +261,7 @@ def test_bad_tuning_input(tmp_path):
         workers = 1
 
         def __call__(self, problem, X):
-            return coopid.tuning.fitness.FitnessBatch(np.zeros(len(X) + 1), ())
+            return FitnessBatch(np.zeros(len(X) + 1), ())
 
         def close(self):
             pass

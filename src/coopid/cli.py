@@ -12,6 +12,7 @@ import math
 import sys
 from collections.abc import Sequence
 
+from .argtypes import integer, real
 from .exceptions import CoopidError
 
 __all__ = ["main"]
@@ -19,34 +20,9 @@ __all__ = ["main"]
 _TRAJECTORIES = ("circle", "figure8", "hold")
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
-    return value
-
-
-def _nonnegative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a non-negative finite number, got {text!r}")
-    return value
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
+_positive = real(0, strict=True)
+_nonnegative = real(0)
+_finite = real()
 
 
 def _control_period(text: str) -> float | str | None:
@@ -152,16 +128,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _int_at_least(low: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
-        return value
-
-    return parse
+    return integer(low)
 
 
 def partial_folder(out) -> "Path":

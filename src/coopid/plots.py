@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .argtypes import integer
 from .exceptions import CoopidError, InvalidArgument, OutputExists, UnknownName
 from .results import SimulationResult, atomic_directory
 
@@ -814,14 +815,7 @@ def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | o
     return paths
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+_positive_int = integer(1, what="whole number")
 
 
 def add_plot_parser(subparsers: Any) -> argparse.ArgumentParser:

@@ -49,6 +49,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .argtypes import integer, real
 from .exceptions import CoopidError, OutputExists
 from .results import SimulationResult
 
@@ -1259,24 +1260,10 @@ def show(result_or_folder, viewer: meshcat.Visualizer | None = None, *, wrenches
 
 # -- command line --------------------------------------------------------------------------
 
-def _nonnegative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a non-negative number of seconds, got {text!r}")
-    return value
+_nonnegative = real(0, what="number of seconds")
 
 
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port in 0..65535, got {text!r}")
-    return value
+_port = integer(0, 65535, what="port number")
 
 
 def _fps(text: str) -> float:

@@ -26,7 +26,7 @@ import numpy as np
 from ..exceptions import CoopidError, InvalidArgument, UnknownName
 from .hea import HEA, HEAParams
 
-__all__ = ["OPTIMIZERS", "SearchDomain", "run_optimizer"]
+__all__ = ["OPTIMIZERS", "SearchDomain", "check_run", "run_optimizer"]
 
 Evaluate = Callable[[np.ndarray], np.ndarray]
 EndGeneration = Callable[[np.ndarray], None]
@@ -124,15 +124,20 @@ def _random(evaluate, end, dim, popsize, generations, seed, dom):
 OPTIMIZERS = {"hea": _hea, "cmaes": _cmaes, "de": _de, "random": _random}
 
 
-def run_optimizer(name: str, evaluate: Evaluate, end_generation: EndGeneration, dim: int, popsize: int,
-                  generations: int, seed: int, domain: SearchDomain | None = None) -> None:
-    """Run optimiser ``name`` for ``generations`` generations after the initial population."""
+def check_run(name: str, popsize: int, generations: int) -> None:
+    """Raise a clear error for an unknown optimiser or a budget that cannot run."""
     if name not in OPTIMIZERS:
         raise UnknownName("optimizer", name, OPTIMIZERS)
     if not (isinstance(popsize, (int, np.integer)) and popsize >= 2):
         raise InvalidArgument("popsize", popsize, "an integer >= 2")
     if not (isinstance(generations, (int, np.integer)) and generations >= 1):
         raise InvalidArgument("generations", generations, "an integer >= 1")
+
+
+def run_optimizer(name: str, evaluate: Evaluate, end_generation: EndGeneration, dim: int, popsize: int,
+                  generations: int, seed: int, domain: SearchDomain | None = None) -> None:
+    """Run optimiser ``name`` for ``generations`` generations after the initial population."""
+    check_run(name, popsize, generations)
     dom = domain or SearchDomain()
 
     def repaired(X: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from ..results import SimulationResult, atomic_directory, versions
 from ..system import System
 from .evaluate import make_evaluator
 from .fitness import FitnessConfig, FitnessProblem, gain_space
-from .optimizers import OPTIMIZERS, SearchDomain, run_optimizer
+from .optimizers import SearchDomain, check_run, run_optimizer
 
 __all__ = ["TuningHistory", "TuningResult", "tune_gains", "TUNING_FORMAT"]
 
@@ -246,14 +246,7 @@ def tune_gains(
     from ..controller import CooperativeController
     from ..simulator import simulate
 
-    if optimizer not in OPTIMIZERS:
-        from ..exceptions import UnknownName
-
-        raise UnknownName("optimizer", optimizer, OPTIMIZERS)
-    if not (isinstance(popsize, (int, np.integer)) and popsize >= 2):
-        raise InvalidArgument("popsize", popsize, "an integer >= 2")
-    if not (isinstance(generations, (int, np.integer)) and generations >= 1):
-        raise InvalidArgument("generations", generations, "an integer >= 1")
+    check_run(optimizer, popsize, generations)
     if not isinstance(seed, (int, np.integer)):
         raise InvalidArgument("seed", seed, "an integer")
     gs = gain_space(space)
