@@ -211,7 +211,6 @@ class BatchRollout:
             bw = s.spec.base_wrench_limit if self.base_wrench_limit is None else self.base_wrench_limit
             limit[:3] = np.asarray(bw, float)
         self.input_limit = limit
-        self._act = np.array([int(np.flatnonzero(row)[0]) for row in s.S], int)
         if self.base_pose is None:
             self.base_pose = s.base_pose(s.q0)
         self.n_vars = 6 if self.station_keeping else 3
@@ -285,8 +284,7 @@ class BatchRollout:
         fitness = np.zeros(P)
         errors = np.full((P, self.n_steps, self.n_vars), np.nan) if record else None
         D = self._D
-        Sx = np.zeros((nv, nu))
-        Sx[self._act, np.arange(nu)] = 1.0
+        Sx = s.S.T  # generalised force of the inputs: Sx @ u
         pin_time = [0.0]
 
         ee_rot = np.empty((P, ng), complex)
