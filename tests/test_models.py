@@ -65,6 +65,9 @@ def test_indices_and_inputs():
     assert (flying.model.nv, flying.nu) == (12, 9)
     assert flying.input_names[:3] == ("base_fx", "base_fy", "base_mz")
     assert list(flying.base_v) == [0, 1, 2] and [list(a) for a in flying.arm_v] == [[3, 4, 5], [6, 7, 8]]
+    assert list(flying.base_q) == [0, 1, 2, 3] and [list(a) for a in flying.arm_q] == [[4, 5, 6], [7, 8, 9]]
+    assert list(flying.object_q) == [10, 11, 12, 13] and list(flying.object_v) == [9, 10, 11]
+    np.testing.assert_allclose(flying.q0[flying.arm_q[0]], [-math.pi / 3] * 3)
     np.testing.assert_array_equal(flying.input_limit, [500, 500, 500] + [50.0] * 6)
     floating = coopid.load_system("paper", base="floating")
     assert floating.nu == 6 and not floating.S[:, floating.base_v].any()  # the base is passive

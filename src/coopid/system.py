@@ -60,7 +60,7 @@ class System:
         visual_model: Its visual geometry.
         q0, v0: Initial configuration and velocity (at rest).
         grasps: The grasps, in the order of the spec.
-        arm_v: Velocity indices of each arm's joints, in spec order.
+        arm_q, arm_v: Configuration and velocity indices of each arm's joints, in spec order.
         base_v, object_v: Velocity indices of the base (empty when fixed) and object joints.
         base_q, object_q: Their configuration indices.
         S: Actuation matrix (nu x nv): the generalised force of inputs ``u`` is ``S.T @ u``.
@@ -75,6 +75,7 @@ class System:
     q0: np.ndarray
     v0: np.ndarray = field(init=False)
     grasps: tuple[Grasp, ...] = field(init=False)
+    arm_q: tuple[np.ndarray, ...] = field(init=False)
     arm_v: tuple[np.ndarray, ...] = field(init=False)
     base_q: np.ndarray = field(init=False)
     base_v: np.ndarray = field(init=False)
@@ -108,12 +109,12 @@ class System:
         else:
             self.base_q, self.base_v = joint_slices(model.getJointId("base_root_joint"))
 
-        arm_v, roots, names, limits = [], [], [], []
+        arm_q, arm_v, roots, names, limits = [], [], [], [], []
         if self.base == "flying":
             names += ["base_fx", "base_fy", "base_mz"]
             limits += list(spec.base_wrench_limit)
         for arm in spec.arms:
-            ids = []
+            ids, qids = [], []
             for jname in arm.joints:
                 if not model.existJointName(jname):
                     raise UnknownName("joint", jname, list(model.names[1:]))
@@ -121,11 +122,13 @@ class System:
                 if model.nvs[jid] != 1:
                     raise ModelError(f"arm joint {jname!r} has nv={model.nvs[jid]}; expected 1")
                 ids.append(model.idx_vs[jid])
+                qids.extend(range(model.idx_qs[jid], model.idx_qs[jid] + model.nqs[jid]))
                 names.append(jname)
                 limits.append(float(model.effortLimit[model.idx_vs[jid]]))
             arm_v.append(np.array(ids))
+            arm_q.append(np.array(qids))
             roots.append(model.getJointId(arm.joints[0]))
-        self.arm_v, self.arm_root_joints = tuple(arm_v), tuple(roots)
+        self.arm_q, self.arm_v, self.arm_root_joints = tuple(arm_q), tuple(arm_v), tuple(roots)
         self.input_names, self.input_limit = tuple(names), np.array(limits)
 
         actuated = np.concatenate(([self.base_v] if self.base == "flying" else []) + list(arm_v))
