@@ -154,6 +154,10 @@ def test_bad_simulation_arguments(fixed_system):
         coopid.simulate(fixed_system, lambda t, s: np.zeros(3), t_final=0.1, dt=0.01)
     with pytest.raises(coopid.InvalidArgument, match="`controller`"):
         coopid.simulate(fixed_system, "pd", t_final=0.1)
+    with pytest.raises(coopid.InvalidArgument, match="`projection_tolerance`"):
+        coopid.simulate(fixed_system, ok, t_final=0.1, projection_tolerance=-1.0)
+    with pytest.raises(coopid.InvalidArgument, match="`baumgarte`"):
+        coopid.simulate(fixed_system, ok, t_final=0.1, baumgarte=(-1.0, 0.0))
     q = fixed_system.q0.copy()
     q[0] += 0.01
     with pytest.raises(coopid.GraspViolation):

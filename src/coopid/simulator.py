@@ -87,6 +87,8 @@ class SimulationConfig:
             if not (math.isfinite(ratio) and abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1):
                 raise InvalidArgument("control_period", cp,
                                       f"None or a positive multiple of dt = {self.dt}")
+        if not (isinstance(self.projection_tolerance, (int, float)) and 0 < self.projection_tolerance < math.inf):
+            raise InvalidArgument("projection_tolerance", self.projection_tolerance, "a positive finite residual")
         kp, kd = self.baumgarte
         if not (kp >= 0 and kd >= 0 and math.isfinite(kp) and math.isfinite(kd)):
             raise InvalidArgument("baumgarte", self.baumgarte, "two non-negative finite gains")
