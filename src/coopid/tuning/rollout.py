@@ -308,9 +308,12 @@ class BatchRollout:
             pin_time[0] += time.perf_counter() - t0
 
         def terms(idx, vs):
+            m = len(idx)
+            if m == P:  # everyone alive: views instead of copies
+                idx = slice(None)
             Mi, hi, Ji, dJi = M[idx], h[idx], J[idx], dJ[idx]
-            Jc = (Ji[:, _AX][:, None] * D[None, :, None, :]).reshape(len(idx), nc, nv)
-            drift = np.einsum("pan,kn,pn->pka", dJi[:, _AX], D, vs).reshape(len(idx), nc)
+            Jc = (Ji[:, _AX][:, None] * D[None, :, None, :]).reshape(m, nc, nv)
+            drift = np.einsum("pan,kn,pn->pka", dJi[:, _AX], D, vs).reshape(m, nc)
             Kp = K[idx]
             Kp[:, :nv, :nv] = Mi
             Kp[:, :nv, nv:] = -Jc.transpose(0, 2, 1)
