@@ -1348,19 +1348,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m coopid.replay RUN...`` (the same as ``coopid replay RUN...``)."""
-    parser = argparse.ArgumentParser(prog="coopid", description="Replay coopid runs in meshcat.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    add_replay_parser(sub)
-    args = parser.parse_args(["replay", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return int(args.func(args))
-    except CoopidError as exc:
-        print(f"coopid replay: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("coopid replay: interrupted; nothing was written", file=sys.stderr)
-        return 130
+    """``python -m coopid.replay RUN...``: the same as ``coopid replay RUN...``."""
+    from .cli import main as cli_main
+
+    return cli_main(["replay", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":  # pragma: no cover
