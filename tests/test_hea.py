@@ -122,6 +122,8 @@ def test_ask_tell_protocol():
         opt.tell(X, np.zeros(4))
     with pytest.raises(InvalidArgument, match="`solutions`"):
         opt.tell(X[:, :1], np.zeros(5))
+    with pytest.raises(InvalidArgument, match="non-negative"):
+        opt.tell(X, sphere(X) - 100.0)
     opt.tell(X, sphere(X))
     assert opt.evaluations == 5 and opt.generation == 0
     for _ in range(2):

@@ -172,6 +172,7 @@ class FitnessProblem:
 
 
 _SYSTEMS: dict[tuple[int, str], System] = {}
+_ROLLOUTS: dict[tuple[int, FitnessConfig], BatchRollout] = {}  # reused by fitness() calls
 
 
 def _cached_system(spec, base, load):
@@ -191,8 +192,13 @@ def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, **options:
         **options: Fields of :class:`FitnessConfig` (t_max, dt, torque_limit, ...).
     """
     c = FitnessConfig(**options)
-    r = BatchRollout(system, t_final=c.t_max, dt=c.dt, torque_limit=c.torque_limit,
-                     internal_force=c.internal_force, station_keeping=c.station_keeping)
+    key = (id(system), c)
+    if key not in _ROLLOUTS or _ROLLOUTS[key].system is not system:
+        if len(_ROLLOUTS) > 16:
+            _ROLLOUTS.clear()
+        _ROLLOUTS[key] = BatchRollout(system, t_final=c.t_max, dt=c.dt, torque_limit=c.torque_limit,
+                                      internal_force=c.internal_force, station_keeping=c.station_keeping)
+    r = _ROLLOUTS[key]
     kp, kd = np.atleast_1d(np.asarray(kp, float)), np.atleast_1d(np.asarray(kd, float))
     for name, g in (("kp", kp), ("kd", kd)):
         if not np.all(np.isfinite(g)) or np.any(g < 0):

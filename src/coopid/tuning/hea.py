@@ -221,6 +221,7 @@ class HEA:
         """Report the fitness of the solutions of the last :meth:`ask`.
 
         Non-finite fitness (NaN, inf from a diverged rollout) counts as the worst value.
+        Fitness must be non-negative (the mutation step is proportional to sqrt(f)).
         """
         if self._pending is None:
             raise RuntimeError("tell() without ask(): call ask() first")
@@ -232,6 +233,10 @@ class HEA:
         if f.shape != (mu,):
             raise InvalidArgument("fitness", np.shape(fitness), f"{mu} values, one per solution")
         f = np.where(np.isfinite(f), f, np.inf)
+        if np.any(f < 0):
+            raise InvalidArgument("fitness", float(f.min()),
+                                  "non-negative: the HEA's mutation step scales with sqrt(f) (eq. 11); "
+                                  "shift the objective by a lower bound")
         self._pending = None
         self.evaluations += mu
         if self.phase == "init":
