@@ -302,3 +302,20 @@ def test_cli_tune_the_paper_experiment(tmp_path, capsys):
     assert main(["tune", "--out", str(out), "--generations", "1", "--no-progress"]) == 2
     assert main(["tune", "--out", str(tmp_path / "new"), "--resume", "--no-progress"]) == 2
     assert "nothing to resume" in capsys.readouterr().err
+
+
+def test_cli_resume_of_an_interrupted_tuning(serial_run, tmp_path, capsys):
+    """An interrupted `coopid tune` leaves its checkpoint beside --out; the same command
+    with --resume finishes it with the uninterrupted history, and refuses without it."""
+    from coopid.cli import partial_folder
+
+    out = tmp_path / "tune"
+    with pytest.raises(KeyboardInterrupt):
+        tune_gains(coopid.load_system("paper"), executor=InterruptAfter(4),
+                   checkpoint_dir=partial_folder(out), **SMALL)
+    args = ["tune", "--popsize", "6", "--generations", "3", "--seed", "5", "--no-validation",
+            "--no-progress", "--out", str(out)]
+    assert main(args) == 2 and "--resume" in capsys.readouterr().err  # refuses to start over silently
+    assert main([*args, "--resume"]) == 0
+    assert not partial_folder(out).exists()
+    same_history(serial_run, TuningResult.load(out))
