@@ -32,6 +32,7 @@ after projection counts as diverged (fitness +inf), as do non-finite states and
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,6 +82,21 @@ def _support_mask(model: pin.Model, joint: int) -> np.ndarray:
         if j:
             mask[model.idx_vs[j] : model.idx_vs[j] + model.nvs[j]] = 1.0
     return mask
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Stacked ``np.linalg.solve``; a singular item gives NaN instead of failing the batch,
+    so one rollout's singular dynamics costs only that rollout (it is marked diverged)."""
+    try:
+        return np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        out = np.full(np.broadcast_shapes(A.shape[:-2], b.shape[:-2]) + b.shape[-2:], np.nan)
+        for i in range(len(A)):
+            try:
+                out[i] = np.linalg.solve(A[i], b[i])
+            except np.linalg.LinAlgError:
+                pass
+        return out
 
 
 def _expm1_over(phi: np.ndarray) -> np.ndarray:
@@ -134,6 +150,9 @@ class BatchRollout:
         projection_tolerance: Grasp residual that triggers a projection (as in simulate).
         divergence_residual: Grasp pose residual after projection that counts as divergence.
         max_state: Largest |v| entry before a rollout counts as diverged.
+        backend: ``"auto"``: the compiled kernel (:mod:`coopid.tuning.native`) when it is
+            available and ``$COOPID_NATIVE`` is not ``0``, else NumPy; ``"native"``;
+            ``"python"`` (NumPy). Both compute the same rollouts (tested to 1e-9).
     """
 
     system: System
@@ -148,6 +167,7 @@ class BatchRollout:
     projection_tolerance: float = 1e-10
     divergence_residual: float = 1e-6
     max_state: float = 1e6
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         if not isinstance(self.system, System):
@@ -164,6 +184,8 @@ class BatchRollout:
         self.flying = s.base == "flying"
         if self.station_keeping is None:
             self.station_keeping = self.flying
+        if self.backend not in ("auto", "native", "python"):
+            raise InvalidArgument("backend", self.backend, "'auto', 'native' or 'python'")
         if self.station_keeping and s.base == "fixed":
             raise InvalidArgument("station_keeping", True, "False for a fixed base")
         self.n_steps = int(round(self.t_final / self.dt))
@@ -260,9 +282,33 @@ class BatchRollout:
         return out
 
     # -- the rollout ------------------------------------------------------------------------
+    def uses_native(self, record: bool = False) -> bool:
+        """Whether :meth:`run` goes to the compiled kernel."""
+        if self.backend == "python" or record:
+            return False
+        from . import native
+
+        if self.backend == "native":
+            if not native.available():
+                raise ModelError(f"the native rollout is unavailable: {native.unavailable_reason()}")
+            return True
+        return os.environ.get("COOPID_NATIVE", "1") != "0" and native.available()
+
     def run(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
             base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
-        """Roll out P gain sets; gains are (P,) (one kp, one kd) or (P, 3) per variable."""
+        """Roll out P gain sets; gains are (P,) (one kp, one kd) or (P, 3) per variable.
+
+        ``record=True`` keeps every step's errors (NumPy path only).
+        """
+        if self.uses_native(record):
+            from .native import native_run
+
+            return native_run(self, kp, kd, base_kp, base_kd)
+        return self.run_python(kp, kd, base_kp, base_kd, record)
+
+    def run_python(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
+                   base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
+        """The NumPy implementation of :meth:`run` (the specification of the kernel)."""
         import time
 
         s, model, data = self.system, self.system.model, self.system.data
@@ -333,7 +379,7 @@ class BatchRollout:
 
         def accel(Kp, hi, drift, u):
             rhs = np.concatenate((u @ Sx.T - hi, -drift), axis=1)
-            return np.linalg.solve(Kp, rhs[..., None])[..., 0][:, :nv]
+            return _solve(Kp, rhs[..., None])[..., 0][:, :nv]
 
         u = np.zeros((P, nu))
         projections = 0
@@ -352,9 +398,9 @@ class BatchRollout:
             if need.any():  # project q onto the grasps (Gauss-Newton), then v (metric M)
                 sel, js = np.flatnonzero(need), idx[need]
                 Jn = Jc[sel]
-                dq = -np.einsum("pcn,pc->pn", Jn, np.linalg.solve(Jn @ Jn.transpose(0, 2, 1), perr[sel][..., None])[..., 0])
-                MiJt = np.linalg.solve(M[js], Jn.transpose(0, 2, 1))
-                lam = np.linalg.solve(Jn @ MiJt, np.einsum("pcn,pn->pc", Jn, va[sel])[..., None])[..., 0]
+                dq = -np.einsum("pcn,pc->pn", Jn, _solve(Jn @ Jn.transpose(0, 2, 1), perr[sel][..., None])[..., 0])
+                MiJt = _solve(M[js], Jn.transpose(0, 2, 1))
+                lam = _solve(Jn @ MiJt, np.einsum("pcn,pn->pc", Jn, va[sel])[..., None])[..., 0]
                 qa[sel] = self._integrate(qa[sel], dq)
                 va[sel] = va[sel] - np.einsum("pnc,pc->pn", MiJt, lam)
                 pinocchio_round(qa[sel], va[sel], js, True)
@@ -374,7 +420,7 @@ class BatchRollout:
             rhs[:, :nv, :nu] = Sx
             rhs[:, :nv, nu] = -hi
             rhs[:, nv:, nu] = -drift
-            sol = np.linalg.solve(Kp, rhs)
+            sol = _solve(Kp, rhs)
             Av, bv, Al, bl = sol[:, :nv, :nu], sol[:, :nv, nu], sol[:, nv:, :nu], sol[:, nv:, nu]
             # internal wrench rows: f = W lam at the grasp points; N spans null(G)
             gp = np.stack([gf.pose(qa)[1] for gf in self._grasp_frames], axis=1)  # (p, ng) complex
@@ -397,7 +443,7 @@ class BatchRollout:
             T = np.concatenate(rows, axis=1)
             r = np.concatenate(rr, axis=1)
             if T.shape[1] == T.shape[2]:
-                ui = np.linalg.solve(T, r[..., None])[..., 0]
+                ui = _solve(T, r[..., None])[..., 0]
             else:
                 ui = np.stack([np.linalg.lstsq(Ti, ri, rcond=None)[0] for Ti, ri in zip(T, r)])
             ui = np.clip(ui, -self.input_limit, self.input_limit)
@@ -420,23 +466,20 @@ class BatchRollout:
                 continue
             # ---- RKMK4 step with the held input --------------------------------------------
             kth, kv = [va], [a1]
-            try:
-                for c in (0.5, 0.5, 1.0):
-                    theta = c * self.dt * kth[-1]
-                    qi = self._integrate(qa, theta)
-                    vi = va + c * self.dt * kv[-1]
-                    pinocchio_round(qi, vi, idx, False)
-                    Ks, hs, _, _, _, ds = terms(idx, vi)
-                    kv.append(accel(Ks, hs, ds, ui))
-                    kth.append(self._dexp_inv(theta, vi))
-            except np.linalg.LinAlgError:
-                for i in idx:
-                    alive[i] = False
-                    reasons[i] = f"singular dynamics at t = {t:.4f} s"
-                continue
+            for c in (0.5, 0.5, 1.0):
+                theta = c * self.dt * kth[-1]
+                qi = self._integrate(qa, theta)
+                vi = va + c * self.dt * kv[-1]
+                pinocchio_round(qi, vi, idx, False)
+                Ks, hs, _, _, _, ds = terms(idx, vi)
+                kv.append(accel(Ks, hs, ds, ui))
+                kth.append(self._dexp_inv(theta, vi))
             theta = self.dt / 6 * (kth[0] + 2 * kth[1] + 2 * kth[2] + kth[3])
             q[idx] = self._integrate(qa, theta)
             v[idx] = va + self.dt / 6 * (kv[0] + 2 * kv[1] + 2 * kv[2] + kv[3])
+            for i in idx[~(np.isfinite(q[idx]).all(axis=1) & np.isfinite(v[idx]).all(axis=1))]:
+                alive[i] = False
+                reasons[i] = f"diverged in the step from t = {t:.4f} s (singular or non-finite dynamics)"
         fitness[~alive] = np.inf
         return RolloutOutcome(fitness, ~alive, tuple(reasons), errors, pin_time[0], projections)
 

@@ -266,6 +266,7 @@ def tune_gains(
             memo = _read_checkpoint(ckpt, config)
     elif resume:
         raise InvalidArgument("resume", True, "used with checkpoint_dir")
+    problem.rollout.uses_native()  # compile the kernel here once, not in every worker
     evaluator = make_evaluator(workers, scheduler, executor)
     bar = None
     if progress:

@@ -1,0 +1,722 @@
+// Compiled kernel of coopid.tuning.rollout.BatchRollout.run.
+//
+// It computes, individual by individual, exactly what the NumPy batch computes (rollout.py is
+// the specification): the three Pinocchio calls per Runge-Kutta stage (crba, nonLinearEffects,
+// computeJointJacobiansTimeVariation), the closed-chain KKT solves, the controller's task rows,
+// projection of grasp drift, divergence checks and the RKMK4 step on SE(2) x R^k.
+// Complex arithmetic follows NumPy's scalar formulas (Smith's division), so that differences
+// stay at rounding level. The Python wrapper (native/__init__.py) post-processes the
+// lock-step coupling of the batch (a singular KKT matrix kills every rollout still alive).
+// Pinocchio 4 headers (in Pinocchio 3: multibody/model.hpp, multibody/data.hpp and
+// serialization/model.hpp)
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/serialization.hpp>
+
+#include <Eigen/Dense>
+
+#include <cfenv>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct C {
+  double re, im;
+};
+inline C cmul(C a, C b) { return {a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re}; }
+inline C cadd(C a, C b) { return {a.re + b.re, a.im + b.im}; }
+inline C csub(C a, C b) { return {a.re - b.re, a.im - b.im}; }
+inline C cconj(C a) { return {a.re, -a.im}; }
+// NumPy's complex division (Smith's algorithm, numpy/_core/src/umath/loops)
+inline C cdiv(C a, C b) {
+  const double abr = std::fabs(b.re), abi = std::fabs(b.im);
+  if (abr >= abi) {
+    if (abr == 0 && abi == 0) return {a.re / abr, a.im / abr};
+    const double rat = b.im / b.re, scl = 1.0 / (b.re + b.im * rat);
+    return {(a.re + a.im * rat) * scl, (a.im - a.re * rat) * scl};
+  }
+  const double rat = b.re / b.im, scl = 1.0 / (b.im + b.re * rat);
+  return {(a.re * rat + a.im) * scl, (a.im * rat - a.re) * scl};
+}
+inline double carg(C a) { return std::atan2(a.im, a.re); }
+
+// (e^{i phi} - 1) / (i phi) with its series near zero, as rollout._expm1_over
+inline C expm1_over(double phi, double c, double s) {
+  if (std::fabs(phi) < 1e-6) return {1.0 - phi * phi / 6, phi * 0.5};
+  return cdiv({c - 1.0, s}, {0.0, phi});
+}
+
+// LU with partial pivoting of a row-major n x n matrix, in place (LAPACK getf2's order of
+// pivots: first largest |entry| of the column). Returns true for an exactly zero pivot
+// (where LAPACK's getrf reports info > 0 and np.linalg.solve raises).
+inline bool lu_factor_raw(double* a, int n, int* piv);
+// np.linalg.solve raises LinAlgError when LAPACK reports a zero pivot or when the
+// floating-point "invalid" flag is raised in the solve (NaN in the matrix, inf - inf, ...):
+// lu_factor clears the flag and lu_failed tests it after the solve.
+inline bool lu_factor(double* a, int n, int* piv) {
+  for (int i = 0; i < n * n; ++i)
+    if (std::isnan(a[i])) return true;
+  std::feclearexcept(FE_INVALID);
+  return lu_factor_raw(a, n, piv);
+}
+inline bool lu_failed() { return std::fetestexcept(FE_INVALID) != 0; }
+inline bool lu_factor_raw(double* a, int n, int* piv) {
+  bool singular = false;
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double mx = std::fabs(a[k * n + k]);
+    for (int i = k + 1; i < n; ++i) {
+      const double v = std::fabs(a[i * n + k]);
+      if (v > mx) {
+        mx = v;
+        p = i;
+      }
+    }
+    piv[k] = p;
+    if (p != k)
+      for (int j = 0; j < n; ++j) std::swap(a[k * n + j], a[p * n + j]);
+    const double d = a[k * n + k];
+    if (d == 0) {
+      singular = true;
+      continue;
+    }
+    const double* rk = a + k * n;
+    for (int i = k + 1; i < n; ++i) {
+      double* ri = a + i * n;
+      const double l = ri[k] / d;
+      ri[k] = l;
+      for (int j = k + 1; j < n; ++j) ri[j] -= l * rk[j];
+    }
+  }
+  return singular;
+}
+
+// solve with the factors of lu_factor for one right-hand side, in place
+inline void lu_solve1(const double* a, int n, const int* piv, double* b) {
+  for (int k = 0; k < n; ++k)
+    if (piv[k] != k) std::swap(b[k], b[piv[k]]);
+  for (int i = 1; i < n; ++i) {
+    double s = b[i];
+    for (int k = 0; k < i; ++k) s -= a[i * n + k] * b[k];
+    b[i] = s;
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    double s = b[i];
+    for (int k = i + 1; k < n; ++k) s -= a[i * n + k] * b[k];
+    b[i] = s / a[i * n + i];
+  }
+}
+
+// solve with the factors of lu_factor for a row-major n x m right-hand side, in place
+inline void lu_solve(const double* a, int n, const int* piv, double* b, int m) {
+  if (m == 1) return lu_solve1(a, n, piv, b);
+  for (int k = 0; k < n; ++k)
+    if (piv[k] != k)
+      for (int j = 0; j < m; ++j) std::swap(b[k * m + j], b[piv[k] * m + j]);
+  for (int i = 1; i < n; ++i) {
+    double* bi = b + i * m;
+    for (int k = 0; k < i; ++k) {
+      const double l = a[i * n + k];
+      const double* bk = b + k * m;
+      for (int j = 0; j < m; ++j) bi[j] -= l * bk[j];
+    }
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    double* bi = b + i * m;
+    for (int k = i + 1; k < n; ++k) {
+      const double u = a[i * n + k];
+      const double* bk = b + k * m;
+      for (int j = 0; j < m; ++j) bi[j] -= u * bk[j];
+    }
+    const double d = a[i * n + i];
+    for (int j = 0; j < m; ++j) bi[j] /= d;
+  }
+}
+
+inline double wrap(double x) {  // (x + pi) % (2 pi) - pi with NumPy's remainder
+  const double b = 2 * M_PI;
+  const double a = x + M_PI;
+  double mod = std::fmod(a, b);
+  if (mod != 0) {
+    if (mod < 0) mod += b;
+  } else {
+    mod = 0.0;
+  }
+  return mod - M_PI;
+}
+
+// max |x| propagating NaN like numpy's max
+inline double nanmax_abs(const double* x, int n, double init = 0.0) {
+  double m = init;
+  for (int i = 0; i < n; ++i) {
+    const double a = std::fabs(x[i]);
+    if (std::isnan(a)) return std::numeric_limits<double>::quiet_NaN();
+    if (a > m) m = a;
+  }
+  return m;
+}
+
+struct RootFrame {
+  const double* mask;
+  int qidx[4];  // -1: on the world
+  C jr, jp, fr, fp;
+  void pose(const VectorXd& q, C& z, C& p) const {
+    if (qidx[0] < 0) {
+      z = cmul(jr, fr);
+      p = cadd(jp, cmul(jr, fp));
+      return;
+    }
+    const C zq{q[qidx[2]], q[qidx[3]]}, pq{q[qidx[0]], q[qidx[1]]};
+    const C zj = cmul(jr, zq);
+    const C pj = cadd(jp, cmul(jr, pq));
+    z = cmul(zj, fr);
+    p = cadd(pj, cmul(zj, fp));
+  }
+};
+
+struct Problem {
+  const pinocchio::Model* model;
+  int nq, nv, nc, nu, ng, n_steps, flying, sk;
+  std::vector<int> planar_q, planar_v, scalar_q, scalar_v;
+  const double* D;  // ng x nv
+  std::vector<RootFrame> rf;  // 0: object, 1: base, 2..: grasp frames
+  std::vector<int> ee_joint;
+  std::vector<C> ee_fr, ee_fp;
+  const double* limit;
+  RowMat Sx;  // nv x nu
+  const double* traj;  // n_steps x 9
+  double proj_tol, div_res, max_state, dt, internal_force;
+  const double* q0;
+  const double* v0;
+  const double* base_pose;
+};
+
+struct Worker {
+  const Problem& pb;
+  pinocchio::Data data;
+  int nv, nc, n, nu;
+  MatrixXd M, J, dJ, Jc;
+  RowMat K, rhs, MiJt, JJ, Mw;
+  VectorXd h, drift, perr, vres, ui, a1, dq, lam, tmp;
+  std::vector<C> ee_rot, ee_pos;
+  std::vector<int> piv;
+  double pin_time = 0;
+
+  explicit Worker(const Problem& p)
+      : pb(p), data(*p.model), nv(p.nv), nc(p.nc), n(p.nv + p.nc), nu(p.nu),
+        M(nv, nv), J(6, nv), dJ(6, nv), Jc(nc, nv), K(RowMat::Zero(n, n)), rhs(n, nu + 1),
+        MiJt(nv, nc), JJ(nc, nc), Mw(nv, nv), h(nv), drift(nc), perr(nc), vres(nc), ui(nu),
+        a1(nv), dq(nv), lam(nc), tmp(n), ee_rot(p.ng), ee_pos(p.ng), piv(std::max(n, p.nu) + 1) {}
+
+  void round(const VectorXd& q, const VectorXd& v, bool with_ee) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const pinocchio::Model& model = *pb.model;
+    pinocchio::crba(model, data, q, pinocchio::Convention::LOCAL);
+    pinocchio::nonLinearEffects(model, data, q, v);
+    pinocchio::computeJointJacobiansTimeVariation(model, data, q, v);
+    M = data.M;
+    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    h = data.nle;
+    J = data.J;
+    dJ = data.dJ;
+    if (with_ee) {
+      for (int g = 0; g < pb.ng; ++g) {
+        const auto& oMi = data.oMi[pb.ee_joint[g]];
+        const auto& R = oMi.rotation();
+        const auto& p = oMi.translation();
+        const C zj{R(0, 0), R(1, 0)};
+        ee_rot[g] = cmul(zj, pb.ee_fr[g]);
+        ee_pos[g] = cadd(C{p[0], p[1]}, cmul(zj, pb.ee_fp[g]));
+      }
+    }
+    pin_time += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  static constexpr int AX[3] = {0, 1, 5};
+
+  void terms(const VectorXd& v) {
+    const double* D = pb.D;
+    for (int k = 0; k < pb.ng; ++k)
+      for (int a = 0; a < 3; ++a) {
+        double s = 0;
+        for (int j = 0; j < nv; ++j) {
+          const double d = D[k * nv + j];
+          Jc(3 * k + a, j) = J(AX[a], j) * d;
+          s += dJ(AX[a], j) * d * v[j];
+        }
+        drift[3 * k + a] = s;
+      }
+    K.topLeftCorner(nv, nv) = M;
+    K.topRightCorner(nv, nc) = -Jc.transpose();
+    K.bottomLeftCorner(nc, nv) = Jc;
+    K.bottomRightCorner(nc, nc).setZero();
+  }
+
+  void grasp_error(const VectorXd& q, VectorXd& err) {
+    for (int g = 0; g < pb.ng; ++g) {
+      C zg, pg;
+      pb.rf[2 + g].pose(q, zg, pg);
+      const C ze = ee_rot[g], pe = ee_pos[g];
+      const double dth = carg(cmul(ze, cconj(zg)));
+      const C dl = csub(csub(pe, pg), cmul(C{0.0, dth}, pg));
+      err[3 * g] = dl.re;
+      err[3 * g + 1] = dl.im;
+      err[3 * g + 2] = dth;
+    }
+  }
+
+  // task Jacobian (3 x nv), velocity and drift of a frame's point and angle
+  void point_task(const VectorXd& v, const double* mask, C z, C p, MatrixXd& Tt, double* vel,
+                  double* drf) {
+    (void)z;
+    const double px = p.re, py = p.im;
+    Tt.resize(3, nv);
+    double a0[3] = {0, 0, 0};
+    for (int j = 0; j < nv; ++j) {
+      const double m = mask[j];
+      const double jx = J(0, j) * m, jy = J(1, j) * m, jw = J(5, j) * m;
+      Tt(0, j) = jx - py * jw;
+      Tt(1, j) = jy + px * jw;
+      Tt(2, j) = jw;
+    }
+    for (int a = 0; a < 3; ++a) {
+      double s = 0;
+      for (int j = 0; j < nv; ++j) s += Tt(a, j) * v[j];
+      vel[a] = s;
+      double s0 = 0;
+      for (int j = 0; j < nv; ++j) s0 += (dJ(AX[a], j) * mask[j]) * v[j];
+      a0[a] = s0;
+    }
+    const double w = vel[2];
+    drf[0] = a0[0] - a0[2] * py - w * vel[1];
+    drf[1] = a0[1] + a0[2] * px + w * vel[0];
+    drf[2] = a0[2];
+  }
+
+  void integrate(const VectorXd& q, const VectorXd& th, VectorXd& out) const {
+    out = q;
+    for (size_t k = 0; k < pb.scalar_q.size(); ++k) out[pb.scalar_q[k]] += th[pb.scalar_v[k]];
+    for (size_t k = 0; k < pb.planar_q.size(); ++k) {
+      const int iq = pb.planar_q[k], iv = pb.planar_v[k];
+      C z{q[iq + 2], q[iq + 3]}, p{q[iq], q[iq + 1]};
+      const C rho{th[iv], th[iv + 1]};
+      const double phi = th[iv + 2];
+      const double cp = std::cos(phi), sp = std::sin(phi);
+      p = cadd(p, cmul(cmul(z, rho), expm1_over(phi, cp, sp)));
+      z = cmul(z, C{cp, sp});
+      out[iq] = p.re;
+      out[iq + 1] = p.im;
+      out[iq + 2] = z.re;
+      out[iq + 3] = z.im;
+    }
+  }
+
+  void dexp_inv(const VectorXd& th, const VectorXd& v, VectorXd& out) const {
+    out = v;
+    for (size_t k = 0; k < pb.planar_v.size(); ++k) {
+      const int iv = pb.planar_v[k];
+      const C rho{th[iv], th[iv + 1]};
+      const double phi = th[iv + 2];
+      const bool small = std::fabs(phi) < 1e-6;
+      const double cp = std::cos(phi), sp = std::sin(phi);
+      const C w = cconj(expm1_over(phi, cp, sp));
+      C c;
+      if (small) {
+        c = cmul(rho, C{phi / 6, 0.5 - phi * phi / 24});
+      } else {
+        const double f = phi;
+        c = cdiv(cmul(rho, C{f - sp, 1 - cp}), C{f * f, 0.0});
+      }
+      const double dphi = v[iv + 2];
+      const C drho = cdiv(csub(C{v[iv], v[iv + 1]}, C{c.re * dphi, c.im * dphi}), w);
+      out[iv] = drho.re;
+      out[iv + 1] = drho.im;
+    }
+  }
+
+  // returns: 0 ok, 1 diverged (fail_step), 2 singular dynamics in a stage, 3 singular in a
+  // step-start solve (NumPy raises LinAlgError there)
+  int run(const double* kp, const double* kd, const double* bkp, const double* bkd,
+          double& fitness, int& fail_step, int& projections) {
+    const Problem& P = pb;
+    VectorXd q = Eigen::Map<const VectorXd>(P.q0, P.nq), v = Eigen::Map<const VectorXd>(P.v0, nv);
+    VectorXd qi(P.nq), vi(nv), theta(nv), qn(P.nq);
+    std::vector<VectorXd> kth(4, VectorXd(nv)), kv(4, VectorXd(nv));
+    MatrixXd To(3, nv), Tb(3, nv), W(nc, nc), N(nc, nc - 3), NtW(nc - 3, nc), Av(nv, nu);
+    const int nrows = 3 + (nc - 3) + (P.flying ? 3 : 0);
+    RowMat Tm(nrows, nu);
+    MatrixXd Al(nc, nu);
+    VectorXd rr(nrows), bv(nv), bl(nc), fset(nc);
+    std::vector<C> gp(P.ng);
+    fitness = 0;
+    projections = 0;
+    fail_step = -1;
+    const double cs[3] = {0.5, 0.5, 1.0};
+    for (int step = 0; step < P.n_steps; ++step) {
+      const double* ref = P.traj + 9 * step;  // pose, velocity, acceleration
+      round(q, v, true);
+      terms(v);
+      grasp_error(q, perr);
+      vres.noalias() = Jc * v;
+      const double m1 = nanmax_abs(perr.data(), nc), m2 = nanmax_abs(vres.data(), nc);
+      const double mres = (std::isnan(m1) || std::isnan(m2)) ? m1 + m2 : std::max(m1, m2);
+      double res = 0;
+      if (mres > P.proj_tol) {
+        for (int i = 0; i < nc; ++i)
+          for (int j = 0; j < nc; ++j) {
+            double s = 0;
+            for (int k = 0; k < nv; ++k) s += Jc(i, k) * Jc(j, k);
+            JJ(i, j) = s;
+          }
+        if (lu_factor(JJ.data(), nc, piv.data())) { fail_step = step; return 3; }
+        lam = perr;
+        lu_solve(JJ.data(), nc, piv.data(), lam.data(), 1);
+        if (lu_failed()) { fail_step = step; return 3; }
+        for (int k = 0; k < nv; ++k) {
+          double s = 0;
+          for (int c = 0; c < nc; ++c) s += Jc(c, k) * lam[c];
+          dq[k] = -s;
+        }
+        Mw = M;
+        if (lu_factor(Mw.data(), nv, piv.data())) { fail_step = step; return 3; }
+        MiJt = Jc.transpose();
+        lu_solve(Mw.data(), nv, piv.data(), MiJt.data(), nc);
+        if (lu_failed()) { fail_step = step; return 3; }
+        for (int i = 0; i < nc; ++i)
+          for (int j = 0; j < nc; ++j) {
+            double s = 0;
+            for (int k = 0; k < nv; ++k) s += Jc(i, k) * MiJt(k, j);
+            JJ(i, j) = s;
+          }
+        if (lu_factor(JJ.data(), nc, piv.data())) { fail_step = step; return 3; }
+        for (int c = 0; c < nc; ++c) {
+          double s = 0;
+          for (int k = 0; k < nv; ++k) s += Jc(c, k) * v[k];
+          lam[c] = s;
+        }
+        lu_solve(JJ.data(), nc, piv.data(), lam.data(), 1);
+        if (lu_failed()) { fail_step = step; return 3; }
+        integrate(q, dq, qn);
+        q = qn;
+        for (int k = 0; k < nv; ++k) {
+          double s = 0;
+          for (int c = 0; c < nc; ++c) s += MiJt(k, c) * lam[c];
+          v[k] -= s;
+        }
+        round(q, v, true);
+        terms(v);
+        grasp_error(q, perr);
+        res = nanmax_abs(perr.data(), nc);
+        ++projections;
+      }
+      // ---- controller ----
+      C zo, po;
+      P.rf[0].pose(q, zo, po);
+      double vo[3], ao[3];
+      point_task(v, P.rf[0].mask, zo, po, To, vo, ao);
+      double e[3] = {ref[0] - po.re, ref[1] - po.im, ref[2] - carg(zo)};
+      e[2] = wrap(e[2]);
+      double a[3];
+      for (int k = 0; k < 3; ++k) a[k] = ref[6 + k] + kd[k] * (ref[3 + k] - vo[k]) + kp[k] * e[k];
+      rhs.setZero();
+      rhs.topLeftCorner(nv, nu) = P.Sx;
+      rhs.col(nu).head(nv) = -h;
+      rhs.col(nu).tail(nc) = -drift;
+      if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 3; }
+      lu_solve(K.data(), n, piv.data(), rhs.data(), nu + 1);
+      if (lu_failed()) { fail_step = step; return 3; }
+      const RowMat& sol = rhs;
+      Av = sol.topLeftCorner(nv, nu);
+      bv = sol.col(nu).head(nv);
+      bl = sol.col(nu).tail(nc);
+      for (int g = 0; g < P.ng; ++g) {
+        C z;
+        P.rf[2 + g].pose(q, z, gp[g]);
+      }
+      // W: wrench map; N: null-space basis of the grasp map
+      W.setZero();
+      for (int k = 0; k < P.ng; ++k) {
+        const int o = 3 * k;
+        W(o, o) = W(o + 1, o + 1) = W(o + 2, o + 2) = -1.0;
+        W(o + 2, o) = -gp[k].im;
+        W(o + 2, o + 1) = gp[k].re;
+      }
+      {
+        MatrixXd G = MatrixXd::Zero(3, nc);
+        std::vector<C> rk(P.ng);
+        for (int k = 0; k < P.ng; ++k) {
+          rk[k] = csub(gp[k], po);
+          G(0, 3 * k) = G(1, 3 * k + 1) = G(2, 3 * k + 2) = 1.0;
+          G(2, 3 * k) = -rk[k].im;
+          G(2, 3 * k + 1) = rk[k].re;
+        }
+        Eigen::Matrix3d inv = Eigen::Matrix3d::Zero();
+        inv(0, 0) = inv(1, 1) = inv(2, 2) = 1.0;
+        inv(2, 0) = rk[P.ng - 1].im;
+        inv(2, 1) = -rk[P.ng - 1].re;
+        N.setZero();
+        N.topRows(nc - 3).setIdentity();
+        for (int i = 0; i < 3; ++i)
+          for (int j = 0; j < nc - 3; ++j) {
+            double s = 0;
+            for (int l = 0; l < 3; ++l) s += inv(i, l) * G(l, j);
+            N(nc - 3 + i, j) = -s;
+          }
+      }
+      for (int mm = 0; mm < nc - 3; ++mm)
+        for (int d = 0; d < nc; ++d) {
+          double s = 0;
+          for (int c = 0; c < nc; ++c) s += N(c, mm) * W(c, d);
+          NtW(mm, d) = s;
+        }
+      fset.setZero();
+      if (P.internal_force != 0) {
+        C dd = csub(gp[1], gp[0]);
+        dd = cdiv(dd, C{std::hypot(dd.re, dd.im), 0.0});
+        fset[0] = P.internal_force * dd.re;
+        fset[1] = P.internal_force * dd.im;
+        fset[3] = -fset[0];
+        fset[4] = -fset[1];
+      }
+      auto rowprod = [&](const MatrixXd& A, int ra, const MatrixXd& B, int cb) {
+        double s = 0;
+        for (int j = 0; j < A.cols(); ++j) s += A(ra, j) * B(j, cb);
+        return s;
+      };
+      auto rowvec = [&](const MatrixXd& A, int ra, const VectorXd& x) {
+        double s = 0;
+        for (int j = 0; j < A.cols(); ++j) s += A(ra, j) * x[j];
+        return s;
+      };
+      // Al = sol.bottomLeftCorner(nc, nu)
+      Al = sol.bottomLeftCorner(nc, nu);
+      for (int i = 0; i < 3; ++i) {
+        for (int u = 0; u < nu; ++u) Tm(i, u) = rowprod(To, i, Av, u);
+        rr[i] = a[i] - ao[i] - rowvec(To, i, bv);
+      }
+      for (int i = 0; i < nc - 3; ++i) {
+        for (int u = 0; u < nu; ++u) Tm(3 + i, u) = rowprod(NtW, i, Al, u);
+        double s = 0;
+        for (int c = 0; c < nc; ++c) s += N(c, i) * fset[c];
+        rr[3 + i] = s - rowvec(NtW, i, bl);
+      }
+      double eb[3] = {0, 0, 0};
+      if (P.flying || P.sk) {
+        C zb, pbp;
+        P.rf[1].pose(q, zb, pbp);
+        double vb[3], ab[3];
+        point_task(v, P.rf[1].mask, zb, pbp, Tb, vb, ab);
+        eb[0] = P.base_pose[0] - pbp.re;
+        eb[1] = P.base_pose[1] - pbp.im;
+        eb[2] = wrap(P.base_pose[2] - carg(zb));
+        if (P.flying) {
+          for (int i = 0; i < 3; ++i) {
+            for (int u = 0; u < nu; ++u) Tm(nc + i, u) = rowprod(Tb, i, Av, u);
+            rr[nc + i] = bkp[i] * eb[i] - bkd[i] * vb[i] - ab[i] - rowvec(Tb, i, bv);
+          }
+        }
+      }
+      if (nrows == nu) {
+        if (lu_factor(Tm.data(), nu, piv.data())) { fail_step = step; return 3; }
+        ui = rr;
+        lu_solve(Tm.data(), nu, piv.data(), ui.data(), 1);
+        if (lu_failed()) { fail_step = step; return 3; }
+      } else {
+        Eigen::JacobiSVD<MatrixXd> svd(Tm, Eigen::ComputeThinU | Eigen::ComputeThinV);
+        svd.setThreshold(std::numeric_limits<double>::epsilon() * std::max(Tm.rows(), Tm.cols()));
+        ui = svd.solve(rr);
+      }
+      for (int u = 0; u < nu; ++u) {  // np.clip: maximum then minimum, NaN kept
+        double x = ui[u];
+        if (!std::isnan(x)) {
+          if (x < -P.limit[u]) x = -P.limit[u];
+          if (x > P.limit[u]) x = P.limit[u];
+        }
+        ui[u] = x;
+      }
+      double esum = 0;
+      for (int k = 0; k < 3; ++k) esum += std::fabs(e[k]);
+      if (P.sk)
+        for (int k = 0; k < 3; ++k) esum += std::fabs(eb[k]);
+      fitness += esum;
+      for (int j = 0; j < nv; ++j) {
+        double s = 0;
+        for (int u = 0; u < nu; ++u) s += Av(j, u) * ui[u];
+        a1[j] = s + bv[j];
+      }
+      // ---- divergence checks ----
+      bool finite = true;
+      for (int u = 0; u < nu; ++u) finite = finite && std::isfinite(ui[u]);
+      const double vmax = nanmax_abs(v.data(), nv, -std::numeric_limits<double>::infinity());
+      if (!finite || !(res <= P.div_res) || !(vmax <= P.max_state)) {
+        fail_step = step;
+        return 1;
+      }
+      // ---- RKMK4 step with the held input ----
+      kth[0] = v;
+      kv[0] = a1;
+      for (int s = 0; s < 3; ++s) {
+        const double cdt = cs[s] * P.dt;
+        theta = cdt * kth[s];
+        integrate(q, theta, qi);
+        vi = v + cdt * kv[s];
+        round(qi, vi, false);
+        terms(vi);
+        for (int j = 0; j < nv; ++j) {  // u @ Sx.T - h
+          double su = 0;
+          for (int u = 0; u < nu; ++u) su += P.Sx(j, u) * ui[u];
+          tmp[j] = su - h[j];
+        }
+        tmp.tail(nc) = -drift;
+        if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 2; }
+        lu_solve(K.data(), n, piv.data(), tmp.data(), 1);
+        if (lu_failed()) { fail_step = step; return 2; }
+        kv[s + 1] = tmp.head(nv);
+        dexp_inv(theta, vi, kth[s + 1]);
+      }
+      const double c6 = P.dt / 6;
+      theta = c6 * (((kth[0] + 2 * kth[1]) + 2 * kth[2]) + kth[3]).eval();
+      integrate(q, theta, qn);
+      q = qn;
+      v = v + c6 * (((kv[0] + 2 * kv[1]) + 2 * kv[2]) + kv[3]).eval();
+    }
+    return 0;
+  }
+};
+
+constexpr int Worker::AX[3];
+
+thread_local std::string g_error;
+
+}  // namespace
+
+extern "C" {
+
+void* coopid_model_load(const char* text, long len, char* err, int errlen) {
+  try {
+    auto* model = new pinocchio::Model();
+    model->loadFromString(std::string(text, static_cast<size_t>(len)));
+    return model;
+  } catch (const std::exception& e) {
+    std::strncpy(err, e.what(), static_cast<size_t>(errlen - 1));
+    err[errlen - 1] = 0;
+    return nullptr;
+  }
+}
+
+void coopid_model_free(void* model) { delete static_cast<pinocchio::Model*>(model); }
+
+int coopid_model_dims(const void* model, int* out) {
+  const auto* m = static_cast<const pinocchio::Model*>(model);
+  out[0] = m->nq;
+  out[1] = m->nv;
+  out[2] = m->njoints;
+  out[3] = static_cast<int>(m->frames.size());
+  return 0;
+}
+
+// dims: nq, nv, nc, nu, ng, n_steps, flying, station_keeping, n_planar, n_scalar
+// scal: projection_tolerance, divergence_residual, max_state, dt, internal_force
+int coopid_rollout(const void* model, int P, int n_threads, const int* dims, const int* planar,
+                   const int* scalar, const double* D, const double* rf_mask, const int* rf_qidx,
+                   const double* rf_c, const int* ee_joint, const double* ee_c, const double* limit,
+                   const double* Sx, const double* traj, const double* scal, const double* q0,
+                   const double* v0, const double* base_pose, const double* kp, const double* kd,
+                   const double* bkp, const double* bkd, double* fitness, int* status,
+                   int* fail_step, int* projections, double* pin_time, char* err, int errlen) {
+  try {
+    Problem pb;
+    pb.model = static_cast<const pinocchio::Model*>(model);
+    pb.nq = dims[0];
+    pb.nv = dims[1];
+    pb.nc = dims[2];
+    pb.nu = dims[3];
+    pb.ng = dims[4];
+    pb.n_steps = dims[5];
+    pb.flying = dims[6];
+    pb.sk = dims[7];
+    if (pb.nq != pb.model->nq || pb.nv != pb.model->nv) throw std::runtime_error("model size mismatch");
+    for (int k = 0; k < dims[8]; ++k) {
+      pb.planar_q.push_back(planar[2 * k]);
+      pb.planar_v.push_back(planar[2 * k + 1]);
+    }
+    for (int k = 0; k < dims[9]; ++k) {
+      pb.scalar_q.push_back(scalar[2 * k]);
+      pb.scalar_v.push_back(scalar[2 * k + 1]);
+    }
+    pb.D = D;
+    for (int f = 0; f < 2 + pb.ng; ++f) {
+      RootFrame r;
+      r.mask = rf_mask + f * pb.nv;
+      for (int k = 0; k < 4; ++k) r.qidx[k] = rf_qidx[4 * f + k];
+      const double* c = rf_c + 8 * f;
+      r.jr = {c[0], c[1]};
+      r.jp = {c[2], c[3]};
+      r.fr = {c[4], c[5]};
+      r.fp = {c[6], c[7]};
+      pb.rf.push_back(r);
+    }
+    for (int g = 0; g < pb.ng; ++g) {
+      pb.ee_joint.push_back(ee_joint[g]);
+      pb.ee_fr.push_back({ee_c[4 * g], ee_c[4 * g + 1]});
+      pb.ee_fp.push_back({ee_c[4 * g + 2], ee_c[4 * g + 3]});
+    }
+    pb.limit = limit;
+    pb.Sx = Eigen::Map<const RowMat>(Sx, pb.nv, pb.nu);
+    pb.traj = traj;
+    pb.proj_tol = scal[0];
+    pb.div_res = scal[1];
+    pb.max_state = scal[2];
+    pb.dt = scal[3];
+    pb.internal_force = scal[4];
+    pb.q0 = q0;
+    pb.v0 = v0;
+    pb.base_pose = base_pose;
+
+    if (n_threads < 1) n_threads = 1;
+    if (n_threads > P) n_threads = P > 0 ? P : 1;
+    std::vector<std::string> errors(n_threads);
+    auto work = [&](int tid) {
+      try {
+        Worker w(pb);
+        for (int i = tid; i < P; i += n_threads) {
+          w.pin_time = 0;
+          status[i] = w.run(kp + 3 * i, kd + 3 * i, bkp + 3 * i, bkd + 3 * i, fitness[i],
+                            fail_step[i], projections[i]);
+          pin_time[i] = w.pin_time;
+        }
+      } catch (const std::exception& e) {
+        errors[tid] = e.what();
+      }
+    };
+    if (n_threads == 1) {
+      work(0);
+    } else {
+      std::vector<std::thread> threads;
+      for (int t = 0; t < n_threads; ++t) threads.emplace_back(work, t);
+      for (auto& t : threads) t.join();
+    }
+    for (const auto& e : errors)
+      if (!e.empty()) throw std::runtime_error(e);
+    return 0;
+  } catch (const std::exception& e) {
+    std::strncpy(err, e.what(), static_cast<size_t>(errlen - 1));
+    err[errlen - 1] = 0;
+    return 1;
+  }
+}
+
+}  // extern "C"

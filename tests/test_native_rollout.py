@@ -1,0 +1,79 @@
+"""The compiled rollout kernel computes what BatchRollout.run computes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import coopid
+from coopid.tuning import native
+from coopid.tuning.rollout import BatchRollout
+
+pytestmark = pytest.mark.skipif(not native.available(),
+                                reason=f"native rollout unavailable: {native.unavailable_reason()}")
+
+RTOL = 1e-9  # measured: <= 3e-14 relative on these cases
+
+GAINS = np.array([[16.0, 10.0], [200.0, 30.0], [42950.816466, 312.897062]])
+
+
+@pytest.fixture(scope="module", params=["fixed", "floating", "flying"])
+def system(request):
+    return coopid.load_system("paper", base=request.param)
+
+
+def compare(rollout, kp, kd, base_kp=None, base_kd=None, threads=None):
+    ref = rollout.run_python(kp, kd, base_kp, base_kd)
+    out = native.native_run(rollout, kp, kd, base_kp, base_kd, threads=threads)
+    np.testing.assert_array_equal(out.diverged, ref.diverged)
+    finite = ~ref.diverged
+    np.testing.assert_allclose(out.fitness[finite], ref.fitness[finite], rtol=RTOL, atol=0)
+    assert np.all(np.isinf(out.fitness[ref.diverged]))
+    assert [r for r, d in zip(out.reasons, out.diverged) if not d] == [""] * int((~out.diverged).sum())
+    assert all(out.reasons[i] for i in np.flatnonzero(out.diverged))
+    if not ref.diverged.any():
+        assert out.reasons == ref.reasons and out.projections == ref.projections
+    return ref, out
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_scalar_gains(system, threads):
+    compare(BatchRollout(system), GAINS[:, 0], GAINS[:, 1], threads=threads)
+
+
+def test_per_variable_gains(system):
+    kp = np.array([[16.0, 200.0, 80.0], [42950.816466, 120.0, 16.0]])
+    kd = np.array([[10.0, 30.0, 12.0], [312.897062, 25.0, 9.0]])
+    bkp = bkd = None
+    if system.base == "flying":
+        bkp, bkd = np.array([[16.0, 25.0, 9.0], [40.0, 16.0, 16.0]]), np.array([[10.0, 8.0, 6.0], [12.0, 10.0, 10.0]])
+    compare(BatchRollout(system), kp, kd, bkp, bkd)
+
+
+def test_squeeze(system):
+    compare(BatchRollout(system, internal_force=15.0), GAINS[:, 0], GAINS[:, 1])
+
+
+def test_diverging(system):
+    r = BatchRollout(system, torque_limit=math.inf)
+    if r.flying:
+        r.input_limit[:] = math.inf
+    kp, kd = np.array([1e9, 16.0]), np.array([1e6, 10.0])
+    ref, out = compare(r, kp, kd)  # one rollout's singular dynamics costs only that rollout
+    assert out.diverged[0] and not out.diverged[1] and ref.diverged[0]
+    assert out.reasons[0].startswith("diverged")
+
+
+def test_auto_backend_dispatches_to_the_kernel(system, monkeypatch):
+    r = BatchRollout(system)
+    assert r.uses_native() and not r.uses_native(record=True)
+    monkeypatch.setenv("COOPID_NATIVE", "0")
+    assert not r.uses_native()
+    assert not BatchRollout(system, backend="python").uses_native()
+
+
+def test_outcome_fields(system):
+    out = native.native_run(BatchRollout(system), GAINS[:1, 0], GAINS[:1, 1])
+    assert out.errors is None and out.pinocchio_time > 0 and out.fitness.shape == (1,)
