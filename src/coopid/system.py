@@ -186,8 +186,8 @@ class System:
 
     def _check_planar(self) -> None:
         """Refuse models whose frames can move out of the x-y plane."""
-        rng = np.random.default_rng(0)
-        q = pin.randomConfiguration(self.model, -np.ones(self.model.nq), np.ones(self.model.nq))
+        rng = np.random.default_rng(0)  # a fixed, generic configuration and velocity
+        q = pin.integrate(self.model, pin.neutral(self.model), rng.standard_normal(self.model.nv))
         v = rng.standard_normal(self.model.nv)
         pin.forwardKinematics(self.model, self.data, q, v)
         pin.updateFramePlacements(self.model, self.data)

@@ -17,7 +17,11 @@
 
 #include <Eigen/Dense>
 
+#include <atomic>
 #include <cfenv>
+#if defined(__x86_64__) && defined(__SSE2__)
+#include <xmmintrin.h>
+#endif
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -59,6 +63,23 @@ inline C expm1_over(double phi, double c, double s) {
   return cdiv({c - 1.0, s}, {0.0, phi});
 }
 
+// the floating-point "invalid" flag; on x86-64 double arithmetic is SSE only, so MXCSR is
+// the flag (much cheaper than feclearexcept, which also rewrites the x87 environment)
+#if defined(__x86_64__) && defined(__SSE2__)
+inline void fe_clear_invalid() {
+  asm volatile("" ::: "memory");
+  _mm_setcsr(_mm_getcsr() & ~static_cast<unsigned>(_MM_EXCEPT_INVALID));
+  asm volatile("" ::: "memory");
+}
+inline bool fe_invalid() {
+  asm volatile("" ::: "memory");
+  return (_mm_getcsr() & _MM_EXCEPT_INVALID) != 0;
+}
+#else
+inline void fe_clear_invalid() { std::feclearexcept(FE_INVALID); }
+inline bool fe_invalid() { return std::fetestexcept(FE_INVALID) != 0; }
+#endif
+
 // LU with partial pivoting of a row-major n x n matrix, in place (LAPACK getf2's order of
 // pivots: first largest |entry| of the column). Returns true for an exactly zero pivot
 // (where LAPACK's getrf reports info > 0 and np.linalg.solve raises).
@@ -69,10 +90,10 @@ inline bool lu_factor_raw(double* a, int n, int* piv);
 inline bool lu_factor(double* a, int n, int* piv) {
   for (int i = 0; i < n * n; ++i)
     if (std::isnan(a[i])) return true;
-  std::feclearexcept(FE_INVALID);
+  fe_clear_invalid();
   return lu_factor_raw(a, n, piv);
 }
-inline bool lu_failed() { return std::fetestexcept(FE_INVALID) != 0; }
+inline bool lu_failed() { return fe_invalid(); }
 inline bool lu_factor_raw(double* a, int n, int* piv) {
   bool singular = false;
   for (int k = 0; k < n; ++k) {
@@ -204,31 +225,85 @@ struct Problem {
   const double* base_pose;
 };
 
-struct Worker {
+constexpr int dyn(int x) { return x > 0 ? x : Eigen::Dynamic; }
+
+// Sizes: compile-time for the paper's systems (nv, nc, nu), run-time otherwise.
+template <int NV, int NC, int NU>
+struct Dims {
+  static constexpr int nv = NV, nc = NC, nu = NU, n = NV + NC;
+  explicit Dims(const Problem&) {}
+};
+template <>
+struct Dims<0, 0, 0> {
+  int nv, nc, nu, n;
+  explicit Dims(const Problem& p) : nv(p.nv), nc(p.nc), nu(p.nu), n(p.nv + p.nc) {}
+};
+
+// all entries finite (x * 0 is NaN for inf and NaN)
+inline bool all_finite(const double* x, int n) {
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += x[i] * 0.0;
+  return s == 0;
+}
+
+template <int NV_, int NC_, int NU_>
+struct Worker : Dims<NV_, NC_, NU_> {
+  using Base = Dims<NV_, NC_, NU_>;
+  using Base::nv;
+  using Base::nc;
+  using Base::nu;
+  using Base::n;
+  static constexpr int DV = dyn(NV_), DC = dyn(NC_), DU = dyn(NU_), DU1 = NU_ > 0 ? NU_ + 1 : Eigen::Dynamic;
+  using MatVV = Eigen::Matrix<double, DV, DV>;
+  using Mat6V = Eigen::Matrix<double, 6, DV>;
+  using Mat3V = Eigen::Matrix<double, 3, DV>;
+  using MatCV = Eigen::Matrix<double, DC, DV>;
+  using MatVC = Eigen::Matrix<double, DV, DC>;
+  using MatCC = Eigen::Matrix<double, DC, DC>;
+  using MatVU = Eigen::Matrix<double, DV, DU>;
+  using MatCU = Eigen::Matrix<double, DC, DU>;
+  using MatVU1 = Eigen::Matrix<double, DV, DU1>;
+  using MatCU1 = Eigen::Matrix<double, DC, DU1>;
+  using VecV = Eigen::Matrix<double, DV, 1>;
+  using VecC = Eigen::Matrix<double, DC, 1>;
+  using VecU = Eigen::Matrix<double, DU, 1>;
+
   const Problem& pb;
   pinocchio::Data data;
-  int nv, nc, n, nu;
-  MatrixXd M, J, dJ, Jc;
-  RowMat K, rhs, MiJt, JJ, Mw;
-  VectorXd h, drift, perr, vres, ui, a1, dq, lam, tmp;
+  MatVV M, U;  // U: upper Cholesky factor of M (M = U^T U)
+  Mat6V J, dJ;
+  MatCV Jc;
+  MatVC Y;   // U^{-T} Jc^T
+  MatCC S;   // Jc M^{-1} Jc^T = Y^T Y, LU-factored in place (row-major storage in Sl)
+  RowMat K, rhs, MiJt, JJ, Mw;  // the general LU path (projection, fallback)
+  MatVU Sx;
+  VecV h, dq, invd, zv, wv;
+  VecC drift, perr, vres, lam, rl;
+  VecU ui;
+  VecV a1;
+  Eigen::VectorXd tmp, vd;
+  std::vector<double> Sl;
   std::vector<C> ee_rot, ee_pos;
-  std::vector<int> piv;
+  std::vector<int> piv, pivS;
   double pin_time = 0;
 
   explicit Worker(const Problem& p)
-      : pb(p), data(*p.model), nv(p.nv), nc(p.nc), n(p.nv + p.nc), nu(p.nu),
-        M(nv, nv), J(6, nv), dJ(6, nv), Jc(nc, nv), K(RowMat::Zero(n, n)), rhs(n, nu + 1),
-        MiJt(nv, nc), JJ(nc, nc), Mw(nv, nv), h(nv), drift(nc), perr(nc), vres(nc), ui(nu),
-        a1(nv), dq(nv), lam(nc), tmp(n), ee_rot(p.ng), ee_pos(p.ng), piv(std::max(n, p.nu) + 1) {}
+      : Base(p), pb(p), data(*p.model), M(nv, nv), U(nv, nv), J(6, nv), dJ(6, nv), Jc(nc, nv),
+        Y(nv, nc), S(nc, nc), K(RowMat::Zero(n, n)), rhs(n, nu + 1), MiJt(nv, nc), JJ(nc, nc),
+        Mw(nv, nv), Sx(p.Sx), h(nv), dq(nv), invd(nv), zv(nv), wv(nv), drift(nc), perr(nc), vres(nc),
+        lam(nc), rl(nc), ui(nu), a1(nv), tmp(n), vd(nv), Sl(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
+        piv(std::max(n, nu) + 1), pivS(nc + 1) {}
 
-  void round(const VectorXd& q, const VectorXd& v, bool with_ee) {
-    const auto t0 = std::chrono::steady_clock::now();
+  void round(const Eigen::VectorXd& q, const VecV& v, bool with_ee) {
     const pinocchio::Model& model = *pb.model;
+    vd = v;
+    const auto t0 = std::chrono::steady_clock::now();
     pinocchio::crba(model, data, q, pinocchio::Convention::LOCAL);
-    pinocchio::nonLinearEffects(model, data, q, v);
-    pinocchio::computeJointJacobiansTimeVariation(model, data, q, v);
-    M = data.M;
-    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    pinocchio::nonLinearEffects(model, data, q, vd);
+    pinocchio::computeJointJacobiansTimeVariation(model, data, q, vd);
+    pin_time += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (int j = 0; j < nv; ++j)
+      for (int i = 0; i <= j; ++i) M(i, j) = M(j, i) = data.M(i, j);
     h = data.nle;
     J = data.J;
     dJ = data.dJ;
@@ -242,12 +317,12 @@ struct Worker {
         ee_pos[g] = cadd(C{p[0], p[1]}, cmul(zj, pb.ee_fp[g]));
       }
     }
-    pin_time += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
   static constexpr int AX[3] = {0, 1, 5};
 
-  void terms(const VectorXd& v) {
+  template <class V>
+  void terms(const V& v) {
     const double* D = pb.D;
     for (int k = 0; k < pb.ng; ++k)
       for (int a = 0; a < 3; ++a) {
@@ -259,13 +334,84 @@ struct Worker {
         }
         drift[3 * k + a] = s;
       }
+  }
+
+  void build_K() {
     K.topLeftCorner(nv, nv) = M;
     K.topRightCorner(nv, nc) = -Jc.transpose();
     K.bottomLeftCorner(nc, nv) = Jc;
     K.bottomRightCorner(nc, nc).setZero();
   }
 
-  void grasp_error(const VectorXd& q, VectorXd& err) {
+  // KKT [[M, -Jc^T], [Jc, 0]] by the Schur complement: Cholesky of M, LU of Jc M^-1 Jc^T.
+  // false: not applicable (non-finite, M not positive definite, singular Schur matrix); the
+  // caller then takes the general LU path, which decides as np.linalg.solve.
+  bool factor_fast() {
+    if (!all_finite(M.data(), nv * nv) || !all_finite(Jc.data(), nc * nv)) return false;
+    for (int i = 0; i < nv; ++i) {
+      const double* ui_ = U.data() + i * nv;  // column i of U
+      double d = M(i, i);
+      for (int k = 0; k < i; ++k) d -= ui_[k] * ui_[k];
+      if (!(d > 0)) return false;
+      const double r = std::sqrt(d);
+      U(i, i) = r;
+      invd[i] = 1.0 / r;
+      for (int j = i + 1; j < nv; ++j) {
+        const double* uj = U.data() + j * nv;
+        double s = M(i, j);
+        for (int k = 0; k < i; ++k) s -= ui_[k] * uj[k];
+        U(i, j) = s / r;
+      }
+    }
+    for (int c = 0; c < nc; ++c) {
+      double* y = Y.data() + c * nv;
+      for (int i = 0; i < nv; ++i) {
+        const double* ui_ = U.data() + i * nv;
+        double s = Jc(c, i);
+        for (int k = 0; k < i; ++k) s -= ui_[k] * y[k];
+        y[i] = s * invd[i];
+      }
+    }
+    for (int c = 0; c < nc; ++c)
+      for (int d = c; d < nc; ++d) {
+        const double* yc = Y.data() + c * nv;
+        const double* yd = Y.data() + d * nv;
+        double s = 0;
+        for (int k = 0; k < nv; ++k) s += yc[k] * yd[k];
+        Sl[c * nc + d] = Sl[d * nc + c] = s;
+      }
+    return !lu_factor_raw(Sl.data(), nc, pivS.data());
+  }
+
+  // a = first nv unknowns, l = multipliers, for the right-hand side [f; g]
+  bool solve_fast(const double* f, const double* g, double* a, double* l) {
+    for (int i = 0; i < nv; ++i) {
+      const double* ui_ = U.data() + i * nv;
+      double s = f[i];
+      for (int k = 0; k < i; ++k) s -= ui_[k] * zv[k];
+      zv[i] = s * invd[i];
+    }
+    for (int c = 0; c < nc; ++c) {
+      const double* y = Y.data() + c * nv;
+      double s = 0;
+      for (int k = 0; k < nv; ++k) s += y[k] * zv[k];
+      l[c] = (g ? g[c] : 0.0) - s;
+    }
+    lu_solve1(Sl.data(), nc, pivS.data(), l);
+    for (int i = 0; i < nv; ++i) {
+      double s = zv[i];
+      for (int c = 0; c < nc; ++c) s += Y(i, c) * l[c];
+      wv[i] = s;
+    }
+    for (int i = nv - 1; i >= 0; --i) {
+      double s = wv[i];
+      for (int k = i + 1; k < nv; ++k) s -= U(i, k) * a[k];
+      a[i] = s * invd[i];
+    }
+    return all_finite(a, nv) && all_finite(l, nc);
+  }
+
+  void grasp_error(const Eigen::VectorXd& q, VecC& err) {
     for (int g = 0; g < pb.ng; ++g) {
       C zg, pg;
       pb.rf[2 + g].pose(q, zg, pg);
@@ -279,11 +425,8 @@ struct Worker {
   }
 
   // task Jacobian (3 x nv), velocity and drift of a frame's point and angle
-  void point_task(const VectorXd& v, const double* mask, C z, C p, MatrixXd& Tt, double* vel,
-                  double* drf) {
-    (void)z;
+  void point_task(const VecV& v, const double* mask, C p, Mat3V& Tt, double* vel, double* drf) {
     const double px = p.re, py = p.im;
-    Tt.resize(3, nv);
     double a0[3] = {0, 0, 0};
     for (int j = 0; j < nv; ++j) {
       const double m = mask[j];
@@ -306,7 +449,8 @@ struct Worker {
     drf[2] = a0[2];
   }
 
-  void integrate(const VectorXd& q, const VectorXd& th, VectorXd& out) const {
+  template <class TH>
+  void integrate(const Eigen::VectorXd& q, const TH& th, Eigen::VectorXd& out) const {
     out = q;
     for (size_t k = 0; k < pb.scalar_q.size(); ++k) out[pb.scalar_q[k]] += th[pb.scalar_v[k]];
     for (size_t k = 0; k < pb.planar_q.size(); ++k) {
@@ -324,7 +468,7 @@ struct Worker {
     }
   }
 
-  void dexp_inv(const VectorXd& th, const VectorXd& v, VectorXd& out) const {
+  void dexp_inv(const VecV& th, const VecV& v, VecV& out) const {
     out = v;
     for (size_t k = 0; k < pb.planar_v.size(); ++k) {
       const int iv = pb.planar_v[k];
@@ -352,15 +496,24 @@ struct Worker {
   int run(const double* kp, const double* kd, const double* bkp, const double* bkd,
           double& fitness, int& fail_step, int& projections) {
     const Problem& P = pb;
-    VectorXd q = Eigen::Map<const VectorXd>(P.q0, P.nq), v = Eigen::Map<const VectorXd>(P.v0, nv);
-    VectorXd qi(P.nq), vi(nv), theta(nv), qn(P.nq);
-    std::vector<VectorXd> kth(4, VectorXd(nv)), kv(4, VectorXd(nv));
-    MatrixXd To(3, nv), Tb(3, nv), W(nc, nc), N(nc, nc - 3), NtW(nc - 3, nc), Av(nv, nu);
+    Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(P.q0, P.nq);
+    VecV v = Eigen::Map<const VecV>(P.v0, nv);
+    Eigen::VectorXd qi(P.nq), qn(P.nq);
+    VecV vi(nv), theta(nv), fr(nv);
+    VecV kth[4] = {VecV(nv), VecV(nv), VecV(nv), VecV(nv)};
+    VecV kv[4] = {VecV(nv), VecV(nv), VecV(nv), VecV(nv)};
+    Mat3V To(3, nv), Tb(3, nv);
+    MatCC W(nc, nc);
+    Eigen::MatrixXd N(nc, nc - 3), NtW(nc - 3, nc);
+    MatVU1 Asol(nv, nu + 1);
+    MatCU1 Lsol(nc, nu + 1);
     const int nrows = 3 + (nc - 3) + (P.flying ? 3 : 0);
     RowMat Tm(nrows, nu);
-    MatrixXd Al(nc, nu);
-    VectorXd rr(nrows), bv(nv), bl(nc), fset(nc);
-    std::vector<C> gp(P.ng);
+    Eigen::VectorXd rr(nrows);
+    VecV bv(nv);
+    VecC bl(nc), fset(nc), mdrift(nc);
+    std::vector<C> gp(P.ng), rk(P.ng);
+    Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, nc);
     fitness = 0;
     projections = 0;
     fail_step = -1;
@@ -426,22 +579,38 @@ struct Worker {
       C zo, po;
       P.rf[0].pose(q, zo, po);
       double vo[3], ao[3];
-      point_task(v, P.rf[0].mask, zo, po, To, vo, ao);
+      point_task(v, P.rf[0].mask, po, To, vo, ao);
       double e[3] = {ref[0] - po.re, ref[1] - po.im, ref[2] - carg(zo)};
       e[2] = wrap(e[2]);
       double a[3];
       for (int k = 0; k < 3; ++k) a[k] = ref[6 + k] + kd[k] * (ref[3 + k] - vo[k]) + kp[k] * e[k];
-      rhs.setZero();
-      rhs.topLeftCorner(nv, nu) = P.Sx;
-      rhs.col(nu).head(nv) = -h;
-      rhs.col(nu).tail(nc) = -drift;
-      if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 3; }
-      lu_solve(K.data(), n, piv.data(), rhs.data(), nu + 1);
-      if (lu_failed()) { fail_step = step; return 3; }
-      const RowMat& sol = rhs;
-      Av = sol.topLeftCorner(nv, nu);
-      bv = sol.col(nu).head(nv);
-      bl = sol.col(nu).tail(nc);
+      // KKT solve for [Sx, -h; 0, -drift]
+      bool fast = factor_fast();
+      if (fast) {
+        for (int c = 0; c < nc; ++c) mdrift[c] = -drift[c];
+        for (int u = 0; u < nu && fast; ++u)
+          fast = solve_fast(Sx.data() + u * nv, nullptr, Asol.data() + u * nv, Lsol.data() + u * nc);
+        if (fast) {
+          for (int j = 0; j < nv; ++j) fr[j] = -h[j];
+          fast = solve_fast(fr.data(), mdrift.data(), Asol.data() + nu * nv, Lsol.data() + nu * nc);
+        }
+      }
+      if (!fast) {
+        build_K();
+        rhs.setZero();
+        rhs.topLeftCorner(nv, nu) = P.Sx;
+        rhs.col(nu).head(nv) = -h;
+        rhs.col(nu).tail(nc) = -drift;
+        if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 3; }
+        lu_solve(K.data(), n, piv.data(), rhs.data(), nu + 1);
+        if (lu_failed()) { fail_step = step; return 3; }
+        Asol = rhs.topRows(nv);
+        Lsol = rhs.bottomRows(nc);
+      }
+      const auto Av = Asol.leftCols(nu);
+      bv = Asol.col(nu);
+      bl = Lsol.col(nu);
+      const auto Al = Lsol.leftCols(nu);
       for (int g = 0; g < P.ng; ++g) {
         C z;
         P.rf[2 + g].pose(q, z, gp[g]);
@@ -455,8 +624,7 @@ struct Worker {
         W(o + 2, o + 1) = gp[k].re;
       }
       {
-        MatrixXd G = MatrixXd::Zero(3, nc);
-        std::vector<C> rk(P.ng);
+        G.setZero();
         for (int k = 0; k < P.ng; ++k) {
           rk[k] = csub(gp[k], po);
           G(0, 3 * k) = G(1, 3 * k + 1) = G(2, 3 * k + 2) = 1.0;
@@ -491,51 +659,58 @@ struct Worker {
         fset[3] = -fset[0];
         fset[4] = -fset[1];
       }
-      auto rowprod = [&](const MatrixXd& A, int ra, const MatrixXd& B, int cb) {
-        double s = 0;
-        for (int j = 0; j < A.cols(); ++j) s += A(ra, j) * B(j, cb);
-        return s;
-      };
-      auto rowvec = [&](const MatrixXd& A, int ra, const VectorXd& x) {
-        double s = 0;
-        for (int j = 0; j < A.cols(); ++j) s += A(ra, j) * x[j];
-        return s;
-      };
-      // Al = sol.bottomLeftCorner(nc, nu)
-      Al = sol.bottomLeftCorner(nc, nu);
       for (int i = 0; i < 3; ++i) {
-        for (int u = 0; u < nu; ++u) Tm(i, u) = rowprod(To, i, Av, u);
-        rr[i] = a[i] - ao[i] - rowvec(To, i, bv);
+        for (int u = 0; u < nu; ++u) {
+          double s = 0;
+          for (int j = 0; j < nv; ++j) s += To(i, j) * Av(j, u);
+          Tm(i, u) = s;
+        }
+        double s = 0;
+        for (int j = 0; j < nv; ++j) s += To(i, j) * bv[j];
+        rr[i] = a[i] - ao[i] - s;
       }
       for (int i = 0; i < nc - 3; ++i) {
-        for (int u = 0; u < nu; ++u) Tm(3 + i, u) = rowprod(NtW, i, Al, u);
+        for (int u = 0; u < nu; ++u) {
+          double s = 0;
+          for (int j = 0; j < nc; ++j) s += NtW(i, j) * Al(j, u);
+          Tm(3 + i, u) = s;
+        }
         double s = 0;
         for (int c = 0; c < nc; ++c) s += N(c, i) * fset[c];
-        rr[3 + i] = s - rowvec(NtW, i, bl);
+        double s2 = 0;
+        for (int j = 0; j < nc; ++j) s2 += NtW(i, j) * bl[j];
+        rr[3 + i] = s - s2;
       }
       double eb[3] = {0, 0, 0};
       if (P.flying || P.sk) {
         C zb, pbp;
         P.rf[1].pose(q, zb, pbp);
         double vb[3], ab[3];
-        point_task(v, P.rf[1].mask, zb, pbp, Tb, vb, ab);
+        point_task(v, P.rf[1].mask, pbp, Tb, vb, ab);
         eb[0] = P.base_pose[0] - pbp.re;
         eb[1] = P.base_pose[1] - pbp.im;
         eb[2] = wrap(P.base_pose[2] - carg(zb));
         if (P.flying) {
           for (int i = 0; i < 3; ++i) {
-            for (int u = 0; u < nu; ++u) Tm(nc + i, u) = rowprod(Tb, i, Av, u);
-            rr[nc + i] = bkp[i] * eb[i] - bkd[i] * vb[i] - ab[i] - rowvec(Tb, i, bv);
+            for (int u = 0; u < nu; ++u) {
+              double s = 0;
+              for (int j = 0; j < nv; ++j) s += Tb(i, j) * Av(j, u);
+              Tm(nc + i, u) = s;
+            }
+            double s = 0;
+            for (int j = 0; j < nv; ++j) s += Tb(i, j) * bv[j];
+            rr[nc + i] = bkp[i] * eb[i] - bkd[i] * vb[i] - ab[i] - s;
           }
         }
       }
       if (nrows == nu) {
         if (lu_factor(Tm.data(), nu, piv.data())) { fail_step = step; return 3; }
         ui = rr;
-        lu_solve(Tm.data(), nu, piv.data(), ui.data(), 1);
+        lu_solve1(Tm.data(), nu, piv.data(), ui.data());
         if (lu_failed()) { fail_step = step; return 3; }
       } else {
-        Eigen::JacobiSVD<MatrixXd> svd(Tm, Eigen::ComputeThinU | Eigen::ComputeThinV);
+        Eigen::MatrixXd Tmd = Tm;
+        Eigen::JacobiSVD<Eigen::MatrixXd> svd(Tmd, Eigen::ComputeThinU | Eigen::ComputeThinV);
         svd.setThreshold(std::numeric_limits<double>::epsilon() * std::max(Tm.rows(), Tm.cols()));
         ui = svd.solve(rr);
       }
@@ -577,27 +752,62 @@ struct Worker {
         terms(vi);
         for (int j = 0; j < nv; ++j) {  // u @ Sx.T - h
           double su = 0;
-          for (int u = 0; u < nu; ++u) su += P.Sx(j, u) * ui[u];
-          tmp[j] = su - h[j];
+          for (int u = 0; u < nu; ++u) su += Sx(j, u) * ui[u];
+          fr[j] = su - h[j];
         }
-        tmp.tail(nc) = -drift;
-        if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 2; }
-        lu_solve(K.data(), n, piv.data(), tmp.data(), 1);
-        if (lu_failed()) { fail_step = step; return 2; }
-        kv[s + 1] = tmp.head(nv);
+        for (int c = 0; c < nc; ++c) mdrift[c] = -drift[c];
+        if (!(factor_fast() && solve_fast(fr.data(), mdrift.data(), kv[s + 1].data(), lam.data()))) {
+          build_K();
+          tmp.head(nv) = fr;
+          tmp.tail(nc) = mdrift;
+          if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 2; }
+          lu_solve1(K.data(), n, piv.data(), tmp.data());
+          if (lu_failed()) { fail_step = step; return 2; }
+          kv[s + 1] = tmp.head(nv);
+        }
         dexp_inv(theta, vi, kth[s + 1]);
       }
       const double c6 = P.dt / 6;
-      theta = c6 * (((kth[0] + 2 * kth[1]) + 2 * kth[2]) + kth[3]).eval();
+      theta = c6 * (((kth[0] + 2 * kth[1]) + 2 * kth[2]) + kth[3]);
       integrate(q, theta, qn);
       q = qn;
-      v = v + c6 * (((kv[0] + 2 * kv[1]) + 2 * kv[2]) + kv[3]).eval();
+      v = v + c6 * (((kv[0] + 2 * kv[1]) + 2 * kv[2]) + kv[3]);
     }
     return 0;
   }
 };
 
-constexpr int Worker::AX[3];
+template <int NV_, int NC_, int NU_>
+constexpr int Worker<NV_, NC_, NU_>::AX[3];
+
+template <int NV_, int NC_, int NU_>
+void run_all(const Problem& pb, int P, int n_threads, const double* kp, const double* kd,
+             const double* bkp, const double* bkd, double* fitness, int* status, int* fail_step,
+             int* projections, double* pin_time) {
+  std::vector<std::string> errors(n_threads);
+  std::atomic<int> next{0};
+  auto work = [&](int tid) {
+    try {
+      Worker<NV_, NC_, NU_> w(pb);
+      for (int i = next++; i < P; i = next++) {
+        w.pin_time = 0;
+        status[i] = w.run(kp + 3 * i, kd + 3 * i, bkp + 3 * i, bkd + 3 * i, fitness[i],
+                          fail_step[i], projections[i]);
+        pin_time[i] = w.pin_time;
+      }
+    } catch (const std::exception& e) {
+      errors[tid] = e.what();
+    }
+  };
+  {
+    std::vector<std::thread> threads;
+    for (int t = 1; t < n_threads; ++t) threads.emplace_back(work, t);
+    work(0);
+    for (auto& t : threads) t.join();
+  }
+  for (const auto& e : errors)
+    if (!e.empty()) throw std::runtime_error(e);
+}
 
 thread_local std::string g_error;
 
@@ -688,29 +898,14 @@ int coopid_rollout(const void* model, int P, int n_threads, const int* dims, con
 
     if (n_threads < 1) n_threads = 1;
     if (n_threads > P) n_threads = P > 0 ? P : 1;
-    std::vector<std::string> errors(n_threads);
-    auto work = [&](int tid) {
-      try {
-        Worker w(pb);
-        for (int i = tid; i < P; i += n_threads) {
-          w.pin_time = 0;
-          status[i] = w.run(kp + 3 * i, kd + 3 * i, bkp + 3 * i, bkd + 3 * i, fitness[i],
-                            fail_step[i], projections[i]);
-          pin_time[i] = w.pin_time;
-        }
-      } catch (const std::exception& e) {
-        errors[tid] = e.what();
-      }
-    };
-    if (n_threads == 1) {
-      work(0);
-    } else {
-      std::vector<std::thread> threads;
-      for (int t = 0; t < n_threads; ++t) threads.emplace_back(work, t);
-      for (auto& t : threads) t.join();
-    }
-    for (const auto& e : errors)
-      if (!e.empty()) throw std::runtime_error(e);
+    if (pb.nv == 9 && pb.nc == 6 && pb.nu == 6)
+      run_all<9, 6, 6>(pb, P, n_threads, kp, kd, bkp, bkd, fitness, status, fail_step, projections, pin_time);
+    else if (pb.nv == 12 && pb.nc == 6 && pb.nu == 6)
+      run_all<12, 6, 6>(pb, P, n_threads, kp, kd, bkp, bkd, fitness, status, fail_step, projections, pin_time);
+    else if (pb.nv == 12 && pb.nc == 6 && pb.nu == 9)
+      run_all<12, 6, 9>(pb, P, n_threads, kp, kd, bkp, bkd, fitness, status, fail_step, projections, pin_time);
+    else
+      run_all<0, 0, 0>(pb, P, n_threads, kp, kd, bkp, bkd, fitness, status, fail_step, projections, pin_time);
     return 0;
   } catch (const std::exception& e) {
     std::strncpy(err, e.what(), static_cast<size_t>(errlen - 1));
