@@ -278,7 +278,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
   RowMat K, rhs, MiJt, JJ, Mw;  // the general LU path (projection, fallback)
   MatVU Sx;
   VecV h, dq, invd, zv, wv;
-  VecC drift, perr, vres, lam, rl;
+  VecC drift, perr, vres, lam, rl, invs;
   VecU ui;
   VecV a1;
   Eigen::VectorXd tmp, vd;
@@ -291,7 +291,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
       : Base(p), pb(p), data(*p.model), M(nv, nv), U(nv, nv), J(6, nv), dJ(6, nv), Jc(nc, nv),
         Y(nv, nc), S(nc, nc), K(RowMat::Zero(n, n)), rhs(n, nu + 1), MiJt(nv, nc), JJ(nc, nc),
         Mw(nv, nv), Sx(p.Sx), h(nv), dq(nv), invd(nv), zv(nv), wv(nv), drift(nc), perr(nc), vres(nc),
-        lam(nc), rl(nc), ui(nu), a1(nv), tmp(n), vd(nv), Sl(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
+        lam(nc), rl(nc), invs(nc), ui(nu), a1(nv), tmp(n), vd(nv), Sl(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
         piv(std::max(n, nu) + 1), pivS(nc + 1) {}
 
   void round(const Eigen::VectorXd& q, const VecV& v, bool with_ee) {
@@ -343,7 +343,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
     K.bottomRightCorner(nc, nc).setZero();
   }
 
-  // KKT [[M, -Jc^T], [Jc, 0]] by the Schur complement: Cholesky of M, LU of Jc M^-1 Jc^T.
+  // KKT [[M, -Jc^T], [Jc, 0]] by the Schur complement: Cholesky of M and of Jc M^-1 Jc^T.
   // false: not applicable (non-finite, M not positive definite, singular Schur matrix); the
   // caller then takes the general LU path, which decides as np.linalg.solve.
   bool factor_fast() {
@@ -360,7 +360,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
         const double* uj = U.data() + j * nv;
         double s = M(i, j);
         for (int k = 0; k < i; ++k) s -= ui_[k] * uj[k];
-        U(i, j) = s / r;
+        U(i, j) = s * invd[i];
       }
     }
     for (int c = 0; c < nc; ++c) {
@@ -378,9 +378,23 @@ struct Worker : Dims<NV_, NC_, NU_> {
         const double* yd = Y.data() + d * nv;
         double s = 0;
         for (int k = 0; k < nv; ++k) s += yc[k] * yd[k];
-        Sl[c * nc + d] = Sl[d * nc + c] = s;
+        Sl[c * nc + d] = s;  // upper triangle, row-major
       }
-    return !lu_factor_raw(Sl.data(), nc, pivS.data());
+    // Cholesky S = R^T R in place (upper triangle of Sl, row-major)
+    for (int i = 0; i < nc; ++i) {
+      double d = Sl[i * nc + i];
+      for (int k = 0; k < i; ++k) d -= Sl[k * nc + i] * Sl[k * nc + i];
+      if (!(d > 0)) return false;
+      const double r = std::sqrt(d);
+      Sl[i * nc + i] = r;
+      invs[i] = 1.0 / r;
+      for (int j = i + 1; j < nc; ++j) {
+        double s = Sl[i * nc + j];
+        for (int k = 0; k < i; ++k) s -= Sl[k * nc + i] * Sl[k * nc + j];
+        Sl[i * nc + j] = s * invs[i];
+      }
+    }
+    return true;
   }
 
   // a = first nv unknowns, l = multipliers, for the right-hand side [f; g]
@@ -397,7 +411,16 @@ struct Worker : Dims<NV_, NC_, NU_> {
       for (int k = 0; k < nv; ++k) s += y[k] * zv[k];
       l[c] = (g ? g[c] : 0.0) - s;
     }
-    lu_solve1(Sl.data(), nc, pivS.data(), l);
+    for (int i = 0; i < nc; ++i) {  // R^T y = l, R l = y
+      double s = l[i];
+      for (int k = 0; k < i; ++k) s -= Sl[k * nc + i] * l[k];
+      l[i] = s * invs[i];
+    }
+    for (int i = nc - 1; i >= 0; --i) {
+      double s = l[i];
+      for (int k = i + 1; k < nc; ++k) s -= Sl[i * nc + k] * l[k];
+      l[i] = s * invs[i];
+    }
     for (int i = 0; i < nv; ++i) {
       double s = zv[i];
       for (int c = 0; c < nc; ++c) s += Y(i, c) * l[c];
