@@ -292,7 +292,9 @@ struct Worker : Dims<NV_, NC_, NU_> {
         Y(nv, nc), S(nc, nc), K(RowMat::Zero(n, n)), rhs(n, nu + 1), MiJt(nv, nc), JJ(nc, nc),
         Mw(nv, nv), Sx(p.Sx), h(nv), dq(nv), invd(nv), zv(nv), wv(nv), drift(nc), perr(nc), vres(nc),
         lam(nc), rl(nc), invs(nc), ui(nu), a1(nv), tmp(n), vd(nv), Sl(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
-        piv(std::max(n, nu) + 1), pivS(nc + 1) {}
+        piv(std::max(n, nu) + 1), pivS(nc + 1) {
+    structure();
+  }
 
   void round(const Eigen::VectorXd& q, const VecV& v, bool with_ee) {
     const pinocchio::Model& model = *pb.model;
@@ -343,41 +345,128 @@ struct Worker : Dims<NV_, NC_, NU_> {
     K.bottomRightCorner(nc, nc).setZero();
   }
 
+  // ---- structure (computed once): branch-induced sparsity of M and of the constraint rows.
+  // M(i, j) is structurally zero unless the joints of i and j are on one branch; with
+  // parents before children Cholesky keeps the skyline ("first" row of every column) and
+  // fills inside it only. Y = U^{-T} Jc^T is zero outside ynz. Only exact zeros are skipped,
+  // in the original order of the sums, so the arithmetic is unchanged.
+  static constexpr int MAXM = 64;
+  std::vector<double> Zm, Lm, Am;
+  std::vector<int> yr_off, yr;
+  std::vector<int> first, ystart, yl_off, yl, sl_off, sl, yc_off, yc, rk_off, rk, sxstart;
+
+  void structure() {
+    const pinocchio::Model& model = *pb.model;
+    std::vector<int> joint_of(nv, 0);
+    for (int j = 1; j < model.njoints; ++j)
+      for (int k = 0; k < model.nvs[j]; ++k) joint_of[model.idx_vs[j] + k] = j;
+    auto related = [&](int a, int b) {
+      for (auto s : model.supports[b]) if (static_cast<int>(s) == a) return true;
+      for (auto s : model.supports[a]) if (static_cast<int>(s) == b) return true;
+      return false;
+    };
+    first.assign(nv, 0);
+    for (int j = 0; j < nv; ++j) {
+      int f = j;
+      for (int i = 0; i < j; ++i)
+        if (related(joint_of[i], joint_of[j])) { f = i; break; }
+      first[j] = f;
+    }
+    // row lists of U: k > i with first[k] <= i
+    rk_off.assign(1, 0);
+    for (int i = 0; i < nv; ++i) {
+      for (int k = i + 1; k < nv; ++k)
+        if (first[k] <= i) rk.push_back(k);
+      rk_off.push_back(static_cast<int>(rk.size()));
+    }
+    std::vector<char> ynz(nc * nv, 0);
+    ystart.assign(nc, nv);
+    for (int c = 0; c < nc; ++c) {
+      const double* D = pb.D + (c / 3) * nv;
+      for (int i = 0; i < nv; ++i) {
+        bool nz = D[i] != 0;
+        for (int k = first[i]; k < i && !nz; ++k) nz = ynz[c * nv + k] != 0;
+        ynz[c * nv + i] = nz;
+        if (nz && ystart[c] == nv) ystart[c] = i;
+      }
+    }
+    yl_off.assign(1, 0);
+    for (int c = 0; c < nc; ++c) {
+      for (int i = 0; i < nv; ++i)
+        if (ynz[c * nv + i]) yl.push_back(i);
+      yl_off.push_back(static_cast<int>(yl.size()));
+    }
+    sl_off.assign(1, 0);
+    for (int c = 0; c < nc; ++c)
+      for (int d = 0; d < nc; ++d) {
+        if (d >= c)
+          for (int i = 0; i < nv; ++i)
+            if (ynz[c * nv + i] && ynz[d * nv + i]) sl.push_back(i);
+        sl_off.push_back(static_cast<int>(sl.size()));
+      }
+    yc_off.assign(1, 0);
+    for (int i = 0; i < nv; ++i) {
+      for (int c = 0; c < nc; ++c)
+        if (ynz[c * nv + i]) yc.push_back(c);
+      yc_off.push_back(static_cast<int>(yc.size()));
+    }
+    yr_off = yc_off;
+    yr = yc;
+    sxstart.assign(nu, nv);
+    for (int u = 0; u < nu; ++u)
+      for (int i = nv - 1; i >= 0; --i)
+        if (Sx(i, u) != 0) sxstart[u] = i;
+    U.setZero();
+    Y.setZero();
+    Zm.assign(nv * (nu + 1), 0.0);
+    Lm.assign(nc * (nu + 1), 0.0);
+    Am.assign(nv * (nu + 1), 0.0);
+  }
+
   // KKT [[M, -Jc^T], [Jc, 0]] by the Schur complement: Cholesky of M and of Jc M^-1 Jc^T.
   // false: not applicable (non-finite, M not positive definite, singular Schur matrix); the
   // caller then takes the general LU path, which decides as np.linalg.solve.
   bool factor_fast() {
     if (!all_finite(M.data(), nv * nv) || !all_finite(Jc.data(), nc * nv)) return false;
+    const int* fs = first.data();
     for (int i = 0; i < nv; ++i) {
       const double* ui_ = U.data() + i * nv;  // column i of U
+      const int fi = fs[i];
       double d = M(i, i);
-      for (int k = 0; k < i; ++k) d -= ui_[k] * ui_[k];
+      for (int k = fi; k < i; ++k) d -= ui_[k] * ui_[k];
       if (!(d > 0)) return false;
       const double r = std::sqrt(d);
       U(i, i) = r;
-      invd[i] = 1.0 / r;
-      for (int j = i + 1; j < nv; ++j) {
+      const double id = 1.0 / r;
+      invd[i] = id;
+      for (int t = rk_off[i]; t < rk_off[i + 1]; ++t) {
+        const int j = rk[t];
         const double* uj = U.data() + j * nv;
         double s = M(i, j);
-        for (int k = 0; k < i; ++k) s -= ui_[k] * uj[k];
-        U(i, j) = s * invd[i];
+        for (int k = std::max(fi, fs[j]); k < i; ++k) s -= ui_[k] * uj[k];
+        U(i, j) = s * id;
       }
     }
-    for (int c = 0; c < nc; ++c) {
-      double* y = Y.data() + c * nv;
-      for (int i = 0; i < nv; ++i) {
-        const double* ui_ = U.data() + i * nv;
+    for (int i = 0; i < nv; ++i) {  // rows of Y, its columns interleaved
+      const double* ui_ = U.data() + i * nv;
+      const double id = invd[i];
+      for (int t = yr_off[i]; t < yr_off[i + 1]; ++t) {
+        const int c = yr[t];
+        double* y = Y.data() + c * nv;
         double s = Jc(c, i);
-        for (int k = 0; k < i; ++k) s -= ui_[k] * y[k];
-        y[i] = s * invd[i];
+        for (int k = std::max(fs[i], ystart[c]); k < i; ++k) s -= ui_[k] * y[k];
+        y[i] = s * id;
       }
     }
     for (int c = 0; c < nc; ++c)
       for (int d = c; d < nc; ++d) {
-        const double* yc = Y.data() + c * nv;
+        const double* yc_ = Y.data() + c * nv;
         const double* yd = Y.data() + d * nv;
         double s = 0;
-        for (int k = 0; k < nv; ++k) s += yc[k] * yd[k];
+        for (int t = sl_off[c * nc + d]; t < sl_off[c * nc + d + 1]; ++t) {
+          const int k = sl[t];
+          s += yc_[k] * yd[k];
+        }
         Sl[c * nc + d] = s;  // upper triangle, row-major
       }
     // Cholesky S = R^T R in place (upper triangle of Sl, row-major)
@@ -397,18 +486,24 @@ struct Worker : Dims<NV_, NC_, NU_> {
     return true;
   }
 
-  // a = first nv unknowns, l = multipliers, for the right-hand side [f; g]
-  bool solve_fast(const double* f, const double* g, double* a, double* l) {
-    for (int i = 0; i < nv; ++i) {
+  // a = first nv unknowns, l = multipliers, for the right-hand side [f; g]; f[i] = 0 for
+  // i < f0
+  bool solve_fast(const double* f, const double* g, double* a, double* l, int f0 = 0) {
+    const int* fs = first.data();
+    for (int i = 0; i < f0; ++i) zv[i] = 0.0;
+    for (int i = f0; i < nv; ++i) {
       const double* ui_ = U.data() + i * nv;
       double s = f[i];
-      for (int k = 0; k < i; ++k) s -= ui_[k] * zv[k];
+      for (int k = std::max(fs[i], f0); k < i; ++k) s -= ui_[k] * zv[k];
       zv[i] = s * invd[i];
     }
     for (int c = 0; c < nc; ++c) {
       const double* y = Y.data() + c * nv;
       double s = 0;
-      for (int k = 0; k < nv; ++k) s += y[k] * zv[k];
+      for (int t = yl_off[c]; t < yl_off[c + 1]; ++t) {
+        const int k = yl[t];
+        s += y[k] * zv[k];
+      }
       l[c] = (g ? g[c] : 0.0) - s;
     }
     for (int i = 0; i < nc; ++i) {  // R^T y = l, R l = y
@@ -423,15 +518,105 @@ struct Worker : Dims<NV_, NC_, NU_> {
     }
     for (int i = 0; i < nv; ++i) {
       double s = zv[i];
-      for (int c = 0; c < nc; ++c) s += Y(i, c) * l[c];
+      for (int t = yc_off[i]; t < yc_off[i + 1]; ++t) {
+        const int c = yc[t];
+        s += Y(i, c) * l[c];
+      }
       wv[i] = s;
     }
     for (int i = nv - 1; i >= 0; --i) {
       double s = wv[i];
-      for (int k = i + 1; k < nv; ++k) s -= U(i, k) * a[k];
+      for (int t = rk_off[i]; t < rk_off[i + 1]; ++t) {
+        const int k = rk[t];
+        s -= U(i, k) * a[k];
+      }
       a[i] = s * invd[i];
     }
     return all_finite(a, nv) && all_finite(l, nc);
+  }
+
+  // solve_fast for the m = nu + 1 right-hand sides of the controller at once (columns
+  // interleaved in the inner loops; every column's sums keep solve_fast's order): columns
+  // [Sx, -h] and [0, -drift]; results in Asol (nv x m) and Lsol (nc x m)
+  template <class MA, class ML>
+  bool solve_ctrl(const double* mdr, MA& Asol, ML& Lsol) {
+    const int m = nu + 1;
+    const int* fs = first.data();
+    double* Z = Zm.data();  // row-major nv x m
+    double* Lr = Lm.data();  // row-major nc x m
+    double* Ar = Am.data();  // row-major nv x m
+    double s[MAXM];
+    for (int i = 0; i < nv; ++i) {
+      for (int j = 0; j < nu; ++j) s[j] = Sx(i, j);
+      s[nu] = -h[i];
+      const double* ui_ = U.data() + i * nv;
+      for (int k = fs[i]; k < i; ++k) {
+        const double u = ui_[k];
+        const double* zk = Z + k * m;
+        for (int j = 0; j < m; ++j) s[j] -= u * zk[j];
+      }
+      const double id = invd[i];
+      double* zi = Z + i * m;
+      for (int j = 0; j < m; ++j) zi[j] = s[j] * id;
+    }
+    for (int c = 0; c < nc; ++c) {
+      for (int j = 0; j < m; ++j) s[j] = 0;
+      const double* y = Y.data() + c * nv;
+      for (int t = yl_off[c]; t < yl_off[c + 1]; ++t) {
+        const int k = yl[t];
+        const double yk = y[k];
+        const double* zk = Z + k * m;
+        for (int j = 0; j < m; ++j) s[j] += yk * zk[j];
+      }
+      double* lc = Lr + c * m;
+      for (int j = 0; j < nu; ++j) lc[j] = 0.0 - s[j];
+      lc[nu] = mdr[c] - s[nu];
+    }
+    for (int i = 0; i < nc; ++i) {
+      double* li = Lr + i * m;
+      for (int k = 0; k < i; ++k) {
+        const double r = Sl[k * nc + i];
+        const double* lk = Lr + k * m;
+        for (int j = 0; j < m; ++j) li[j] -= r * lk[j];
+      }
+      const double is = invs[i];
+      for (int j = 0; j < m; ++j) li[j] *= is;
+    }
+    for (int i = nc - 1; i >= 0; --i) {
+      double* li = Lr + i * m;
+      for (int k = i + 1; k < nc; ++k) {
+        const double r = Sl[i * nc + k];
+        const double* lk = Lr + k * m;
+        for (int j = 0; j < m; ++j) li[j] -= r * lk[j];
+      }
+      const double is = invs[i];
+      for (int j = 0; j < m; ++j) li[j] *= is;
+    }
+    for (int i = nv - 1; i >= 0; --i) {
+      const double* zi = Z + i * m;
+      for (int j = 0; j < m; ++j) s[j] = zi[j];
+      for (int t = yc_off[i]; t < yc_off[i + 1]; ++t) {
+        const int c = yc[t];
+        const double y = Y(i, c);
+        const double* lc = Lr + c * m;
+        for (int j = 0; j < m; ++j) s[j] += y * lc[j];
+      }
+      for (int t = rk_off[i]; t < rk_off[i + 1]; ++t) {
+        const int k = rk[t];
+        const double u = U(i, k);
+        const double* ak = Ar + k * m;
+        for (int j = 0; j < m; ++j) s[j] -= u * ak[j];
+      }
+      const double id = invd[i];
+      double* ai = Ar + i * m;
+      for (int j = 0; j < m; ++j) ai[j] = s[j] * id;
+    }
+    if (!all_finite(Ar, nv * m) || !all_finite(Lr, nc * m)) return false;
+    for (int i = 0; i < nv; ++i)
+      for (int j = 0; j < m; ++j) Asol(i, j) = Ar[i * m + j];
+    for (int c = 0; c < nc; ++c)
+      for (int j = 0; j < m; ++j) Lsol(c, j) = Lr[c * m + j];
+    return true;
   }
 
   void grasp_error(const Eigen::VectorXd& q, VecC& err) {
@@ -611,11 +796,15 @@ struct Worker : Dims<NV_, NC_, NU_> {
       bool fast = factor_fast();
       if (fast) {
         for (int c = 0; c < nc; ++c) mdrift[c] = -drift[c];
-        for (int u = 0; u < nu && fast; ++u)
-          fast = solve_fast(Sx.data() + u * nv, nullptr, Asol.data() + u * nv, Lsol.data() + u * nc);
-        if (fast) {
-          for (int j = 0; j < nv; ++j) fr[j] = -h[j];
-          fast = solve_fast(fr.data(), mdrift.data(), Asol.data() + nu * nv, Lsol.data() + nu * nc);
+        if (nu + 1 <= MAXM) {
+          fast = solve_ctrl(mdrift.data(), Asol, Lsol);
+        } else {
+          for (int u = 0; u < nu && fast; ++u)
+            fast = solve_fast(Sx.data() + u * nv, nullptr, Asol.data() + u * nv, Lsol.data() + u * nc, sxstart[u]);
+          if (fast) {
+            for (int j = 0; j < nv; ++j) fr[j] = -h[j];
+            fast = solve_fast(fr.data(), mdrift.data(), Asol.data() + nu * nv, Lsol.data() + nu * nc);
+          }
         }
       }
       if (!fast) {
