@@ -83,28 +83,40 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         from .tuning.fitness import fitness
         from .tuning.tune import tune_gains
 
+        import threading
+
+        from .tuning import native
+
+        # The compiled rollout kernel builds (about a minute, once per machine) on the other
+        # core while the runs that do not need it are simulated and drawn.
+        kernel = threading.Thread(target=native.available, daemon=True)
+        kernel.start()
+        systems = {base: load_system("paper", base=base) for base in BASES}
+        kp, kd = PAPER_CLAIMS["tuned_kp"], PAPER_CLAIMS["tuned_kd"]
+        for base, system in systems.items():
+            for name, gains in (("hand", (16.0, 10.0)), ("paper-gains", (kp, kd))):
+                _log(progress, t0, f"{name} run, {base} base (kp {gains[0]:g}, kd {gains[1]:g}, "
+                                   f"{cfg.t_final} s at {cfg.dt} s)")
+                run = simulate(system, CooperativeController(system, kp=gains[0], kd=gains[1]),
+                               t_final=cfg.t_final, dt=cfg.dt)
+                run.save(tmp / "runs" / f"{name}-{base}")
+                write_figures(run, tmp / "figures" / f"{name}-{base}", formats=cfg.formats)
+        if kernel.is_alive():
+            _log(progress, t0, "waiting for the compiled rollout kernel (built once per machine)")
+        kernel.join()
         paper_fitness = {}
-        for base in BASES:
-            system = load_system("paper", base=base)
-            _log(progress, t0, f"hand-tuned run, {base} base (kp 16, kd 10, {cfg.t_final} s at {cfg.dt} s)")
-            simulate(system, CooperativeController(system, kp=16, kd=10), t_final=cfg.t_final,
-                     dt=cfg.dt).save(tmp / "runs" / f"hand-{base}")
+        for base, system in systems.items():
             _log(progress, t0, f"HEA tuning, {base} base ({cfg.popsize} x {cfg.generations}, seed {cfg.seed})")
             tuned = tune_gains(system, "hea", popsize=cfg.popsize, generations=cfg.generations, seed=cfg.seed,
                                workers=cfg.workers, progress=progress is not None,
                                validation_t_final=cfg.t_final, validation_dt=cfg.dt)
             tuned.save(tmp / "tuning" / base)
             tuned.validation.save(tmp / "runs" / f"tuned-{base}")
-            _log(progress, t0, f"run with the paper's gains, {base} base")
-            kp, kd = PAPER_CLAIMS["tuned_kp"], PAPER_CLAIMS["tuned_kd"]
-            simulate(system, CooperativeController(system, kp=kp, kd=kd), t_final=cfg.t_final,
-                     dt=cfg.dt).save(tmp / "runs" / f"paper-gains-{base}")
+            write_figures(tuned.validation, tmp / "figures" / f"tuned-{base}", formats=cfg.formats)
             paper_fitness[base] = {"paper_gains": fitness(system, kp, kd), "hand_tuned": fitness(system, 16, 10)}
         (tmp / "fitness_of_reference_gains.json").write_text(json.dumps(paper_fitness, indent=2))
 
-        _log(progress, t0, "figures")
-        for run in sorted((tmp / "runs").iterdir()):
-            write_figures(run, tmp / "figures" / run.name, formats=cfg.formats)
+        _log(progress, t0, "tuning figures")
         for base in BASES:
             hist = np.load(tmp / "tuning" / base / "history.npz")
             folder = tmp / "figures" / f"tuning-{base}"
