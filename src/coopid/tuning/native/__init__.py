@@ -251,10 +251,16 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
         raise InvalidArgument("internal_force", rollout.internal_force, "0 unless there are two grasps")
     st = _static(rollout)
     n_steps = rollout.n_steps
-    traj = np.empty((n_steps, 9))
-    for step in range(n_steps):
-        ref = rollout.trajectory.sample(step * rollout.dt)
-        traj[step, 0:3], traj[step, 3:6], traj[step, 6:9] = ref.pose, ref.velocity, ref.acceleration
+    key = (id(rollout.trajectory), n_steps, rollout.dt)
+    cached = rollout.__dict__.get("_native_traj")
+    if cached is not None and cached[0] == key:
+        traj = cached[1]
+    else:  # the desired pose, velocity and acceleration at every step start
+        traj = np.empty((n_steps, 9))
+        for step in range(n_steps):
+            ref = rollout.trajectory.sample(step * rollout.dt)
+            traj[step, 0:3], traj[step, 3:6], traj[step, 6:9] = ref.pose, ref.velocity, ref.acceleration
+        rollout.__dict__["_native_traj"] = (key, traj)
     dims = _c([model.nq, model.nv, s.nc, s.nu, ng, n_steps, int(rollout.flying),
                int(bool(rollout.station_keeping)), len(st["planar"]), len(st["scalar"])], np.intc)
     scal = _c([rollout.projection_tolerance, rollout.divergence_residual, rollout.max_state,
