@@ -39,7 +39,7 @@ _DEFINES = (
     "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
     "BOOST_FUSION_INVOKE_MAX_ARITY=12",
 )
-_FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared", "-pthread", "-DNDEBUG")
+_FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared", "-pthread", "-DNDEBUG", "-fno-math-errno")
 
 _lock = threading.Lock()
 _lib: ctypes.CDLL | None = None
