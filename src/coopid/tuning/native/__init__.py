@@ -8,9 +8,12 @@ the ``cmeel-eigen`` headers, into a cache folder (``$COOPID_NATIVE_CACHE`` or
 version. Nothing here raises at import: :func:`available` says whether the kernel can be used
 and :func:`unavailable_reason` why not.
 
+>>> import coopid
 >>> from coopid.tuning import native
->>> if native.available():
-...     out = native.native_run(rollout, kp, kd)
+>>> from coopid.tuning.rollout import BatchRollout
+>>> rollout = BatchRollout(coopid.load_system("paper"))
+>>> if native.available():  # BatchRollout.run uses it by itself
+...     out = native.native_run(rollout, [16.0], [10.0])
 """
 
 from __future__ import annotations
