@@ -312,12 +312,8 @@ class BatchRollout:
         import time
 
         s, model, data = self.system, self.system.model, self.system.data
-        kp, kd = self._gains("kp", kp), self._gains("kd", kd)
+        kp, kd, bkp, bkd = self.gain_sets(kp, kd, base_kp, base_kd)
         P = len(kp)
-        if len(kd) != P:
-            raise InvalidArgument("kd", kd.shape, f"{P} gain sets like kp")
-        bkp = self._gains("base_kp", np.full(P, 16.0) if base_kp is None else base_kp, P)
-        bkd = self._gains("base_kd", np.full(P, 10.0) if base_kd is None else base_kd, P)
         nv, nc, nu, ng = model.nv, s.nc, s.nu, len(s.grasps)
         n = nv + nc
         q = np.tile(s.q0, (P, 1))
@@ -484,6 +480,16 @@ class BatchRollout:
         return RolloutOutcome(fitness, ~alive, tuple(reasons), errors, pin_time[0], projections)
 
     # -- helpers -----------------------------------------------------------------------------
+    def gain_sets(self, kp, kd, base_kp=None, base_kd=None) -> tuple[np.ndarray, ...]:
+        """Gains as (P, 3) arrays: kp, kd and the base's (16 and 10 when not given)."""
+        kp, kd = self._gains("kp", kp), self._gains("kd", kd)
+        P = len(kp)
+        if len(kd) != P:
+            raise InvalidArgument("kd", kd.shape, f"{P} gain sets like kp")
+        bkp = self._gains("base_kp", np.full(P, 16.0) if base_kp is None else base_kp, P)
+        bkd = self._gains("base_kd", np.full(P, 10.0) if base_kd is None else base_kd, P)
+        return kp, kd, bkp, bkd
+
     def _gains(self, name: str, value, P: int | None = None) -> np.ndarray:
         arr = np.asarray(value, dtype=float)
         if arr.ndim == 0 and P is not None:

@@ -243,12 +243,8 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
 
     lib = _load()
     s, model = rollout.system, rollout.system.model
-    kp, kd = rollout._gains("kp", kp), rollout._gains("kd", kd)
+    kp, kd, bkp, bkd = rollout.gain_sets(kp, kd, base_kp, base_kd)
     P = len(kp)
-    if len(kd) != P:
-        raise InvalidArgument("kd", kd.shape, f"{P} gain sets like kp")
-    bkp = rollout._gains("base_kp", np.full(P, 16.0) if base_kp is None else base_kp, P)
-    bkd = rollout._gains("base_kd", np.full(P, 10.0) if base_kd is None else base_kd, P)
     ng = len(s.grasps)
     if rollout.internal_force and ng != 2:
         raise InvalidArgument("internal_force", rollout.internal_force, "0 unless there are two grasps")
