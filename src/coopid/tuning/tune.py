@@ -266,6 +266,14 @@ def tune_gains(
             memo = _read_checkpoint(ckpt, config)
     elif resume:
         raise InvalidArgument("resume", True, "used with checkpoint_dir")
+    if progress and problem.rollout.backend != "python":
+        from . import native
+
+        if native.needs_build():
+            import sys
+
+            print("coopid: building the compiled rollout kernel (once per machine, about a minute)",
+                  file=sys.stderr, flush=True)
     problem.rollout.uses_native()  # compile the kernel here once, not in every worker
     evaluator = make_evaluator(workers, scheduler, executor)
     bar = None

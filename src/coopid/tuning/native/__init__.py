@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "build", "native_run", "unavailable_reason", "library_path"]
+__all__ = ["available", "build", "library_path", "native_run", "needs_build", "unavailable_reason"]
 
 _SOURCE = Path(__file__).with_name("rollout.cpp")
 _DEFINES = (
@@ -90,6 +90,11 @@ def _cache_dir() -> Path:
         return Path(env)
     base = os.environ.get("XDG_CACHE_HOME")
     return (Path(base) if base else Path.home() / ".cache") / "coopid"
+
+
+def needs_build() -> bool:
+    """True when the kernel is not compiled yet for this source and Pinocchio version."""
+    return _lib is None and not library_path().is_file()
 
 
 def library_path() -> Path:
