@@ -113,7 +113,7 @@ def test_ask_tell_protocol():
     with pytest.raises(RuntimeError, match="without ask"):
         opt.tell(np.zeros((5, 2)), np.zeros(5))
     with pytest.raises(RuntimeError, match="no solution"):
-        opt.result
+        _ = opt.result
     X = opt.ask()
     assert X.shape == (5, 2) and np.all((X >= 0) & (X <= 50))
     with pytest.raises(RuntimeError, match="twice"):

@@ -8,9 +8,9 @@ line on stderr and return exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from .argtypes import integer, real
 from .exceptions import CoopidError
@@ -131,10 +131,8 @@ def _int_at_least(low: int):
     return integer(low)
 
 
-def partial_folder(out) -> "Path":
+def partial_folder(out: str | Path) -> Path:
     """Where an unfinished tuning of ``out`` keeps its checkpoint."""
-    from pathlib import Path
-
     out = Path(out)
     return out.parent / f".{out.name}.partial"
 

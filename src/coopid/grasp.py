@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamics import Terms
-from .system import PLANAR_AXES, System
+from .system import PLANAR_AXES
 
 __all__ = ["split_wrench", "internal_basis", "squeeze_wrench", "base_wrenches"]
 

@@ -12,5 +12,16 @@ from .hea import HEA, HEAParams, OptimizerResult
 from .optimizers import OPTIMIZERS, SearchDomain
 from .tune import TuningHistory, TuningResult, tune_gains
 
-__all__ = sorted(["GAIN_SPACES", "HEA", "HEAParams", "OPTIMIZERS", "OptimizerResult", "SearchDomain",
-                  "TuningHistory", "TuningResult", "batch_fitness", "fitness", "tune_gains"])
+__all__ = [
+    "GAIN_SPACES",
+    "HEA",
+    "HEAParams",
+    "OPTIMIZERS",
+    "OptimizerResult",
+    "SearchDomain",
+    "TuningHistory",
+    "TuningResult",
+    "batch_fitness",
+    "fitness",
+    "tune_gains",
+]
