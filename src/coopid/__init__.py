@@ -17,12 +17,14 @@ __version__ = "0.1.0"
 
 from .controller import ControlOutput, CooperativeController, Gains
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
-from .exceptions import (CoopidError, GraspViolation, InvalidArgument, ModelError, OutputExists,
-                         ResultFormatError, UnknownName)
-from .models import PRESETS, ArmSpec, GraspSpec, SystemSpec, load_system, models_dir
+from .exceptions import (CoopidError, GraspViolation, InvalidArgument, KernelBuildError, MissingDependency,
+                         ModelError, OutputExists, ReplayError, ResultFormatError, UnknownName)
+from .models import load_system
+from .presets import PRESETS
 from .results import SimulationResult
 from .simulator import SimulationConfig, State, simulate
-from .system import BASE_MODES, System
+from .spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
+from .system import System
 from .trajectories import (CircleTrajectory, ConstantPose, FigureEightTrajectory,
                            QuinticTrajectory, Trajectory, TrajectoryPoint)
 
@@ -39,10 +41,13 @@ __all__ = [
     "GraspSpec",
     "GraspViolation",
     "InvalidArgument",
+    "KernelBuildError",
+    "MissingDependency",
     "ModelError",
     "OutputExists",
     "PRESETS",
     "QuinticTrajectory",
+    "ReplayError",
     "ResultFormatError",
     "SimulationConfig",
     "SimulationResult",

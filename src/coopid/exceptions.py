@@ -2,11 +2,25 @@
 
 Every error derives from :class:`CoopidError`. Subclasses keep the offending values as
 attributes and, where there is a finite set of valid choices, list them in the message.
+This module is the only place that defines coopid's exception types.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+
+__all__ = [
+    "CoopidError",
+    "GraspViolation",
+    "InvalidArgument",
+    "KernelBuildError",
+    "MissingDependency",
+    "ModelError",
+    "OutputExists",
+    "ReplayError",
+    "ResultFormatError",
+    "UnknownName",
+]
 
 
 class CoopidError(Exception):
@@ -73,3 +87,35 @@ class ResultFormatError(CoopidError):
 
 class OutputExists(CoopidError):
     """An output path that exists and would be overwritten without ``force``."""
+
+
+class MissingDependency(CoopidError, ImportError):
+    """An optional package that a feature needs is not installed.
+
+    Attributes:
+        package: The importable name that is missing (``"meshcat"``, ``"matplotlib"``).
+        feature: What needs it ("coopid's figures", "the Dask backend").
+        pip: The command that installs it.
+    """
+
+    def __init__(self, package: str, feature: str, pip: str | None = None) -> None:
+        self.package = package
+        self.feature = feature
+        self.pip = pip or f"pip install {package}"
+        super().__init__(f"{feature} needs {package}, which is not installed; install it with `{self.pip}`")
+
+
+class KernelBuildError(CoopidError):
+    """The compiled rollout kernel cannot be built or loaded (no compiler, no headers, ...).
+
+    Attributes:
+        reason: Why, with the compiler's output where there is one.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+class ReplayError(CoopidError):
+    """A replay that cannot be shown: no free port, a run that cannot be loaded, ..."""

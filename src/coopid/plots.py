@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .argtypes import integer
+from .cli.argtypes import integer
 from .exceptions import CoopidError, InvalidArgument, OutputExists, UnknownName
 from .results import SimulationResult, atomic_directory
 

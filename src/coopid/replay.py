@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .argtypes import integer, real
+from .cli.argtypes import integer, real
 from .exceptions import CoopidError, OutputExists
 from .results import SimulationResult
 

@@ -20,14 +20,13 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import GraspViolation, ModelError, UnknownName
+from .spec import BASE_MODES
 
 if TYPE_CHECKING:
-    from .models import SystemSpec
+    from .spec import SystemSpec
 
 __all__ = ["BASE_MODES", "PLANAR_AXES", "GRASP_TOLERANCE", "Grasp", "System"]
 
-#: The base modes :func:`coopid.load_system` accepts.
-BASE_MODES = ("fixed", "floating", "flying")
 #: Components (vx, vy, wz) of a Pinocchio spatial vector (linear first) that planar motion uses.
 PLANAR_AXES = (0, 1, 5)
 #: Largest grasp pose residual accepted in an initial configuration.

@@ -1,0 +1,98 @@
+"""``coopid simulate``: run a system under the cooperative controller and save the result."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
+from .options import add_system_options, control_period, finite, nonnegative, positive, refuse_existing
+
+__all__ = ["TRAJECTORIES", "add_parser", "format_summary", "run"]
+
+#: Trajectories ``--trajectory`` accepts.
+TRAJECTORIES = ("circle", "figure8", "hold")
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``coopid simulate``."""
+    sim = subparsers.add_parser(
+        "simulate", help="run the paper's scenario (or a variant) and save the result",
+        description="Simulate the cooperative system under the computed-torque "
+                    "controller, save the result folder and print a summary.")
+    add_system_options(sim)
+    sim.add_argument("--kp", type=nonnegative, default=HAND_KP, help=f"proportional gain [1/s^2] ({HAND_KP:g})")
+    sim.add_argument("--kd", type=nonnegative, default=HAND_KD, help=f"derivative gain [1/s] ({HAND_KD:g})")
+    sim.add_argument("--base-kp", type=nonnegative, default=BASE_KP, help="station-keeping kp, flying base")
+    sim.add_argument("--base-kd", type=nonnegative, default=BASE_KD, help="station-keeping kd, flying base")
+    sim.add_argument("--torque-limit", type=positive, default=TORQUE_LIMIT,
+                     help=f"|T| limit [N m] ({TORQUE_LIMIT:g}; inf: none)")
+    sim.add_argument("--internal-force", type=finite, default=0.0,
+                     help="squeeze set point [N] between the two grasps (0)")
+    sim.add_argument("--trajectory", default="circle", choices=TRAJECTORIES)
+    sim.add_argument("--t-final", type=positive, default=SIM_T_FINAL, help=f"duration [s] ({SIM_T_FINAL:g})")
+    sim.add_argument("--dt", type=positive, default=SIM_DT, help=f"RKMK4 step [s] ({SIM_DT:g})")
+    sim.add_argument("--control-period", type=control_period, default="step",
+                     help="'step' (controller once per step, held), 'continuous', or a period [s]")
+    sim.add_argument("--out", required=True, help="result folder to create")
+    sim.add_argument("--force", action="store_true", help="replace --out if it exists")
+    sim.set_defaults(func=run)
+    return sim
+
+
+def _trajectory(name: str, system):
+    from ..trajectories import CircleTrajectory, ConstantPose, FigureEightTrajectory
+
+    if name == "circle":
+        return CircleTrajectory()
+    if name == "figure8":
+        return FigureEightTrajectory()
+    return ConstantPose(tuple(system.object_pose(system.q0)))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``coopid simulate``; 1 when the run diverged."""
+    from ..controller import CooperativeController
+    from ..models import load_system
+    from ..simulator import simulate
+
+    out = Path(args.out)
+    refuse_existing(out, args.force)  # before spending the run's time
+    system = load_system(args.system, base=args.base)
+    controller = CooperativeController(
+        system, _trajectory(args.trajectory, system), kp=args.kp, kd=args.kd,
+        torque_limit=args.torque_limit, internal_force=args.internal_force,
+        base_kp=args.base_kp, base_kd=args.base_kd)
+    result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
+                      control_period=args.control_period)
+    result.save(out, force=args.force)
+    print(format_summary(result, out))
+    return 1 if result.diverged else 0
+
+
+def format_summary(result, out) -> str:
+    """Human-readable summary of a simulation result."""
+    s = result.summary()
+    sys_ = result.meta["system"]
+    g = result.meta.get("controller", {}).get("gains", {}) if isinstance(result.meta.get("controller"), dict) else {}
+    lines = [f"coopid simulate: system {sys_['name']!r}, {sys_['base']} base"
+             + (f", kp {g['kp'][0]:g}, kd {g['kd'][0]:g}" if g else "")]
+    lines.append(f"  saved to            {out}")
+    lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
+    if s["final_error"] is not None:
+        fe, me = s["final_error"], s["max_error"]
+        lines.append(f"  final object error  x {fe[0]:.3e} m, y {fe[1]:.3e} m, gamma {fe[2]:.3e} rad")
+        lines.append(f"  max object error    x {me[0]:.3e} m, y {me[1]:.3e} m, gamma {me[2]:.3e} rad")
+    st = s["settling_time"]
+    lines.append("  settling time       " + (f"{st:.3f} s (all errors < 1 mm / 1 mrad from then on)"
+                                             if st is not None else "not settled (errors >= 1 mm at the end)"))
+    for name, value in s["max_input"].items():
+        unit = "N / N m" if name == "base" else "N m"
+        lines.append(f"  max |input| {name:<8}{value:.3f} {unit}")
+    lines.append(f"  saturated samples   {100 * s['saturated_fraction']:.1f} %")
+    lines.append(f"  max grasp residual  {s['max_constraint_residual']:.3e}")
+    lines.append(f"  wall time           {s['wall_time']:.2f} s")
+    if s["diverged"]:
+        lines.append(f"  DIVERGED: {s['reason']}")
+    return "\n".join(lines)

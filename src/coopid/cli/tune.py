@@ -1,0 +1,100 @@
+"""``coopid tune``: tune the controller's gains, checkpointed every generation."""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, TORQUE_LIMIT
+from ..exceptions import CoopidError, OutputExists
+from ..tuning.fitness import GAIN_SPACES
+from ..tuning.optimizers import OPTIMIZERS
+from .options import add_system_options, int_at_least, positive, refuse_existing
+
+__all__ = ["add_parser", "format_tuning", "partial_folder", "run"]
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``coopid tune``."""
+    tune = subparsers.add_parser(
+        "tune", help="tune kp and kd with the paper's HEA (or another optimiser)",
+        description="Tune the controller's gains on the fitness of eq. 14 (0.5 s "
+                    "rollouts at 5 ms), checkpointing every generation.")
+    add_system_options(tune)
+    tune.add_argument("--optimizer", default="hea", choices=tuple(OPTIMIZERS))
+    tune.add_argument("--space", default="paper", choices=tuple(GAIN_SPACES),
+                      help="gain parametrisation (paper: one kp, one kd)")
+    tune.add_argument("--popsize", type=int_at_least(2), default=HEA_POPSIZE, help=f"individuals ({HEA_POPSIZE})")
+    tune.add_argument("--generations", type=int_at_least(1), default=HEA_GENERATIONS,
+                      help=f"generations ({HEA_GENERATIONS})")
+    tune.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    tune.add_argument("--workers", type=int_at_least(1), default=1, help="local worker processes (1)")
+    tune.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    tune.add_argument("--torque-limit", type=positive, default=TORQUE_LIMIT, help=f"|T| limit [N m] ({TORQUE_LIMIT:g})")
+    tune.add_argument("--no-validation", action="store_true", help="skip the 4 s run with the tuned gains")
+    tune.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tune.add_argument("--out", required=True, help="tuning folder to create")
+    tune.add_argument("--resume", action="store_true", help="continue an interrupted run of the same --out")
+    tune.add_argument("--force", action="store_true", help="replace --out if it exists")
+    tune.set_defaults(func=run)
+    return tune
+
+
+def partial_folder(out: str | Path) -> Path:
+    """Where an unfinished tuning of ``out`` keeps its checkpoint."""
+    out = Path(out)
+    return out.parent / f".{out.name}.partial"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``coopid tune``; 130 when interrupted (the checkpoint is kept for ``--resume``)."""
+    from ..models import load_system
+    from ..tuning.tune import tune_gains
+
+    out = Path(args.out)
+    partial = partial_folder(out)
+    refuse_existing(out, args.force)
+    if args.resume and not partial.is_dir():
+        raise CoopidError(f"nothing to resume: no interrupted run of {out} ({partial} is missing)")
+    if partial.exists() and not args.resume:
+        if not args.force:
+            raise OutputExists(f"an interrupted run of {out} is in {partial}; pass --resume to continue it "
+                               "or --force to start again")
+        shutil.rmtree(partial)
+    system = load_system(args.system, base=args.base)
+    try:
+        result = tune_gains(system, args.optimizer, popsize=args.popsize, generations=args.generations,
+                            seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
+                            fitness_options={"torque_limit": args.torque_limit}, checkpoint_dir=partial,
+                            resume=args.resume, progress=not args.no_progress, validate=not args.no_validation)
+    except KeyboardInterrupt:
+        print(f"coopid tune: interrupted; continue with the same command and --resume "
+              f"(checkpoint in {partial})", file=sys.stderr)
+        return 130
+    result.save(out, force=args.force)
+    shutil.rmtree(partial, ignore_errors=True)
+    print(format_tuning(result, out))
+    return 0
+
+
+def format_tuning(result, out) -> str:
+    """Human-readable summary of a tuning result."""
+    m = result.meta
+    gains = ", ".join(f"{k} {v:.6g}" for k, v in result.best_gains.items())
+    lines = [f"coopid tune: {m['config']['optimizer']} on {m['config']['base']} base, "
+             f"popsize {m['config']['popsize']}, {m['config']['generations']} generations, seed {m['seed']}",
+             f"  saved to            {out}",
+             f"  best gains          {gains}",
+             f"  best fitness        {result.best_fitness:.6f}",
+             f"  evaluations         {m['evaluations']} ({m['rollouts']} rollouts run, {m['replayed']} replayed)",
+             f"  wall time           {m['wall_time']:.2f} s ({m['rollouts'] / max(m['wall_time'], 1e-9):.0f} rollouts/s)"]
+    if result.validation is not None:
+        s = result.validation.summary()
+        st = s["settling_time"]
+        lines.append(f"  validation (4 s)    settling {st:.3f} s" if st is not None else
+                     "  validation (4 s)    not settled")
+        lines.append(f"                      saturated samples {100 * s['saturated_fraction']:.1f} %")
+    return "\n".join(lines)
