@@ -13,7 +13,7 @@ object along a trajectory on a fixed, free-floating or free-flying base.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 from .controller import ControlOutput, CooperativeController, Gains
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum

@@ -50,7 +50,7 @@ def versions() -> dict[str, str]:
     """Versions of coopid and the libraries whose numbers a result depends on."""
     import pinocchio
 
-    from . import __version__
+    from ._version import __version__
 
     return {"coopid": __version__, "pinocchio": pinocchio.__version__, "numpy": np.__version__,
             "python": platform.python_version()}

@@ -26,7 +26,7 @@ SUBCOMMANDS = (simulate, tune, plot, replay, reproduce)
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``coopid`` argument parser with every subcommand."""
-    from .. import __version__
+    from .._version import __version__
 
     parser = argparse.ArgumentParser(prog="coopid", description="coopid: cooperative multi-arm "
                                      "manipulation on Pinocchio (simulate, tune, plot, replay, reproduce).")
