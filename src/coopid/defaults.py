@@ -19,6 +19,7 @@ __all__ = [
     "HEA_GENERATIONS",
     "HEA_INIT_HIGH",
     "HEA_POPSIZE",
+    "HEA_REPAIR_VALUE",
     "PAPER_TUNED_KD",
     "PAPER_TUNED_KP",
     "SIM_DT",
@@ -51,3 +52,5 @@ FITNESS_DT: float = 0.005  # [s]
 HEA_POPSIZE: int = 20
 HEA_GENERATIONS: int = 30
 HEA_INIT_HIGH: float = 50.0
+#: A negative gain is set to 0.001 (section 5.1).
+HEA_REPAIR_VALUE: float = 0.001

@@ -20,6 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from .._optional import require
 from ..exceptions import CoopidError, InvalidArgument
 from .fitness import FitnessBatch, FitnessProblem
 
@@ -136,12 +137,10 @@ def connect_dask(address: str, timeout: float = 5.0):
     """Connect to a Dask ``distributed`` scheduler, failing clearly within ``timeout`` seconds.
 
     Raises:
-        CoopidError: Dask is not installed or the scheduler does not answer.
+        MissingDependency: Dask's ``distributed`` is not installed.
+        CoopidError: The scheduler does not answer.
     """
-    try:
-        from distributed import Client
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise CoopidError("the Dask backend needs `distributed`: pip install 'coopid[dask]'") from exc
+    Client = require("distributed", "the Dask backend", "pip install 'coopid[dask]'").Client
     start = time.monotonic()
     try:
         return Client(address, timeout=f"{timeout}s", set_as_default=False)

@@ -41,6 +41,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from ..defaults import HEA_INIT_HIGH, HEA_POPSIZE, HEA_REPAIR_VALUE
 from ..exceptions import InvalidArgument
 
 __all__ = ["HEAParams", "HEA", "OptimizerResult"]
@@ -80,9 +81,9 @@ class HEAParams:
         repair_value: Value given to a negative gene (0.001).
     """
 
-    popsize: int = 20
+    popsize: int = HEA_POPSIZE
     init_low: float | tuple[float, ...] = 0.0
-    init_high: float | tuple[float, ...] = 50.0
+    init_high: float | tuple[float, ...] = HEA_INIT_HIGH
     beta: float = 0.1
     alpha: float = 0.01
     z: float = 1e-4
@@ -91,7 +92,7 @@ class HEAParams:
     lower: float | tuple[float, ...] | None = None
     upper: float | tuple[float, ...] | None = None
     repair: str | None = "paper"
-    repair_value: float = 0.001
+    repair_value: float = HEA_REPAIR_VALUE
 
     def validate(self, dim: int) -> None:
         if not (isinstance(self.popsize, (int, np.integer)) and self.popsize >= 2):

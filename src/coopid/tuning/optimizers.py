@@ -23,7 +23,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..exceptions import CoopidError, InvalidArgument, UnknownName
+from .._optional import require
+from ..defaults import HEA_INIT_HIGH, HEA_REPAIR_VALUE
+from ..exceptions import InvalidArgument, UnknownName
 from .hea import HEA, HEAParams
 
 __all__ = ["OPTIMIZERS", "SearchDomain", "check_run", "run_optimizer"]
@@ -44,10 +46,10 @@ class SearchDomain:
     """
 
     init_low: float = 0.0
-    init_high: float = 50.0
-    lower: float = 0.001
+    init_high: float = HEA_INIT_HIGH
+    lower: float = HEA_REPAIR_VALUE
     upper: float = 1000.0
-    min_gene: float | None = 0.001
+    min_gene: float | None = HEA_REPAIR_VALUE
 
     def __post_init__(self) -> None:
         vals = (self.init_low, self.init_high, self.lower, self.upper) + (
@@ -73,10 +75,7 @@ def _hea(evaluate, end, dim, popsize, generations, seed, dom):
 
 
 def _cmaes(evaluate, end, dim, popsize, generations, seed, dom):
-    try:
-        import cma
-    except ImportError as exc:  # pragma: no cover
-        raise CoopidError("CMA-ES needs pycma: pip install cma") from exc
+    cma = require("cma", "the CMA-ES optimiser", "pip install cma")
     x0 = np.full(dim, 0.5 * (dom.init_low + dom.init_high))
     sigma0 = 0.25 * (dom.init_high - dom.init_low)
     es = cma.CMAEvolutionStrategy(x0, sigma0, {"popsize": popsize, "seed": int(seed) + 1,  # 0: random
