@@ -14,19 +14,34 @@ object along a trajectory on a fixed, free-floating or free-flying base.
 from __future__ import annotations
 
 from ._version import __version__
-
 from .controller import ControlOutput, CooperativeController, Gains
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
-from .exceptions import (CoopidError, GraspViolation, InvalidArgument, KernelBuildError, MissingDependency,
-                         ModelError, OutputExists, ReplayError, ResultFormatError, UnknownName)
+from .exceptions import (
+                         CoopidError,
+                         GraspViolation,
+                         InvalidArgument,
+                         KernelBuildError,
+                         MissingDependency,
+                         ModelError,
+                         OutputExists,
+                         ReplayError,
+                         ResultFormatError,
+                         UnknownName,
+)
 from .models import load_system
 from .presets import PRESETS
 from .results import SimulationResult
 from .simulator import SimulationConfig, State, simulate
 from .spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
 from .system import System
-from .trajectories import (CircleTrajectory, ConstantPose, FigureEightTrajectory,
-                           QuinticTrajectory, Trajectory, TrajectoryPoint)
+from .trajectories import (
+                         CircleTrajectory,
+                         ConstantPose,
+                         FigureEightTrajectory,
+                         QuinticTrajectory,
+                         Trajectory,
+                         TrajectoryPoint,
+)
 
 __all__ = [
     "ArmSpec",

@@ -85,8 +85,14 @@ class Terms:
     drift_base: np.ndarray
 
     def wrench_on_object(self, lam: np.ndarray) -> np.ndarray:
-        """World-aligned wrench (fx, fy, mz) each end-effector exerts on the object at its
-        grasp point, (n_grasps, 3), from the constraint multipliers ``lam``."""
+        """World-aligned wrench (fx, fy, mz) each end-effector exerts on the object.
+
+        Args:
+            lam: The constraint multipliers of :func:`forward_dynamics`.
+
+        Returns:
+            (n_grasps, 3): each wrench at its grasp point, world axes.
+        """
         lam = lam.reshape(-1, 3)
         f = np.empty_like(lam)
         f[:, :2] = -np.einsum("kij,kj->ki", self.rot, lam[:, :2])
@@ -159,8 +165,16 @@ def kkt_matrix(terms: Terms) -> np.ndarray:
 
 
 def kkt_solve(terms: Terms, rhs: np.ndarray) -> np.ndarray:
-    """Solve the constrained dynamics for one or several right-hand sides
-    ``[generalised force - h ; -(constraint acceleration bias)]``."""
+    """Solve the constrained dynamics for one or several right-hand sides.
+
+    Args:
+        terms: The closed-chain terms at the current state.
+        rhs: ``[generalised force - h ; -(constraint acceleration bias)]``, (nv + nc,) or
+            (nv + nc, k).
+
+    Returns:
+        ``[v' ; lam]`` for each right-hand side.
+    """
     return np.linalg.solve(kkt_matrix(terms), rhs)
 
 
@@ -189,8 +203,11 @@ def forward_dynamics(terms: Terms, u: np.ndarray,
 
 
 def total_momentum(system: System, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Planar momentum of the whole system: (px, py) [kg m/s] and the angular momentum
-    about the world origin Lz [kg m^2/s]."""
+    """Planar momentum of the whole system.
+
+    Returns:
+        (px, py) [kg m/s] and the angular momentum about the world origin Lz [kg m^2/s].
+    """
     hg = pin.computeCentroidalMomentum(system.model, system.data, q, v)
     c = system.data.com[0]
     lin = hg.linear

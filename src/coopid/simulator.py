@@ -23,12 +23,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
 from .exceptions import InvalidArgument
 from .grasp import base_wrenches, split_wrench
@@ -38,7 +40,7 @@ from .system import System
 __all__ = ["SimulationConfig", "State", "simulate", "STEP"]
 
 #: ``control_period`` default: sample the controller once per integration step.
-STEP = "step"
+STEP = CONTROL_PERIOD
 _ARG1 = pin.ArgumentPosition.ARG1
 
 
@@ -95,6 +97,7 @@ class SimulationConfig:
 
     @property
     def n_steps(self) -> int:
+        """Number of integration steps, ``t_final / dt``."""
         return int(round(self.t_final / self.dt))
 
     @property
@@ -120,8 +123,8 @@ def _project(system: System, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[
 def simulate(
     system: System,
     controller: Callable[[float, Any], Any],
-    t_final: float = 4.0,
-    dt: float = 1e-3,
+    t_final: float = SIM_T_FINAL,
+    dt: float = SIM_DT,
     control_period: float | None | str = STEP,
     trajectory: Any = None,
     *,
@@ -147,7 +150,8 @@ def simulate(
             it at every Runge-Kutta stage (continuous-time input).
         trajectory: Desired object trajectory for ``desired_pose`` and ``object_error``; the
             controller's ``trajectory`` when not given.
-        q0, v0: Initial state; the system's (at rest) by default. Must satisfy the grasps.
+        q0: Initial configuration; the system's by default. Must satisfy the grasps.
+        v0: Initial velocity; at rest by default. Must satisfy the grasps.
         baumgarte: Baumgarte gains (kp, kd); off by default.
         projection_tolerance: Grasp residual that triggers a projection.
         seed: Recorded with the result (the simulation itself is deterministic).
@@ -248,8 +252,8 @@ def _rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float, u: np.ndar
         kth.append(np.linalg.solve(pin.dIntegrate(model, q0, theta, _ARG1), vi))
         kv.append(ai)
     w = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
-    theta = sum(wi * ki for wi, ki in zip(w, kth))
-    return pin.integrate(model, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv))
+    theta = sum(wi * ki for wi, ki in zip(w, kth, strict=True))
+    return pin.integrate(model, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv, strict=True))
 
 
 def _record(rec: SimulationResult, k: int, system: System, terms: Terms, trajectory: Any,

@@ -29,9 +29,15 @@ __all__ = ["Evaluator", "SerialEvaluator", "ProcessEvaluator", "ExecutorEvaluato
 
 
 class Evaluator(Protocol):
-    def __call__(self, problem: FitnessProblem, X: np.ndarray) -> FitnessBatch: ...
+    """Evaluates a population's fitness: the interface of every evaluator here."""
 
-    def close(self) -> None: ...
+    def __call__(self, problem: FitnessProblem, X: np.ndarray) -> FitnessBatch:
+        """The fitness of each row of ``X`` (popsize, dim) under ``problem``."""
+        ...
+
+    def close(self) -> None:
+        """Release workers and connections (an evaluator may not be used afterwards)."""
+        ...
 
 
 def _evaluate_chunk(problem: FitnessProblem, X: np.ndarray) -> FitnessBatch:
@@ -54,10 +60,11 @@ class SerialEvaluator:
     workers = 1
 
     def __call__(self, problem: FitnessProblem, X: np.ndarray) -> FitnessBatch:
+        """The fitness of each row of ``X``, computed here."""
         return problem(X)
 
     def close(self) -> None:
-        pass
+        """Nothing to release."""
 
 
 class ProcessEvaluator:
@@ -80,6 +87,11 @@ class ProcessEvaluator:
         return self._pool
 
     def __call__(self, problem: FitnessProblem, X: np.ndarray) -> FitnessBatch:
+        """The fitness of each row of ``X``, one chunk per worker; lost chunks are rerun.
+
+        Raises:
+            CoopidError: The workers kept dying after ``retries`` restarts.
+        """
         chunks = _chunks(len(X), self.workers)
         results: dict[int, FitnessBatch] = {}
         for _attempt in range(self.retries + 1):
@@ -100,14 +112,16 @@ class ProcessEvaluator:
         raise CoopidError(f"worker processes kept dying ({self.restarts} restarts); giving up")
 
     def close(self) -> None:
+        """Shut the worker processes down."""
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
 
 class ExecutorEvaluator:
-    """Evaluate chunks on any ``concurrent.futures``-style executor with ``submit``
-    (a ``dask.distributed.Client`` included).
+    """Evaluate chunks on any ``concurrent.futures``-style executor with ``submit``.
+
+    A ``dask.distributed.Client`` is one.
 
     Args:
         executor: Object with ``submit(fn, *args) -> future`` whose futures have ``result()``.
@@ -124,11 +138,13 @@ class ExecutorEvaluator:
         self.workers = max(1, int(workers))
 
     def __call__(self, problem: FitnessProblem, X: np.ndarray) -> FitnessBatch:
+        """The fitness of each row of ``X``, one chunk per worker of the executor."""
         chunks = _chunks(len(X), self.workers)
         futures = [self.executor.submit(_evaluate_chunk, problem, X[c]) for c in chunks]
         return _merge([f.result() for f in futures])
 
     def close(self) -> None:
+        """Close the executor if this evaluator created it."""
         if self.owns:
             self.executor.close()
 

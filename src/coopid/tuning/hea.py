@@ -36,8 +36,9 @@ Usage follows pycma / pyribs::
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -95,6 +96,11 @@ class HEAParams:
     repair_value: float = HEA_REPAIR_VALUE
 
     def validate(self, dim: int) -> None:
+        """Check the parameters for a problem of ``dim`` variables.
+
+        Raises:
+            InvalidArgument: A parameter out of its range, naming it.
+        """
         if not (isinstance(self.popsize, (int, np.integer)) and self.popsize >= 2):
             raise InvalidArgument("popsize", self.popsize, "an integer >= 2")
         if not (isinstance(self.q, (int, np.integer)) and self.q >= 1):
@@ -183,8 +189,10 @@ class HEA:
         return P + step
 
     def mutate(self, P: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """EP-like Cauchy mutation scaled by (alpha / n_o) sqrt(f) (eqs. 11-13), limited to
-        [-2 omega, 2 omega] where f exceeds 10 omega."""
+        """EP-like Cauchy mutation scaled by (alpha / n_o) sqrt(f) (eqs. 11-13).
+
+        The step is limited to [-2 omega, 2 omega] where f exceeds 10 omega.
+        """
         C = self.rng.standard_cauchy(P.shape)
         scale = (self.params.alpha / self.dim) * np.sqrt(F)[:, None]
         with np.errstate(invalid="ignore"):
@@ -269,14 +277,27 @@ class HEA:
 
     @property
     def result(self) -> OptimizerResult:
+        """Best solution so far, its fitness, evaluations and generations.
+
+        Raises:
+            RuntimeError: Nothing has been evaluated yet.
+        """
         if self._best is None:
             raise RuntimeError("no solution evaluated yet: call ask() and tell() first")
         return OptimizerResult(self._best[0].copy(), self._best[1], self.evaluations, self.generation)
 
     def optimize(self, f: Callable[[np.ndarray], np.ndarray], batched: bool = True,
                  callback: Callable[[HEA], None] | None = None) -> OptimizerResult:
-        """Ask/tell until :meth:`stop`; ``f`` maps (popsize, dim) -> (popsize,) when
-        ``batched``, else one solution to one value. ``callback(self)`` after each generation."""
+        """Ask/tell until :meth:`stop`.
+
+        Args:
+            f: Maps (popsize, dim) -> (popsize,) when ``batched``, else one solution to one value.
+            batched: Whether ``f`` takes the whole population.
+            callback: Called as ``callback(self)`` after each generation.
+
+        Returns:
+            The :attr:`result`.
+        """
         if self.max_generations is None and self.max_evaluations is None:
             raise InvalidArgument("max_generations", None, "set (or max_evaluations) before optimize()")
         while not self.stop():
@@ -304,7 +325,8 @@ class HEA:
 
     def restore(self, state: dict) -> None:
         """Continue from :meth:`state` (between ask/tell pairs)."""
-        self.phase, self.generation, self.evaluations = state["phase"], int(state["generation"]), int(state["evaluations"])
+        self.phase = state["phase"]
+        self.generation, self.evaluations = int(state["generation"]), int(state["evaluations"])
         self.population = None if state["population"] is None else np.asarray(state["population"], float)
         self.fitness = None if state["fitness"] is None else np.asarray(state["fitness"], float)
         self._best = None if state["best"] is None else (np.asarray(state["best"][0], float), float(state["best"][1]))

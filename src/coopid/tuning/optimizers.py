@@ -18,8 +18,8 @@ it before evaluation. Seeds are passed to each optimiser's own generator.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
