@@ -78,7 +78,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
     def write(tmp: Path) -> None:
         from .controller import CooperativeController
         from .models import load_system
-        from .plots import fitness_history, gain_history, write_figures
+        from .viz.plots import fitness_history, gain_history, write_figures
         from .simulator import simulate
         from .tuning.fitness import fitness
         from .tuning.tune import tune_gains

@@ -1,0 +1,147 @@
+"""Every figure of one run, and writing them to files (atomically, in the formats of :data:`FORMATS`)."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ...exceptions import InvalidArgument, UnknownName
+from ...results import SimulationResult
+from .arm_base_figures import base_forces, base_motion, internal_forces, joint_torques
+from .object_figures import object_pose, object_velocity, xy_path
+from .runs import as_result
+from .style import PYPLOT
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["FIGURES", "FORMATS", "check_formats", "figures", "write_figures"]
+
+#: File formats :func:`write_figures` and ``coopid plot`` write.
+FORMATS = ("png", "svg", "pdf", "eps", "ps")
+#: Names of the figures of one run, in the paper's order (file names of :func:`write_figures`).
+FIGURES = ("object_pose", "xy_path", "object_velocity", "joint_torques", "internal_forces",
+           "base_motion", "base_forces")
+
+
+def figures(result: SimulationResult | str | os.PathLike, trajectory: Any = None) -> dict[str, Figure]:
+    """Every figure of one run, by name (see :data:`FIGURES`); no base motion on a fixed base.
+
+    Args:
+        result: A result, or the path of a result folder.
+        trajectory: Passed to :func:`object_velocity`.
+
+    Returns:
+        Figures by name, in the paper's order.
+
+    Raises:
+        InvalidArgument: ``result`` is empty or not a result.
+        ResultFormatError: ``result`` is a path that holds no readable result.
+    """
+    r = as_result(result)
+    makers: dict[str, Callable[[], Figure]] = {
+        "object_pose": lambda: object_pose(r), "xy_path": lambda: xy_path(r),
+        "object_velocity": lambda: object_velocity(r, trajectory=trajectory),
+        "joint_torques": lambda: joint_torques(r), "internal_forces": lambda: internal_forces(r),
+        "base_motion": lambda: base_motion(r), "base_forces": lambda: base_forces(r),
+    }
+    if r.meta["system"].get("base") == "fixed":
+        del makers["base_motion"]
+    return {name: make() for name, make in makers.items()}
+
+
+def check_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
+    """The formats, lower case, without a leading dot and without repeats.
+
+    Args:
+        formats: One format or several, from :data:`FORMATS` (``"PNG"`` and ``".png"`` are ``"png"``).
+
+    Returns:
+        The formats in the order given.
+
+    Raises:
+        InvalidArgument: No format.
+        UnknownName: A format that is not in :data:`FORMATS`.
+    """
+    formats = (formats,) if isinstance(formats, str) else tuple(formats)
+    if not formats:
+        raise InvalidArgument("formats", formats, f"one or more of {', '.join(FORMATS)}")
+    out = []
+    for f in formats:
+        f = str(f).lower().lstrip(".")
+        if f not in FORMATS:
+            raise UnknownName("figure format", f, FORMATS)
+        if f not in out:
+            out.append(f)
+    return tuple(out)
+
+
+def _save_atomic(fig: Figure, path: Path, fmt: str, dpi: float) -> None:
+    """Save through a temporary file in the same folder and ``os.replace`` it into place."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt)
+            fig.savefig(fh, format=fmt, dpi=dpi, metadata=meta)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | os.PathLike,
+                  formats: str | Sequence[str] = ("png", "svg"), prefix: str = "",
+                  dpi: float = 150, trajectory: Any = None) -> list[Path]:
+    """Write every figure of a run into ``out_dir`` as ``{prefix}{name}.{format}``.
+
+    Each file is written to a temporary file in ``out_dir`` and renamed into place, so a
+    reader never sees half a file; existing files of the same name are replaced. The
+    figures are not registered with pyplot (no window opens, nothing to close).
+
+    Args:
+        result: A result, or the path of a result folder.
+        out_dir: Folder to write into; created if missing.
+        formats: File formats, from :data:`FORMATS`.
+        prefix: Prepended to every file name (no path separators).
+        dpi: Resolution of raster formats [dots per inch].
+        trajectory: Passed to :func:`object_velocity`.
+
+    Returns:
+        The paths written, figure by figure, format by format.
+
+    Raises:
+        UnknownName: A format that is not in :data:`FORMATS`.
+        InvalidArgument: Empty ``formats``, a ``prefix`` with a path separator, a bad ``dpi``,
+            or an empty result.
+        ResultFormatError: ``result`` is a path that holds no readable result.
+    """
+    fmts = check_formats(formats)
+    if os.sep in prefix or "/" in prefix:
+        raise InvalidArgument("prefix", prefix, "a file name prefix without path separators")
+    if not (isinstance(dpi, (int, float)) and math.isfinite(dpi) and dpi > 0):
+        raise InvalidArgument("dpi", dpi, "a positive number")
+    r = as_result(result)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    token = PYPLOT.set(False)
+    try:
+        figs = figures(r, trajectory=trajectory)
+    finally:
+        PYPLOT.reset(token)
+    paths = []
+    for name, fig in figs.items():
+        for fmt in fmts:
+            path = out / f"{prefix}{name}.{fmt}"
+            _save_atomic(fig, path, fmt, dpi)
+            paths.append(path)
+    return paths
+
