@@ -10,9 +10,24 @@ import warnings
 
 from .cli.plot import add_parser as add_plot_parser
 from .cli.plot import run as cmd_plot
-from .viz.plots import (COLORS, FIGURES, FORMATS, MissingDependency, base_forces, base_motion, figures,
-                        fitness_history, gain_history, internal_forces, joint_torques, object_pose,
-                        object_velocity, run_label, write_figures, xy_path)
+from .viz.plots import (
+                        COLORS,
+                        FIGURES,
+                        FORMATS,
+                        MissingDependency,
+                        base_forces,
+                        base_motion,
+                        figures,
+                        fitness_history,
+                        gain_history,
+                        internal_forces,
+                        joint_torques,
+                        object_pose,
+                        object_velocity,
+                        run_label,
+                        write_figures,
+                        xy_path,
+)
 
 warnings.warn("coopid.plots moved to coopid.viz.plots (and its command line to coopid.cli.plot); "
               "import from there: this alias will be removed in the next release",
