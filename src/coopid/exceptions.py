@@ -102,7 +102,7 @@ class MissingDependency(CoopidError, ImportError):
         self.package = package
         self.feature = feature
         self.pip = pip or f"pip install {package}"
-        super().__init__(f"{feature} needs {package}, which is not installed; install it with `{self.pip}`")
+        super().__init__(f"{package} is required for {feature} and is not installed; install it with `{self.pip}`")
 
 
 class KernelBuildError(CoopidError):
