@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   coopid: the paper's two-arm system (base and two planar 3-link arms).
-  Swain, Bhanja, Morris, section 5.1; numbers collected in coopid's SPEC table (models/urdf/README.md).
+  Swain, Bhanja, Morris, section 5.1; the numbers are tabled in models/urdf/README.md and read in docs/paper.md.
   All motion is in the x-y plane; every revolute joint turns about +z.
   The base link's origin is the base centre of mass B. How the base is attached to the world
   (welded, or free in the plane) is chosen when the model is loaded, not here.

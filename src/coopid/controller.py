@@ -1,6 +1,6 @@
 """The cooperative inverse-dynamics (computed-torque) controller in object space.
 
-Paper, sections 2.2 and 4; coopid's reading in SPEC.md. At every call the controller
+Paper, sections 2.2 and 4; coopid's reading in docs/paper.md. At every call the controller
 
 1. forms the resolved acceleration of the object pose x = (x, y, gamma),
    ``a = x_d'' + Kd (x_d' - x') + Kp (x_d - x)`` (and, for a free-flying base, the same

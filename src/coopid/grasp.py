@@ -2,7 +2,7 @@
 
 Each end-effector ``k`` exerts a planar wrench ``f_k = (fx, fy, mz)`` on the object at its
 grasp point, in world-aligned axes. The grasp map ``G`` (3 x 3n) sums them into the object
-wrench about the object's centre, ``F_o = G f``. Following coopid's SPEC (paper, section
+wrench about the object's centre, ``F_o = G f``. Following docs/paper.md (paper, section
 2.2), the motion-inducing part is the minimum-norm split ``f_m = G^+ G f`` and the internal
 part ``f_i = (I - G^+ G) f`` lies in the null space of ``G``: the internal wrenches of the
 arms cancel each other (``G f_i = 0``) and only squeeze or twist the object.

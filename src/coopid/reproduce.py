@@ -27,7 +27,7 @@ from .results import SimulationResult, atomic_directory, versions
 
 __all__ = ["ReproduceConfig", "reproduce", "report_numbers", "render_report", "PAPER_CLAIMS"]
 
-#: The paper's reported values (SPEC.md, "What the paper reports").
+#: The paper's reported values (docs/paper.md, "What the paper reports and what coopid measures").
 PAPER_CLAIMS = {
     "hand_settling_time": 2.0,  # [s], "about 2 s"
     "tuned_kp": 42950.816466,
@@ -315,7 +315,7 @@ def render_report(n: dict[str, Any]) -> str:
             "- **Internal forces.** coopid holds the internal wrench at its set point (zero) exactly while no torque "
             f"saturates, so the hand-tuned internal forces are numerically zero "
             f"({_fmt(R['hand-fixed']['peak_internal_force'], 'N')}); the paper's Fig. 7 shows nonzero, cancelling "
-            "forces, which suggests another split of the end-effector wrenches (SPEC.md fixes the minimum-norm one).")
+            "forces, which suggests another split of the end-effector wrenches (coopid's is the minimum-norm one).")
     a1, a2 = R["hand-fixed"]["max_input"]["arm1"], R["hand-fixed"]["max_input"]["arm2"]
     if a2 < a1:
         differences.append(

@@ -56,7 +56,7 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class CircleTrajectory(Trajectory):
-    """The paper's circle (section 5.2; coopid's reading in SPEC.md).
+    """The paper's circle (section 5.2; coopid's reading in docs/paper.md).
 
     ``x = d + r cos(xi t)``, ``y = h + r sin(xi t)``, ``gamma = r1 sin(xi t)``, ``xi = k pi``.
     The paper prints ``y = -h + r sin(xi t)``; with ``h = -1.5`` that would centre the circle
