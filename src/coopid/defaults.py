@@ -27,10 +27,10 @@ __all__ = [
     "TORQUE_LIMIT",
 ]
 
-#: The paper's hand-tuned gains (section 5.2): Kp = 16 I [1/s^2], Kd = 10 I [1/s].
+#: The paper's hand-tuned gains (section 5.1): Kp = 16 I [1/s^2], Kd = 10 I [1/s].
 HAND_KP: float = 16.0
 HAND_KD: float = 10.0
-#: The gains the paper reports after 30 HEA generations on the fixed base (section 5.3).
+#: The gains the paper reports after 30 HEA generations on the fixed base (section 6.1).
 PAPER_TUNED_KP: float = 42950.816466
 PAPER_TUNED_KD: float = 312.897062
 #: Joint torque limit |T| <= 50 N m (section 5.1), applied by saturating the computed torques.
