@@ -15,6 +15,7 @@ __all__ = [
     "InvalidArgument",
     "KernelBuildError",
     "MissingDependency",
+    "MissingReplayDependency",
     "ModelError",
     "OutputExists",
     "ReplayError",
@@ -119,3 +120,10 @@ class KernelBuildError(CoopidError):
 
 class ReplayError(CoopidError):
     """A replay that cannot be shown: no free port, a run that cannot be loaded, ..."""
+
+
+class MissingReplayDependency(MissingDependency, ReplayError):
+    """meshcat is not installed: a missing dependency, and a replay that cannot be shown.
+
+    Catching either :class:`MissingDependency` or :class:`ReplayError` catches it.
+    """

@@ -1,0 +1,1 @@
+"""Seeing results: replay in meshcat and figures in matplotlib."""
