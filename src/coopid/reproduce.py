@@ -130,7 +130,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
                 _close(fig)
 
         _log(progress, t0, "HTML replay of fixed against floating")
-        from .replay import replay
+        from .viz.replay import replay
 
         replay([tmp / "runs" / "hand-fixed", tmp / "runs" / "hand-floating"], html=tmp / "replay.html",
                labels=["fixed base", "free-floating base"])
