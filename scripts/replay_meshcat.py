@@ -28,7 +28,7 @@ from pathlib import Path
 
 import coopid
 from coopid.exceptions import CoopidError
-from coopid.replay import replay
+from coopid.viz.replay import replay
 
 HERE = Path(__file__).parent
 DEFAULT_RUNS = HERE.parent / "runs" / "replay_meshcat"
