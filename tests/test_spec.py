@@ -1,0 +1,96 @@
+"""Specs (coopid.spec): frozen values with their defaults from coopid.defaults, the URDF
+folder, and a module that needs neither Pinocchio nor NumPy."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import pickle
+from pathlib import Path
+
+import pytest
+
+import coopid
+import coopid.spec
+from coopid import defaults
+from coopid.presets import PAPER
+from coopid.spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
+
+
+def minimal_spec(**changes) -> SystemSpec:
+    spec = SystemSpec(name="mini", robot_urdf="r.urdf", object_urdf="o.urdf",
+                      arms=(ArmSpec("arm", ("j1", "j2"), "ee"),), grasps=(GraspSpec("ee", "g"),),
+                      base_frame="b", object_frame="o", initial_joints={"j1": 0.1, "j2": -0.2},
+                      initial_object_pose=(1.0, 2.0, 0.3))
+    return dataclasses.replace(spec, **changes)
+
+
+def test_urdfs_come_from_the_package(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)  # nothing is read from the current directory
+    d = coopid.models_dir()
+    assert (d / "paper_two_arm.urdf").is_file() and (d / "paper_bar.urdf").is_file()
+    assert coopid.load_system("paper").model.nv == 9
+
+
+def test_relative_urdfs_are_in_the_models_folder(tmp_path):
+    spec = minimal_spec(robot_urdf=tmp_path / "mine.urdf")
+    assert spec.resolve(spec.object_urdf) == models_dir() / "o.urdf"
+    assert spec.resolve(spec.robot_urdf) == tmp_path / "mine.urdf"  # absolute: as given
+    assert PAPER.resolve(PAPER.robot_urdf).is_file()
+
+
+def test_specs_are_frozen_values():
+    spec = minimal_spec()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.name = "other"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.arms[0].ee_frame = "tip"
+    assert spec == minimal_spec() and spec != minimal_spec(initial_object_pose=(1.0, 2.0, 0.4))
+    assert spec == minimal_spec(description="a note")  # the description is not part of the value
+    assert pickle.loads(pickle.dumps(PAPER)) == PAPER  # what ships a problem to a Dask worker
+    changed = dataclasses.replace(PAPER, name="copy")
+    assert PAPER.name == "paper" and changed.name == "copy"
+    # arm and grasp specs are hashable, so they can key caches and sets
+    assert len({ArmSpec("a", ("j",), "e"), ArmSpec("a", ("j",), "e")}) == 1
+    assert {GraspSpec("ee", "g"): 1}[GraspSpec("ee", "g")] == 1
+    assert GraspSpec("arm1_ee", "object_grasp1").label == "arm1_ee -> object_grasp1"
+
+
+@pytest.mark.xfail(strict=True, raises=TypeError,
+                   reason="SystemSpec.initial_joints is a dict, so a frozen spec cannot be hashed")
+def test_system_specs_are_hashable():
+    assert hash(minimal_spec()) == hash(minimal_spec())
+
+
+def test_spec_defaults_come_from_coopid_defaults():
+    spec = minimal_spec()
+    assert spec.base_wrench_limit == defaults.BASE_WRENCH_LIMIT
+    assert spec.initial_base_pose == (0.0, 0.0, 0.0) and spec.gravity == (0.0, 0.0, 0.0)
+    assert PAPER.base_wrench_limit == defaults.BASE_WRENCH_LIMIT
+
+
+def test_base_modes_are_one_tuple():
+    assert BASE_MODES == ("fixed", "floating", "flying")
+    assert coopid.BASE_MODES is BASE_MODES and coopid.system.BASE_MODES is BASE_MODES
+
+
+def test_spec_needs_neither_pinocchio_nor_numpy():
+    """coopid.spec and every coopid module it imports, followed through their import
+    statements, import neither Pinocchio nor NumPy (so a parser or a worker can build specs)."""
+    root = Path(coopid.spec.__file__).parent
+    seen, todo, outside = set(), ["spec"], set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        tree = ast.parse((root / f"{name}.py").read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                todo.append(node.module)
+            elif isinstance(node, ast.ImportFrom):
+                outside.add(node.module.split(".")[0])
+            elif isinstance(node, ast.Import):
+                outside.update(a.name.split(".")[0] for a in node.names)
+    assert {"spec", "defaults", "exceptions"} <= seen
+    assert not outside & {"pinocchio", "numpy"}, (seen, outside)
