@@ -1,52 +1,15 @@
-"""The coopid command line, called as a user would through main([...])."""
+"""The coopid command line as a whole (coopid.cli): one entry point, every subcommand, and
+errors a user can make reported on one line with exit status 2."""
 
 from __future__ import annotations
 
-import json
+import runpy
+import sys
 
 import pytest
 
 import coopid
-from coopid.cli import main
-
-
-def test_simulate_saves_and_summarises(tmp_path, capsys):
-    out = tmp_path / "runs" / "hand-floating"
-    rc = main(["simulate", "--base", "floating", "--kp", "16", "--kd", "10", "--t-final", "0.2",
-               "--dt", "0.001", "--out", str(out)])
-    assert rc == 0
-    text = capsys.readouterr().out
-    for key in ("final object error", "max object error", "settling time", "max |input| arm1",
-                "max |input| arm2", "saturated samples", "max grasp residual", "wall time"):
-        assert key in text
-    r = coopid.SimulationResult.load(out)
-    assert r.meta["system"]["base"] == "floating" and len(r.t) == 201
-    assert json.loads((out / "run.json").read_text())["controller"]["torque_limit"] == 50.0
-
-
-def test_existing_output_is_refused(tmp_path, capsys):
-    out = tmp_path / "run"
-    out.mkdir()
-    (out / "keep.txt").write_text("mine")
-    assert main(["simulate", "--t-final", "0.01", "--out", str(out)]) == 2
-    assert "exists" in capsys.readouterr().err
-    assert (out / "keep.txt").read_text() == "mine"
-    assert main(["simulate", "--t-final", "0.01", "--out", str(out), "--force"]) == 0
-    assert not (out / "keep.txt").exists() and (out / "result.npz").is_file()
-
-
-@pytest.mark.parametrize("args, message", [
-    (["--kp", "-3"], "--kp"),
-    (["--dt", "0"], "--dt"),
-    (["--base", "wobbly"], "--base"),
-    (["--control-period", "abc"], "--control-period"),
-])
-def test_bad_arguments_exit_cleanly(tmp_path, capsys, args, message):
-    with pytest.raises(SystemExit) as info:
-        main(["simulate", "--out", str(tmp_path / "x"), *args])
-    assert info.value.code == 2
-    assert message in capsys.readouterr().err
-    assert not (tmp_path / "x").exists()
+from coopid.cli import SUBCOMMANDS, main
 
 
 def test_coopid_errors_are_one_line(tmp_path, capsys):
@@ -59,10 +22,23 @@ def test_coopid_errors_are_one_line(tmp_path, capsys):
     assert rc == 2 and "control_period" in capsys.readouterr().err
 
 
-def test_flying_and_continuous(tmp_path, capsys):
-    out = tmp_path / "fly"
-    assert main(["simulate", "--base", "flying", "--control-period", "continuous", "--t-final", "0.05",
-                 "--internal-force", "5", "--trajectory", "figure8", "--out", str(out)]) == 0
-    assert "max |input| base" in capsys.readouterr().out
-    r = coopid.SimulationResult.load(out)
-    assert r.meta["config"]["control_period"] is None
+def test_python_m_coopid_lists_every_subcommand(monkeypatch, capsys):
+    """`python -m coopid --help` is the same command line and names every subcommand."""
+    monkeypatch.setattr(sys, "argv", ["coopid", "--help"])
+    with pytest.raises(SystemExit) as info:
+        runpy.run_module("coopid", run_name="__main__")
+    assert info.value.code == 0
+    text = capsys.readouterr().out
+    names = [m.__name__.rsplit(".", 1)[1] for m in SUBCOMMANDS]
+    assert names == ["simulate", "tune", "plot", "replay", "reproduce"]
+    for name in names:
+        assert name in text
+    with pytest.raises(SystemExit):
+        main(["--version"])
+    assert capsys.readouterr().out.strip() == f"coopid {coopid.__version__}"
+
+
+def test_a_subcommand_is_required(capsys):
+    with pytest.raises(SystemExit) as info:
+        main([])
+    assert info.value.code == 2 and "COMMAND" in capsys.readouterr().err
