@@ -25,12 +25,11 @@ def analytic_error(result, trajectory, kp=16.0, kd=10.0):
     return A * np.exp(r1 * t) + B * np.exp(r2 * t)
 
 
-@pytest.mark.parametrize("base", coopid.BASE_MODES)
-def test_error_follows_the_analytic_closed_loop(base):
-    """Spec test 3: with kp 16, kd 10 and no saturation the object error solves
+def test_error_follows_the_analytic_closed_loop(any_system):
+    """With kp 16, kd 10 and no saturation the object error solves
     e'' + 10 e' + 16 e = 0. Sampled and held once per step (dt = 1 ms) the match is within
     the O(dt) effect of the hold; evaluated at every stage it is much tighter."""
-    system = coopid.load_system("paper", base=base)
+    system = any_system
     ctrl = coopid.CooperativeController(system, kp=16, kd=10, torque_limit=math.inf)
     held = coopid.simulate(system, ctrl, t_final=4.0, dt=1e-3)
     dev_held = np.abs(held.object_error - analytic_error(held, ctrl.trajectory)).max()
@@ -71,7 +70,7 @@ def test_per_variable_gains(floating_system):
 
 @pytest.mark.parametrize("squeeze", [0.0, 15.0])
 def test_internal_wrench_holds_its_set_point(any_system, squeeze):
-    """Spec test 6: while no input saturates, the internal wrench equals its set point
+    """While no input saturates, the internal wrench equals its set point
     (zero or a squeeze along the bar) and the two arms' internal wrenches balance."""
     s = any_system
     ctrl = coopid.CooperativeController(s, internal_force=squeeze, torque_limit=math.inf)
@@ -91,7 +90,7 @@ def test_internal_wrench_holds_its_set_point(any_system, squeeze):
 
 
 def test_inputs_never_exceed_the_limits(floating_system):
-    """Spec test 7: saturated inputs stay within the limit and the fraction is reported."""
+    """Saturated inputs stay within the limit and the fraction is reported."""
     ctrl = coopid.CooperativeController(floating_system, kp=400, kd=40, torque_limit=20.0)
     r = coopid.simulate(floating_system, ctrl, t_final=0.5, dt=1e-3)
     assert np.abs(r.joint_torque).max() <= 20.0

@@ -19,9 +19,9 @@ RTOL = 1e-9  # measured: <= 3e-14 relative on these cases
 GAINS = np.array([[16.0, 10.0], [200.0, 30.0], [42950.816466, 312.897062]])
 
 
-@pytest.fixture(scope="module", params=["fixed", "floating", "flying"])
+@pytest.fixture(scope="module", params=coopid.BASE_MODES)
 def system(request):
-    return coopid.load_system("paper", base=request.param)
+    return request.getfixturevalue(f"{request.param}_system")
 
 
 def compare(rollout, kp, kd, base_kp=None, base_kd=None, threads=None):

@@ -185,7 +185,8 @@ def scaled_error(a: np.ndarray, b: np.ndarray) -> float:
 # -- fixtures ----------------------------------------------------------------------------------
 @pytest.fixture(scope="module", params=BASES)
 def system(request) -> coopid.System:
-    return coopid.load_system("paper", base=request.param)
+    """The paper's system on each base mode of BASES (the session's, see conftest.py)."""
+    return request.getfixturevalue(f"{request.param}_system")
 
 
 @pytest.fixture(scope="module")

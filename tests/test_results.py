@@ -13,8 +13,8 @@ from coopid.results import FORMAT_VERSION, atomic_directory
 
 
 @pytest.fixture(scope="module")
-def result():
-    system = coopid.load_system("paper", base="floating")
+def result(floating_system):
+    system = floating_system
     return coopid.simulate(system, coopid.CooperativeController(system), t_final=0.05, dt=1e-3, seed=7)
 
 

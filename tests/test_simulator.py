@@ -17,10 +17,10 @@ def zero_input(system):
 
 
 @pytest.mark.parametrize("base", ["fixed", "floating"])
-def test_energy_is_conserved_without_inputs(base):
-    """Spec test 5a: with zero inputs from a constraint-consistent velocity the kinetic
+def test_energy_is_conserved_without_inputs(request, base):
+    """With zero inputs from a constraint-consistent velocity the kinetic
     energy of the closed chain (zero gravity) stays constant."""
-    system = coopid.load_system("paper", base=base)
+    system = request.getfixturevalue(f"{base}_system")
     v0 = consistent_velocity(system, seed=1, scale=0.5)
     r = coopid.simulate(system, zero_input(system), t_final=2.0, dt=1e-3, v0=v0)
     ke = r.kinetic_energy
@@ -31,7 +31,7 @@ def test_energy_is_conserved_without_inputs(base):
 
 
 def test_fourth_order_on_the_floating_base(floating_system):
-    """Spec test 5b: halving dt divides the error against a much finer reference by about
+    """Halving dt divides the error against a much finer reference by about
     16, for the joint angles and for the base and object poses (planar joints, whose
     velocities are in the body frame, included: this is what the Munthe-Kaas form buys)."""
     T = 0.4
@@ -53,8 +53,8 @@ def test_fourth_order_on_the_floating_base(floating_system):
     assert abs(ref.base_pose[-1, 2]) > 0.05  # the base really turns
 
 
-def test_momentum_is_conserved_on_the_floating_base(floating_system):
-    """Spec test 4: with the controller acting, the total linear and angular momentum of
+def test_momentum_is_conserved_on_the_floating_base(floating_system, fixed_system):
+    """With the controller acting, the total linear and angular momentum of
     base, arms and object stay at zero, and the base moves."""
     ctrl = coopid.CooperativeController(floating_system)
     r = coopid.simulate(floating_system, ctrl, t_final=2.0, dt=1e-3)
@@ -62,7 +62,7 @@ def test_momentum_is_conserved_on_the_floating_base(floating_system):
     assert np.abs(r.momentum).max() < 1e-9  # measured ~3e-11
     assert np.abs(r.base_pose[:, :2]).max() > 5e-3 and np.abs(r.base_pose[:, 2]).max() > 0.05
     # the fixed base, where the world pushes back, does not conserve it
-    fixed = coopid.load_system("paper", base="fixed")
+    fixed = fixed_system
     rf = coopid.simulate(fixed, coopid.CooperativeController(fixed), t_final=0.5, dt=1e-3)
     assert np.abs(rf.momentum).max() > 0.1
 
