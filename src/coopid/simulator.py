@@ -68,9 +68,9 @@ class SimulationConfig:
         max_state: Largest |v| entry before a run counts as diverged.
     """
 
-    t_final: float = 4.0  # [s]
-    dt: float = 1e-3  # [s]
-    control_period: float | None = 1e-3  # [s]
+    t_final: float = SIM_T_FINAL  # [s]
+    dt: float = SIM_DT  # [s]
+    control_period: float | None = SIM_DT  # [s]: once per step, as simulate's "step"
     baumgarte: tuple[float, float] = (0.0, 0.0)
     projection_tolerance: float = 1e-10
     divergence_residual: float = 1e-6
