@@ -10,8 +10,8 @@ Paper, sections 2.2 and 4; coopid's reading in SPEC.md. At every call the contro
    :mod:`coopid.dynamics`), so every effect of the inputs through the whole model (the
    base's reaction on a free-floating base included) is accounted for;
 3. picks the inputs that make the object acceleration equal ``a`` and the internal part of
-   the end-effector wrenches (null space of the grasp map, :mod:`coopid.grasp`) equal its
-   set point: ``T u = r``, square for the paper's system, solved in the minimum-norm
+   the end-effector wrenches (under the chosen split of the wrenches, :mod:`coopid.grasp`)
+   equal its set point: ``T u = r``, square for the paper's system, solved in the minimum-norm
    least-squares sense otherwise (redundant arms);
 4. saturates the inputs to the limits.
 
@@ -29,8 +29,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .dynamics import Terms, compute_terms, kkt_solve
-from .exceptions import InvalidArgument
-from .grasp import internal_basis, squeeze_wrench
+from .exceptions import InvalidArgument, UnknownName
+from .grasp import WRENCH_SPLITS, internal_rows, squeeze_wrench
 from .system import System
 from .trajectories import CircleTrajectory, TrajectoryLike
 
@@ -96,6 +96,15 @@ class CooperativeController:
         base_pose: Pose the free-flying base holds; its initial pose by default.
         base_wrench_limit: Limits (fx, fy, mz) of the base actuation [N, N m]; the system's
             by default.
+        wrench_split: Which part of the end-effector wrenches is internal:
+            ``"min-norm"`` (SPEC.md, ``f_i = (I - G^+ G) f``) or ``"equal"`` (equal shares of
+            the object wrench at the object centre, ``f_i = (I - E G) f``, see
+            :func:`coopid.grasp.equal_share_map`). The internal rows hold ``f_i`` at its set
+            point; without saturation the object motion is the same for both.
+
+    Raises:
+        InvalidArgument: Bad gains, limits or internal set point.
+        UnknownName: An unknown ``wrench_split``.
     """
 
     def __init__(
@@ -110,9 +119,13 @@ class CooperativeController:
         base_kd: float | np.ndarray = 10.0,
         base_pose: np.ndarray | None = None,
         base_wrench_limit: np.ndarray | None = None,
+        wrench_split: str = "min-norm",
     ) -> None:
         if not isinstance(system, System):
             raise InvalidArgument("system", system, "a coopid System (from coopid.load_system)")
+        if wrench_split not in WRENCH_SPLITS:
+            raise UnknownName("wrench split", wrench_split, WRENCH_SPLITS)
+        self.wrench_split = wrench_split
         self.system = system
         self.trajectory = CircleTrajectory() if trajectory is None else trajectory
         if not callable(getattr(self.trajectory, "sample", None)):
@@ -189,7 +202,7 @@ class CooperativeController:
         sol = kkt_solve(terms, rhs)  # [v'; lam] = A u + b
         Av, bv, Al, bl = sol[:nv, :nu], sol[:nv, nu], sol[nv:, :nu], sol[nv:, nu]
 
-        Nt = internal_basis(terms.G).T  # internal coordinates of end-effector wrenches f
+        Nt = internal_rows(terms.G, self.wrench_split)  # internal coordinates of end-effector wrenches f
         NW = Nt @ terms.wrench_map()  # ... of the multipliers lam (f = W lam)
         rows = [terms.J_object @ Av, NW @ Al]
         rhs_t = [a - terms.drift_object - terms.J_object @ bv,
@@ -221,5 +234,6 @@ class CooperativeController:
             "input_limit": self.input_limit.tolist(),
             "internal_force": self._squeeze if self._squeeze is not None else self._internal_object.tolist(),
             "base_pose": self.base_pose.tolist(),
+            **({"wrench_split": self.wrench_split} if self.wrench_split != "min-norm" else {}),
             "trajectory": traj() if callable(traj) else repr(self.trajectory),
         }

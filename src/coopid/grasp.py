@@ -6,6 +6,12 @@ wrench about the object's centre, ``F_o = G f``. Following coopid's SPEC (paper,
 2.2), the motion-inducing part is the minimum-norm split ``f_m = G^+ G f`` and the internal
 part ``f_i = (I - G^+ G) f`` lies in the null space of ``G``: the internal wrenches of the
 arms cancel each other (``G f_i = 0``) and only squeeze or twist the object.
+
+The paper does not say which right inverse of ``G`` splits the wrenches. coopid also offers
+equal shares at the object centre (``split="equal"``): ``f_m = E G f`` with ``E`` the map that
+gives each of the n end-effectors the wrench ``F_o / n`` acting at the object centre,
+expressed at its grasp point, so ``G E = I``; the internal part is ``f_i = (I - E G) f``.
+:data:`WRENCH_SPLITS` names the two.
 """
 
 from __future__ import annotations
@@ -16,12 +22,60 @@ import pinocchio as pin
 from .dynamics import Terms
 from .system import PLANAR_AXES
 
-__all__ = ["split_wrench", "internal_basis", "squeeze_wrench", "base_wrenches"]
+from .exceptions import UnknownName
+
+__all__ = ["WRENCH_SPLITS", "split_wrench", "equal_share_map", "internal_basis", "internal_rows",
+           "squeeze_wrench", "base_wrenches"]
+
+#: The end-effector wrench splits: the minimum-norm one (SPEC.md) and equal shares at the
+#: object centre.
+WRENCH_SPLITS = ("min-norm", "equal")
 
 
-def split_wrench(G: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Split stacked end-effector wrenches ``f`` (3n,) into motion-inducing and internal parts."""
-    f_m = np.linalg.pinv(G) @ (G @ f)
+def _check_split(split: str) -> None:
+    if split not in WRENCH_SPLITS:
+        raise UnknownName("wrench split", split, WRENCH_SPLITS)
+
+
+def _blocks(G: np.ndarray) -> list[np.ndarray]:
+    """The 3 x 3 blocks G_k of the grasp map (one per end-effector)."""
+    return [G[:, 3 * k : 3 * k + 3] for k in range(G.shape[1] // 3)]
+
+
+def equal_share_map(G: np.ndarray) -> np.ndarray:
+    """E (3n, 3): each end-effector's share ``F_o / n`` of an object wrench at its grasp point.
+
+    Block k is ``G_k^{-1} / n`` (the wrench ``F_o / n`` acting at the object centre, moved to
+    grasp point k), so ``G E = I``.
+
+    Args:
+        G: Grasp map (3, 3n) about the object centre, world axes.
+
+    Returns:
+        The equal-share right inverse of ``G``.
+    """
+    blocks = _blocks(G)
+    return np.vstack([np.linalg.inv(Gk) for Gk in blocks]) / len(blocks)
+
+
+def split_wrench(G: np.ndarray, f: np.ndarray, split: str = "min-norm") -> tuple[np.ndarray, np.ndarray]:
+    """Split stacked end-effector wrenches ``f`` (3n,) into motion-inducing and internal parts.
+
+    Args:
+        G: Grasp map (3, 3n).
+        f: Stacked end-effector wrenches (3n,).
+        split: ``"min-norm"`` (``f_m = G^+ G f``) or ``"equal"`` (``f_m = E G f``, see
+            :func:`equal_share_map`).
+
+    Returns:
+        ``(f_m, f_i)`` with ``f = f_m + f_i`` and ``G f_i = 0``.
+
+    Raises:
+        UnknownName: An unknown ``split``.
+    """
+    _check_split(split)
+    inverse = np.linalg.pinv(G) if split == "min-norm" else equal_share_map(G)
+    f_m = inverse @ (G @ f)
     return f_m, f - f_m
 
 
@@ -29,6 +83,38 @@ def internal_basis(G: np.ndarray) -> np.ndarray:
     """Orthonormal basis N (3n, 3n - 3) of the null space of G, so ``f_i = N N^T f``."""
     _, _, Vt = np.linalg.svd(G)
     return Vt[G.shape[0]:].T
+
+
+def internal_rows(G: np.ndarray, split: str = "min-norm") -> np.ndarray:
+    """Rows L^T (3n - 3, 3n) with ``L^T f = L^T g`` exactly when f and g have the same
+    internal part under ``split``.
+
+    The internal part ``(I - R G) f`` of a split with right inverse R vanishes exactly on the
+    range of R, so L spans the left null space of R: for the minimum-norm split that is the
+    null space of G (``internal_basis(G).T``); for equal shares, block row k
+    (k < n - 1) reads ``G_k f_k - G_n f_n``: every end-effector's wrench moved to the object
+    centre is the same.
+
+    Args:
+        G: Grasp map (3, 3n).
+        split: One of :data:`WRENCH_SPLITS`.
+
+    Returns:
+        The internal rows of the controller.
+
+    Raises:
+        UnknownName: An unknown ``split``.
+    """
+    _check_split(split)
+    if split == "min-norm":
+        return internal_basis(G).T
+    blocks = _blocks(G)
+    n = len(blocks)
+    L = np.zeros((3 * n - 3, 3 * n))
+    for k in range(n - 1):
+        L[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = blocks[k]
+        L[3 * k : 3 * k + 3, 3 * n - 3 :] = -blocks[-1]
+    return L
 
 
 def squeeze_wrench(terms: Terms, magnitude: float) -> np.ndarray:

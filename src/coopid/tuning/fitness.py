@@ -11,6 +11,16 @@ that holds station, of the base's x, y, theta) at the start of step k, when the 
 reads it (Table 1: Path, Controller, add the errors, then RungeKutta). A rollout that
 diverges gets +inf, and its reason is kept.
 
+Three parts of this reading are ambiguous in the paper, and :class:`FitnessConfig` has a
+switch for each (the defaults are coopid's reading; each switch changes only what it names):
+
+- ``apply_torque_limit=False``: the arm torque limit is left out of the rollouts, the
+  controller's torques are applied as computed (a free-flying base keeps its wrench limits);
+- ``error_sample="after"``: the errors after each step, ``sum_{k=1}^{N}``, instead of at the
+  start of each step;
+- ``wrench_split="equal"``: the controller's internal rows use equal shares of the object
+  wrench at the object centre instead of the minimum-norm split (:mod:`coopid.grasp`).
+
 Gains are searched in one of the :data:`GAIN_SPACES`: the paper's two gains (one kp, one kd
 for every controlled variable), one kp and one kd per variable, each optionally with the
 station-keeping gains of a free-flying base.
@@ -26,7 +36,8 @@ import numpy as np
 
 from ..exceptions import InvalidArgument, UnknownName
 from ..system import System
-from .rollout import BatchRollout
+from ..grasp import WRENCH_SPLITS
+from .rollout import ERROR_SAMPLES, BatchRollout
 
 __all__ = ["GAIN_SPACES", "GainSpace", "FitnessConfig", "FitnessBatch", "FitnessProblem", "fitness",
            "batch_fitness"]
@@ -96,13 +107,30 @@ def gain_space(name: str | GainSpace) -> GainSpace:
 
 @dataclass(frozen=True)
 class FitnessConfig:
-    """The rollout of one fitness evaluation (paper, section 5.1 and Table 1)."""
+    """The rollout of one fitness evaluation (paper, section 5.1 and Table 1).
+
+    Attributes:
+        t_max: Rollout duration [s] (0.5).
+        dt: RK4 step [s] (0.005); the controller is sampled once per step and held.
+        torque_limit: Arm joint torque limit [N m] (50).
+        internal_force: Squeeze set point [N] (0).
+        station_keeping: Count the base's pose errors (default: for a free-flying base).
+        apply_torque_limit: Ablation switch: False leaves the torque limit out of the
+            rollouts (torques applied as computed, as with ``torque_limit=math.inf``).
+        error_sample: Ablation switch: ``"start"`` (errors at the start of each step, Table 1)
+            or ``"after"`` (after each step); see :data:`~coopid.tuning.rollout.ERROR_SAMPLES`.
+        wrench_split: Ablation switch: the controller's split of the end-effector wrenches,
+            ``"min-norm"`` or ``"equal"``; see :data:`coopid.grasp.WRENCH_SPLITS`.
+    """
 
     t_max: float = 0.5  # [s]
     dt: float = 0.005  # [s]
     torque_limit: float = 50.0  # [N m]
     internal_force: float = 0.0  # [N]
     station_keeping: bool | None = None  # count base errors (default: for a flying base)
+    apply_torque_limit: bool = True
+    error_sample: str = "start"
+    wrench_split: str = "min-norm"
 
     def __post_init__(self) -> None:
         for name in ("t_max", "dt"):
@@ -112,6 +140,28 @@ class FitnessConfig:
         r = self.t_max / self.dt
         if abs(r - round(r)) > 1e-9:
             raise InvalidArgument("t_max", self.t_max, f"a multiple of dt = {self.dt}")
+        if not isinstance(self.apply_torque_limit, bool):
+            raise InvalidArgument("apply_torque_limit", self.apply_torque_limit, "True or False")
+        if self.error_sample not in ERROR_SAMPLES:
+            raise UnknownName("error sample", self.error_sample, ERROR_SAMPLES)
+        if self.wrench_split not in WRENCH_SPLITS:
+            raise UnknownName("wrench split", self.wrench_split, WRENCH_SPLITS)
+
+    @property
+    def rollout_torque_limit(self) -> float:
+        """The torque limit the rollouts apply [N m] (``math.inf`` when left out)."""
+        return self.torque_limit if self.apply_torque_limit else math.inf
+
+    def ablations(self) -> dict[str, Any]:
+        """The ablation switches that differ from their defaults, by name."""
+        defaults = {"apply_torque_limit": True, "error_sample": "start", "wrench_split": "min-norm"}
+        return {k: getattr(self, k) for k, v in defaults.items() if getattr(self, k) != v}
+
+    def rollout(self, system: System, **options: Any) -> BatchRollout:
+        """The :class:`BatchRollout` of this configuration (``options``: more of its fields)."""
+        return BatchRollout(system, t_final=self.t_max, dt=self.dt, torque_limit=self.rollout_torque_limit,
+                            internal_force=self.internal_force, station_keeping=self.station_keeping,
+                            error_sample=self.error_sample, wrench_split=self.wrench_split, **options)
 
 
 @dataclass(frozen=True)
@@ -144,9 +194,7 @@ class FitnessProblem:
     @property
     def rollout(self) -> BatchRollout:
         if self._rollout is None:
-            c = self.config
-            self._rollout = BatchRollout(self.system, t_final=c.t_max, dt=c.dt, torque_limit=c.torque_limit,
-                                         internal_force=c.internal_force, station_keeping=c.station_keeping)
+            self._rollout = self.config.rollout(self.system)
         return self._rollout
 
     def __call__(self, X: np.ndarray) -> FitnessBatch:
@@ -158,7 +206,8 @@ class FitnessProblem:
         c = self.config
         return {"system": self.system.describe()["name"], "base": self.system.base, "space": self.space.name,
                 "genes": list(self.space.genes), "t_max": c.t_max, "dt": c.dt, "torque_limit": c.torque_limit,
-                "internal_force": c.internal_force, "station_keeping": self.rollout.station_keeping}
+                "internal_force": c.internal_force, "station_keeping": self.rollout.station_keeping,
+                **c.ablations()}
 
     # pickling: ship the spec and base mode, rebuild the Pinocchio model on the other side
     def __getstate__(self) -> dict:
@@ -189,15 +238,21 @@ def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, **options:
         system: The system (its initial state starts every rollout).
         kp, kd: Gains, one per individual (P,) or per individual and variable (P, 3).
         base_kp, base_kd: Station-keeping gains of a free-flying base (16 and 10 by default).
-        **options: Fields of :class:`FitnessConfig` (t_max, dt, torque_limit, ...).
+        **options: Fields of :class:`FitnessConfig` (t_max, dt, torque_limit, the ablation
+            switches apply_torque_limit, error_sample, wrench_split, ...).
+
+    Returns:
+        The fitness of each gain set (+inf for a diverged rollout) with the reasons.
+
+    Raises:
+        InvalidArgument: Negative or non-finite gains, or a bad option.
     """
     c = FitnessConfig(**options)
     key = (id(system), c)
     if key not in _ROLLOUTS or _ROLLOUTS[key].system is not system:
         if len(_ROLLOUTS) > 16:
             _ROLLOUTS.clear()
-        _ROLLOUTS[key] = BatchRollout(system, t_final=c.t_max, dt=c.dt, torque_limit=c.torque_limit,
-                                      internal_force=c.internal_force, station_keeping=c.station_keeping)
+        _ROLLOUTS[key] = c.rollout(system)
     r = _ROLLOUTS[key]
     kp, kd = np.atleast_1d(np.asarray(kp, float)), np.atleast_1d(np.asarray(kd, float))
     for name, g in (("kp", kp), ("kd", kd)):

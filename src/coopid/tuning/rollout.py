@@ -38,11 +38,15 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidArgument, ModelError
+from ..exceptions import InvalidArgument, ModelError, UnknownName
+from ..grasp import WRENCH_SPLITS
 from ..system import PLANAR_AXES, System
 from ..trajectories import CircleTrajectory, TrajectoryLike
 
-__all__ = ["BatchRollout", "RolloutOutcome"]
+__all__ = ["ERROR_SAMPLES", "BatchRollout", "RolloutOutcome"]
+
+#: Which samples eq. 14 sums: at the start of each step (Table 1) or after each step.
+ERROR_SAMPLES = ("start", "after")
 
 _AX = list(PLANAR_AXES)
 
@@ -56,8 +60,8 @@ class RolloutOutcome:
             (+inf for a diverged rollout), (P,).
         diverged: Which rollouts diverged, (P,).
         reasons: Why each diverged ("" otherwise).
-        errors: Errors of the controlled variables at every step, (P, n_steps, n_vars),
-            when recorded.
+        errors: Absolute errors of the controlled variables at every sample t_0 .. t_N,
+            (P, n_steps + 1, n_vars), when recorded (NaN after a divergence).
         pinocchio_time: Wall time spent inside the Pinocchio calls [s].
         projections: Number of (individual, step) pairs whose state was projected.
     """
@@ -141,8 +145,14 @@ class BatchRollout:
         trajectory: Desired object trajectory; the paper's circle by default.
         t_final: Rollout duration [s] (the paper's t_max = 0.5 s).
         dt: RK4 step [s] (0.005 s); the controller is sampled once per step and held.
-        torque_limit: Arm joint torque limit [N m] (50).
+        torque_limit: Arm joint torque limit [N m] (50); ``math.inf``: the controller's
+            torques are applied as computed.
         internal_force: Squeeze set point [N] between two grasps (0).
+        error_sample: Which samples eq. 14 sums: ``"start"`` (the errors at the start of
+            each step, t_0 .. t_{N-1}, Table 1) or ``"after"`` (after each step,
+            t_1 .. t_N).
+        wrench_split: The controller's split of the end-effector wrenches,
+            ``"min-norm"`` or ``"equal"`` (see :mod:`coopid.grasp`).
         station_keeping: Count the base pose errors in the fitness (default: for a
             free-flying base, whose controller holds station).
         base_pose: Pose the free-flying base holds (its initial pose by default).
@@ -168,6 +178,8 @@ class BatchRollout:
     divergence_residual: float = 1e-6
     max_state: float = 1e6
     backend: str = "auto"
+    error_sample: str = "start"
+    wrench_split: str = "min-norm"
 
     def __post_init__(self) -> None:
         if not isinstance(self.system, System):
@@ -186,6 +198,10 @@ class BatchRollout:
             self.station_keeping = self.flying
         if self.backend not in ("auto", "native", "python"):
             raise InvalidArgument("backend", self.backend, "'auto', 'native' or 'python'")
+        if self.error_sample not in ERROR_SAMPLES:
+            raise UnknownName("error sample", self.error_sample, ERROR_SAMPLES)
+        if self.wrench_split not in WRENCH_SPLITS:
+            raise UnknownName("wrench split", self.wrench_split, WRENCH_SPLITS)
         if self.station_keeping and s.base == "fixed":
             raise InvalidArgument("station_keeping", True, "False for a fixed base")
         self.n_steps = int(round(self.t_final / self.dt))
@@ -298,13 +314,24 @@ class BatchRollout:
             base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
         """Roll out P gain sets; gains are (P,) (one kp, one kd) or (P, 3) per variable.
 
-        ``record=True`` keeps every step's errors (NumPy path only).
+        ``record=True`` keeps every sample's errors (NumPy path only; see
+        :meth:`run_recorded` for the kernel).
         """
         if self.uses_native(record):
             from .native import native_run
 
             return native_run(self, kp, kd, base_kp, base_kd)
         return self.run_python(kp, kd, base_kp, base_kd, record)
+
+    def run_recorded(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
+                     base_kd: np.ndarray | None = None) -> RolloutOutcome:
+        """:meth:`run` with the errors of every sample t_0 .. t_N recorded, on the compiled
+        kernel when :meth:`uses_native` (else NumPy): a validation run of many gain sets."""
+        if self.uses_native():
+            from .native import native_run
+
+            return native_run(self, kp, kd, base_kp, base_kd, record=True)
+        return self.run_python(kp, kd, base_kp, base_kd, record=True)
 
     def run_python(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
                    base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
@@ -324,7 +351,11 @@ class BatchRollout:
         alive = np.ones(P, bool)
         reasons = [""] * P
         fitness = np.zeros(P)
-        errors = np.full((P, self.n_steps, self.n_vars), np.nan) if record else None
+        errors = np.full((P, self.n_steps + 1, self.n_vars), np.nan) if record else None
+        # the errors after the last step need one more sample (read like the others)
+        shift = int(self.error_sample == "after")
+        n_samples = self.n_steps + (1 if shift or record else 0)
+        internal_rows = self._null_basis if self.wrench_split == "min-norm" else self._equal_rows
         D = self._D
         Sx = s.S.T  # generalised force of the inputs: Sx @ u
         pin_time = [0.0]
@@ -379,7 +410,7 @@ class BatchRollout:
 
         u = np.zeros((P, nu))
         projections = 0
-        for step in range(self.n_steps):
+        for step in range(n_samples):
             idx = np.flatnonzero(alive)
             if len(idx) == 0:
                 break
@@ -421,7 +452,7 @@ class BatchRollout:
             # internal wrench rows: f = W lam at the grasp points; N spans null(G)
             gp = np.stack([gf.pose(qa)[1] for gf in self._grasp_frames], axis=1)  # (p, ng) complex
             W = self._wrench_map(gp)  # (p, nc, nc)
-            N = self._null_basis(gp - po[:, None])  # (p, nc, nc-3)
+            N = internal_rows(gp - po[:, None])  # (p, nc, nc-3)
             NtW = np.einsum("pcm,pcd->pmd", N, W)
             f_set = self._setpoint(gp)
             rows = [np.einsum("pan,pnu->pau", To, Av), np.einsum("pmc,pcu->pmu", NtW, Al)]
@@ -445,7 +476,8 @@ class BatchRollout:
             ui = np.clip(ui, -self.input_limit, self.input_limit)
             u[idx] = ui
             err = np.abs(e) if eb is None or not self.station_keeping else np.abs(np.concatenate((e, eb), axis=1))
-            fitness[idx] += err.sum(axis=1)
+            if shift <= step < self.n_steps + shift:
+                fitness[idx] += err.sum(axis=1)
             if errors is not None:
                 errors[idx, step] = err
             a1 = np.einsum("pnu,pu->pn", Av, ui) + bv
@@ -458,7 +490,7 @@ class BatchRollout:
                               f"or grasp residual > {self.divergence_residual:g})")
             keep = ~bad
             idx, qa, va, a1, ui = idx[keep], qa[keep], va[keep], a1[keep], ui[keep]
-            if len(idx) == 0:
+            if len(idx) == 0 or step == self.n_steps:
                 continue
             # ---- RKMK4 step with the held input --------------------------------------------
             kth, kv = [va], [a1]
@@ -530,6 +562,20 @@ class BatchRollout:
         N[:, : 3 * ng - 3] = np.eye(3 * ng - 3)
         N[:, 3 * ng - 3 :] = -inv @ G[:, :, : 3 * ng - 3]
         return N
+
+    @staticmethod
+    def _equal_rows(r: np.ndarray) -> np.ndarray:
+        """L (p, 3n, 3n-3) for equal shares at the object centre (:func:`coopid.grasp.internal_rows`):
+        column block k holds G_k^T on grasp k and -G_n^T on the last grasp."""
+        P, ng = r.shape
+        Gt = np.zeros((P, ng, 3, 3))  # G_k^T
+        Gt[:, :, 0, 0] = Gt[:, :, 1, 1] = Gt[:, :, 2, 2] = 1.0
+        Gt[:, :, 0, 2], Gt[:, :, 1, 2] = -r.imag, r.real
+        L = np.zeros((P, 3 * ng, 3 * ng - 3))
+        for k in range(ng - 1):
+            L[:, 3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = Gt[:, k]
+            L[:, 3 * ng - 3 :, 3 * k : 3 * k + 3] = -Gt[:, -1]
+        return L
 
     def _setpoint(self, gp: np.ndarray) -> np.ndarray:
         P, ng = gp.shape

@@ -297,7 +297,8 @@ def tune_gains(
     if validate and math.isfinite(best_f):
         gains = gs.decode(best_x[None])
         ctrl = CooperativeController(system, kp=gains["kp"][0], kd=gains["kd"][0],
-                                     torque_limit=fconf.torque_limit, internal_force=fconf.internal_force,
+                                     torque_limit=fconf.rollout_torque_limit, internal_force=fconf.internal_force,
+                                     wrench_split=fconf.wrench_split,
                                      **({"base_kp": gains["base_kp"][0], "base_kd": gains["base_kd"][0]}
                                         if gs.base else {}))
         validation = simulate(system, ctrl, t_final=validation_t_final, dt=validation_dt, seed=int(seed))

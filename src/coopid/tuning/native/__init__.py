@@ -156,7 +156,7 @@ def _load() -> ctypes.CDLL:
             lib.coopid_model_dims.restype = _I
             lib.coopid_model_dims.argtypes = [_P, _P]
             lib.coopid_rollout.restype = _I
-            lib.coopid_rollout.argtypes = [_P, _I, _I] + [_P] * 25 + [ctypes.c_char_p, _I]
+            lib.coopid_rollout.argtypes = [_P, _I, _I] + [_P] * 26 + [ctypes.c_char_p, _I]
         except Exception as exc:  # kept, never raised at import
             _reason = f"{type(exc).__name__}: {exc}"
             raise RuntimeError(_reason) from exc
@@ -237,10 +237,11 @@ def _static(rollout) -> dict:
     return st
 
 
-def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None = None):
-    """What ``rollout.run(kp, kd, base_kp, base_kd)`` returns, computed by the C++ kernel.
+def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None = None,
+               record: bool = False):
+    """What ``rollout.run(kp, kd, base_kp, base_kd, record)`` returns, computed by the C++ kernel.
 
-    ``errors`` is not recorded (None). ``threads`` defaults to ``$COOPID_NATIVE_THREADS`` or
+    ``errors`` is recorded only with ``record=True`` (None otherwise). ``threads`` defaults to ``$COOPID_NATIVE_THREADS`` or
     the number of CPUs (at most 2 is useful here); individuals are split across threads.
     """
     from ...exceptions import InvalidArgument
@@ -259,14 +260,15 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
     cached = rollout.__dict__.get("_native_traj")
     if cached is not None and cached[0] == key:
         traj = cached[1]
-    else:  # the desired pose, velocity and acceleration at every step start
-        traj = np.empty((n_steps, 9))
-        for step in range(n_steps):
+    else:  # the desired pose, velocity and acceleration at every sample t_0 .. t_N
+        traj = np.empty((n_steps + 1, 9))
+        for step in range(n_steps + 1):
             ref = rollout.trajectory.sample(step * rollout.dt)
             traj[step, 0:3], traj[step, 3:6], traj[step, 6:9] = ref.pose, ref.velocity, ref.acceleration
         rollout.__dict__["_native_traj"] = (key, traj)
     dims = _c([model.nq, model.nv, s.nc, s.nu, ng, n_steps, int(rollout.flying),
-               int(bool(rollout.station_keeping)), len(st["planar"]), len(st["scalar"])], np.intc)
+               int(bool(rollout.station_keeping)), len(st["planar"]), len(st["scalar"]),
+               int(rollout.error_sample == "after"), int(rollout.wrench_split == "equal")], np.intc)
     scal = _c([rollout.projection_tolerance, rollout.divergence_residual, rollout.max_state,
                rollout.dt, rollout.internal_force])
     if threads is None:
@@ -276,6 +278,7 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
     fail = np.full(P, -1, np.intc)
     proj = np.zeros(P, np.intc)
     ptime = np.zeros(P)
+    errors = np.full((P, n_steps + 1, rollout.n_vars), np.nan) if record else None
     err = ctypes.create_string_buffer(2048)
     keep = [_c(kp), _c(kd), _c(bkp), _c(bkd), traj, _c(rollout.input_limit), _c(s.q0), _c(s.v0),
             _c(rollout.base_pose)]
@@ -285,7 +288,8 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
         ptr(st["rf_mask"]), ptr(st["rf_qidx"]), ptr(st["rf_c"]), ptr(st["ee_joint"]), ptr(st["ee_c"]),
         ptr(keep[5]), ptr(st["Sx"]), ptr(traj), ptr(scal), ptr(keep[6]), ptr(keep[7]), ptr(keep[8]),
         ptr(keep[0]), ptr(keep[1]), ptr(keep[2]), ptr(keep[3]),
-        ptr(fitness), ptr(status), ptr(fail), ptr(proj), ptr(ptime), err, len(err))
+        ptr(fitness), ptr(status), ptr(fail), ptr(proj), ptr(ptime),
+        None if errors is None else ptr(errors), err, len(err))
     if rc != 0:
         raise RuntimeError(f"native rollout failed: {err.value.decode()}")
     # per individual, as in BatchRollout.run: a singular matrix costs only its own rollout
@@ -299,4 +303,4 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
             reasons[i] = (f"diverged at t = {t:.4f} s (non-finite, |v| > {rollout.max_state:g} "
                           f"or grasp residual > {rollout.divergence_residual:g})")
     fitness[diverged] = math.inf
-    return RolloutOutcome(fitness, diverged, tuple(reasons), None, float(ptime.sum()), int(proj.sum()))
+    return RolloutOutcome(fitness, diverged, tuple(reasons), errors, float(ptime.sum()), int(proj.sum()))

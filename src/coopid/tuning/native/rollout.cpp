@@ -223,6 +223,10 @@ struct Problem {
   const double* q0;
   const double* v0;
   const double* base_pose;
+  int shift = 0;  // 1: eq. 14 sums the errors after each step (t_1 .. t_N), 0: at the start
+  int split = 0;  // internal rows: 0 minimum-norm (null space of G), 1 equal shares
+  double* errors = nullptr;  // P x (n_steps + 1) x n_vars absolute errors, or none
+  int n_vars = 3;
 };
 
 constexpr int dyn(int x) { return x > 0 ? x : Eigen::Dynamic; }
@@ -702,7 +706,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
   // returns: 0 ok, 1 diverged (fail_step), 2 singular dynamics in a stage, 3 singular in a
   // step-start solve (NumPy raises LinAlgError there)
   int run(const double* kp, const double* kd, const double* bkp, const double* bkd,
-          double& fitness, int& fail_step, int& projections) {
+          double& fitness, int& fail_step, int& projections, double* err_out) {
     const Problem& P = pb;
     Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(P.q0, P.nq);
     VecV v = Eigen::Map<const VecV>(P.v0, nv);
@@ -726,7 +730,9 @@ struct Worker : Dims<NV_, NC_, NU_> {
     projections = 0;
     fail_step = -1;
     const double cs[3] = {0.5, 0.5, 1.0};
-    for (int step = 0; step < P.n_steps; ++step) {
+    // the errors after the last step (or a recorded run) need one more sample, read like the others
+    const int n_samples = P.n_steps + ((P.shift || err_out) ? 1 : 0);
+    for (int step = 0; step < n_samples; ++step) {
       const double* ref = P.traj + 9 * step;  // pose, velocity, acceleration
       round(q, v, true);
       terms(v);
@@ -848,13 +854,23 @@ struct Worker : Dims<NV_, NC_, NU_> {
         inv(2, 0) = rk[P.ng - 1].im;
         inv(2, 1) = -rk[P.ng - 1].re;
         N.setZero();
-        N.topRows(nc - 3).setIdentity();
-        for (int i = 0; i < 3; ++i)
-          for (int j = 0; j < nc - 3; ++j) {
-            double s = 0;
-            for (int l = 0; l < 3; ++l) s += inv(i, l) * G(l, j);
-            N(nc - 3 + i, j) = -s;
-          }
+        if (P.split == 0) {
+          N.topRows(nc - 3).setIdentity();
+          for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < nc - 3; ++j) {
+              double s = 0;
+              for (int l = 0; l < 3; ++l) s += inv(i, l) * G(l, j);
+              N(nc - 3 + i, j) = -s;
+            }
+        } else {  // equal shares: column block k is G_k^T on grasp k, -G_n^T on the last
+          const int o = nc - 3;
+          for (int k = 0; k < P.ng - 1; ++k)
+            for (int i = 0; i < 3; ++i)
+              for (int j = 0; j < 3; ++j) {
+                N(3 * k + i, 3 * k + j) = G(j, 3 * k + i);
+                N(o + i, 3 * k + j) = -G(j, o + i);
+              }
+        }
       }
       for (int mm = 0; mm < nc - 3; ++mm)
         for (int d = 0; d < nc; ++d) {
@@ -938,7 +954,13 @@ struct Worker : Dims<NV_, NC_, NU_> {
       for (int k = 0; k < 3; ++k) esum += std::fabs(e[k]);
       if (P.sk)
         for (int k = 0; k < 3; ++k) esum += std::fabs(eb[k]);
-      fitness += esum;
+      if (step >= P.shift && step < P.n_steps + P.shift) fitness += esum;
+      if (err_out) {
+        double* row = err_out + static_cast<long>(step) * P.n_vars;
+        for (int k = 0; k < 3; ++k) row[k] = std::fabs(e[k]);
+        if (P.sk)
+          for (int k = 0; k < 3; ++k) row[3 + k] = std::fabs(eb[k]);
+      }
       for (int j = 0; j < nv; ++j) {
         double s = 0;
         for (int u = 0; u < nu; ++u) s += Av(j, u) * ui[u];
@@ -952,6 +974,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
         fail_step = step;
         return 1;
       }
+      if (step == P.n_steps) break;  // the extra sample: nothing to integrate
       // ---- RKMK4 step with the held input ----
       kth[0] = v;
       kv[0] = a1;
@@ -1003,8 +1026,9 @@ void run_all(const Problem& pb, int P, int n_threads, const double* kp, const do
       Worker<NV_, NC_, NU_> w(pb);
       for (int i = next++; i < P; i = next++) {
         w.pin_time = 0;
+        double* err = pb.errors ? pb.errors + static_cast<long>(i) * (pb.n_steps + 1) * pb.n_vars : nullptr;
         status[i] = w.run(kp + 3 * i, kd + 3 * i, bkp + 3 * i, bkd + 3 * i, fitness[i],
-                          fail_step[i], projections[i]);
+                          fail_step[i], projections[i], err);
         pin_time[i] = w.pin_time;
       }
     } catch (const std::exception& e) {
@@ -1050,15 +1074,18 @@ int coopid_model_dims(const void* model, int* out) {
   return 0;
 }
 
-// dims: nq, nv, nc, nu, ng, n_steps, flying, station_keeping, n_planar, n_scalar
+// dims: nq, nv, nc, nu, ng, n_steps, flying, station_keeping, n_planar, n_scalar,
+//       error_sample (0 start, 1 after), wrench_split (0 min-norm, 1 equal)
 // scal: projection_tolerance, divergence_residual, max_state, dt, internal_force
+// traj: n_steps + 1 samples; errors: P x (n_steps + 1) x (3 or 6), or null (not recorded)
 int coopid_rollout(const void* model, int P, int n_threads, const int* dims, const int* planar,
                    const int* scalar, const double* D, const double* rf_mask, const int* rf_qidx,
                    const double* rf_c, const int* ee_joint, const double* ee_c, const double* limit,
                    const double* Sx, const double* traj, const double* scal, const double* q0,
                    const double* v0, const double* base_pose, const double* kp, const double* kd,
                    const double* bkp, const double* bkd, double* fitness, int* status,
-                   int* fail_step, int* projections, double* pin_time, char* err, int errlen) {
+                   int* fail_step, int* projections, double* pin_time, double* errors, char* err,
+                   int errlen) {
   try {
     Problem pb;
     pb.model = static_cast<const pinocchio::Model*>(model);
@@ -1107,6 +1134,10 @@ int coopid_rollout(const void* model, int P, int n_threads, const int* dims, con
     pb.q0 = q0;
     pb.v0 = v0;
     pb.base_pose = base_pose;
+    pb.shift = dims[10];
+    pb.split = dims[11];
+    pb.errors = errors;
+    pb.n_vars = pb.sk ? 6 : 3;
 
     if (n_threads < 1) n_threads = 1;
     if (n_threads > P) n_threads = P > 0 ? P : 1;
