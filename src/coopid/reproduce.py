@@ -4,7 +4,9 @@
 free-floating base, the HEA tuning of both (seeded, the paper's settings), the validation
 runs with the tuned gains and with the paper's reported gains, writes every figure, an HTML
 replay of fixed against floating, and ``report.md``: each claim of the paper next to coopid's
-measured value. Everything goes into a temporary folder that is moved into place at the
+measured value. An ablation (:mod:`coopid.tuning.ablation`) tests why the paper's gains
+differ: HEA tunings with one ambiguous part of the fitness changed at a time, and the fitness
+landscape over kp x kd with and without the torque limit. Everything goes into a temporary folder that is moved into place at the
 end, so an interrupted run leaves nothing half-written.
 
 The numbers of the report are computed from the saved files by :func:`report_numbers`
@@ -48,6 +50,8 @@ class ReproduceConfig:
         t_final, dt: Duration and step of the shown runs (4 s, 1 ms).
         workers: Local processes for the tuning's rollouts.
         formats: Figure file formats.
+        ablation_seeds: HEA seeds of the ablation (each tuned under every fitness variant).
+        landscape_points: Grid points per axis of the fitness landscape.
     """
 
     popsize: int = 20
@@ -57,6 +61,8 @@ class ReproduceConfig:
     dt: float = 0.001  # [s]
     workers: int = 1
     formats: tuple[str, ...] = ("png", "svg")
+    ablation_seeds: tuple[int, ...] = (0, 1, 2)
+    landscape_points: int = 31
 
 
 def _log(progress: Callable[[str], None] | None, t0: float, text: str) -> None:
@@ -116,6 +122,13 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
             paper_fitness[base] = {"paper_gains": fitness(system, kp, kd), "hand_tuned": fitness(system, 16, 10)}
         (tmp / "fitness_of_reference_gains.json").write_text(json.dumps(paper_fitness, indent=2))
 
+        from .tuning.ablation import run_ablation
+
+        run_ablation(tmp / "ablation", systems["fixed"], seeds=cfg.ablation_seeds, popsize=cfg.popsize,
+                     generations=cfg.generations, t_final=cfg.t_final, dt=cfg.dt, workers=cfg.workers,
+                     landscape_points=cfg.landscape_points, log=lambda text: _log(progress, t0, text))
+        _landscape_figure(tmp, cfg.formats)
+
         _log(progress, t0, "tuning figures")
         for base in BASES:
             hist = np.load(tmp / "tuning" / base / "history.npz")
@@ -146,6 +159,23 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
     path = atomic_directory(out, write, force=force)
     _log(progress, t0, f"done: {path / 'report.md'}")
     return path
+
+
+def _landscape_figure(folder: Path, formats: tuple[str, ...]) -> None:
+    """figures/landscape/fitness_landscape.*: the saved landscape with the gains marked."""
+    from .tuning.ablation import REFERENCE_GAINS, ablation_numbers
+    from .viz.plots.landscape import fitness_landscape, save_figure
+
+    a = ablation_numbers(folder / "ablation")
+    with np.load(folder / "ablation" / "landscape.npz", allow_pickle=False) as d:
+        kp, kd, limited, unlimited = d["kp"], d["kd"], d["limited"], d["unlimited"]
+    titles = {"limited": "with the 50 N m limit (coopid's reading)", "unlimited": "without the torque limit"}
+    refs = {"the paper's gains": [REFERENCE_GAINS["paper"]], "hand-tuned (16, 10)": [REFERENCE_GAINS["hand"]]}
+    marks = {titles["limited"]: {**refs, "coopid HEA, with limit": [(e["kp"], e["kd"]) for e in a["baseline"]]},
+             titles["unlimited"]: {**refs, "coopid HEA, no limit": [(e["kp"], e["kd"]) for e in a["no_torque_limit"]]}}
+    fig = fitness_landscape(kp, kd, {titles["limited"]: limited, titles["unlimited"]: unlimited}, marks,
+                            title="Fitness (eq. 14) of the paper's two gains, fixed base")
+    save_figure(fig, folder / "figures" / "landscape" / "fitness_landscape", formats)
 
 
 def _close(fig: Any) -> None:
@@ -206,6 +236,10 @@ def report_numbers(folder: str | Path) -> dict[str, Any]:
     for kind in ("hand", "tuned"):
         a, b = runs[f"{kind}-fixed"], runs[f"{kind}-floating"]
         out[f"{kind}_fixed_vs_floating_error_gap"] = float(np.abs(a.object_error - b.object_error).max())
+    if (folder / "ablation").is_dir():
+        from .tuning.ablation import ablation_numbers
+
+        out["ablation"] = ablation_numbers(folder / "ablation")
     return out
 
 
@@ -219,6 +253,8 @@ def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
 
 def render_report(n: dict[str, Any]) -> str:
     """``report.md`` from :func:`report_numbers` (plus config, versions and wall time)."""
+    from .tuning.ablation import render_ablation
+
     P, R, T = PAPER_CLAIMS, n["runs"], n["tuning"]
     hours = sum(T[b]["wall_time"] for b in BASES) / len(BASES)
     rows = [
@@ -297,7 +333,8 @@ def render_report(n: dict[str, Any]) -> str:
             f"{n.get('config', {}).get('t_final', '?')} s run), the "
             "applied torques are no longer the computed ones and the object overshoots. coopid's HEA finds "
             f"kp {fx['best_gains']['kp']:.4g}, kd {fx['best_gains']['kd']:.4g} instead. Either the paper's fitness "
-            "differs from its text or its saturation acts elsewhere; coopid does not tune its model to match.")
+            "differs from its text or its saturation acts elsewhere; coopid does not tune its model to match "
+            "(tested in \"Why the paper's gains differ\").")
     ts = R["tuned-fixed"]["settling_time"]
     if ts is None or ts > 5 * P["tuned_settling_time"]:
         differences.append(
@@ -339,6 +376,7 @@ Python {ver.get('python')}. Every number below is recomputed from the files in t
 
 {chr(10).join(differences)}
 
+{render_ablation(n["ablation"]) if "ablation" in n else ""}
 ## Replay
 
 `replay.html` replays the hand-tuned runs on the fixed (left) and free-floating (right) base in a

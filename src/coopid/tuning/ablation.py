@@ -267,9 +267,9 @@ def render_ablation(a: dict[str, Any], figure: str = "figures/landscape/fitness_
         f"({100 * L['unlimited']['diverged_fraction']:.0f} % of the grid diverges without the limit, "
         f"{100 * L['limited']['diverged_fraction']:.0f} % with it).")
     text.append(
-        f"- **Validation ({_g(T)} s)**: the paper's gains settle in {_g(P['settling_time_unlimited'], 3, 's')} "
-        f"without the limit and {_g(P['settling_time_limited'], 3, 's')} with it; the hand-tuned gains in "
-        f"{_g(H['settling_time_unlimited'], 3, 's')} and {_g(H['settling_time_limited'], 3, 's')}.")
+        f"- **Validation ({_g(T)} s)**: settling time of the paper's gains without the limit "
+        f"{_g(P['settling_time_unlimited'], 3, 's')}, with it {_g(P['settling_time_limited'], 3, 's')}; of the "
+        f"hand-tuned gains {_g(H['settling_time_unlimited'], 3, 's')} and {_g(H['settling_time_limited'], 3, 's')}.")
     best = min(list(VARIANTS)[1:], key=lambda k: S[k]["median_decades_from_paper"])
     db = S[best]["median_decades_from_paper"]
     explains = db < 0.5 * d0 and P["fitness"][best] < H["fitness"][best]
