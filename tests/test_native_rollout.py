@@ -77,3 +77,18 @@ def test_auto_backend_dispatches_to_the_kernel(system, monkeypatch):
 def test_outcome_fields(system):
     out = native.native_run(BatchRollout(system), GAINS[:1, 0], GAINS[:1, 1])
     assert out.errors is None and out.pinocchio_time > 0 and out.fitness.shape == (1,)
+
+
+@pytest.mark.parametrize("switch", [{"torque_limit": math.inf}, {"error_sample": "after"},
+                                    {"wrench_split": "equal"}])
+def test_every_ablation_switch(system, switch):
+    """Both backends implement each switch of the fitness, recorded errors included."""
+    r = BatchRollout(system, **switch)
+    ref, out = compare(r, GAINS[:, 0], GAINS[:, 1])
+    base = BatchRollout(system).run_python(GAINS[:, 0], GAINS[:, 1])
+    assert np.any(ref.fitness != base.fitness)  # the switch changes the fitness of these gains
+    rec_py = r.run_python(GAINS[:, 0], GAINS[:, 1], record=True)
+    rec = native.native_run(r, GAINS[:, 0], GAINS[:, 1], record=True)
+    assert rec.errors.shape == (3, r.n_steps + 1, r.n_vars)
+    np.testing.assert_allclose(rec.errors, rec_py.errors, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(rec.fitness[~rec.diverged], out.fitness[~rec.diverged], rtol=1e-12)

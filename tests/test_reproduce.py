@@ -57,3 +57,31 @@ def test_report_numbers_are_the_saved_ones(folder):
 def test_existing_output_is_refused(folder, capsys):
     assert main(["reproduce", "--out", str(folder), "--quick"]) == 2
     assert "exists" in capsys.readouterr().err
+
+
+def test_ablation_section_recomputed_from_the_files(folder):
+    report = json.loads((folder / "report.json").read_text())
+    text = (folder / "report.md").read_text()
+    a = report["ablation"]
+    assert "## Why the paper's gains differ" in text and "**Conclusion.**" in text
+    assert "figures/landscape/fitness_landscape.png" in text
+    assert (folder / "figures" / "landscape" / "fitness_landscape.png").stat().st_size > 10_000
+    system = coopid.load_system("paper")
+    options = {"baseline": {}, "no_torque_limit": {"apply_torque_limit": False},
+               "error_after_step": {"error_sample": "after"}, "equal_split": {"wrench_split": "equal"}}
+    for name, opts in options.items():
+        assert [e["seed"] for e in a[name]] == [0, 1, 2]
+        for e in a[name]:
+            t = TuningResult.load(folder / "ablation" / name / f"seed-{e['seed']}")
+            assert (e["kp"], e["kd"], e["fitness"]) == (t.best_gains["kp"], t.best_gains["kd"], t.best_fitness)
+            assert f"| {e['kp']:.5g} | {e['kd']:.5g} | {e['fitness']:.6g} |" in text
+        e = a[name][1]  # the fitness is the fitness of the switch it names
+        assert e["fitness"] == pytest.approx(fitness(system, e["kp"], e["kd"], **opts), rel=1e-12)
+    assert set(a["no_torque_limit"][0]) >= {"seed", "kp", "kd", "fitness"}
+    land = np.load(folder / "ablation" / "landscape.npz")
+    paper_kp, paper_kd = 42950.816466, 312.897062
+    assert land["kp"][0] <= 16 and land["kp"][-1] >= paper_kp and land["kd"][0] <= 10 and land["kd"][-1] >= paper_kd
+    f = land["unlimited"]
+    assert a["landscape"]["unlimited"]["min_fitness"] == float(f[np.isfinite(f)].min())
+    assert report_numbers(folder)["ablation"] == json.loads(json.dumps(a))  # reproducible from the files
+
