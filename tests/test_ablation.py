@@ -96,7 +96,8 @@ def test_config_names_and_records_the_switches(fixed_system):
         coopid.CooperativeController(fixed_system, wrench_split="halves")
     default = FitnessProblem(fixed_system).describe()
     assert not {"apply_torque_limit", "error_sample", "wrench_split"} & set(default)  # unchanged records
-    d = FitnessProblem(fixed_system, config=FitnessConfig(apply_torque_limit=False, wrench_split="equal")).describe()
+    config = FitnessConfig(apply_torque_limit=False, wrench_split="equal")
+    d = FitnessProblem(fixed_system, config=config).describe()
     assert d["apply_torque_limit"] is False and d["wrench_split"] == "equal" and "error_sample" not in d
     assert FitnessConfig(apply_torque_limit=False).rollout_torque_limit == math.inf
 

@@ -73,14 +73,16 @@ def test_ablation_section_recomputed_from_the_files(folder):
         assert [e["seed"] for e in a[name]] == [0, 1, 2]
         for e in a[name]:
             t = TuningResult.load(folder / "ablation" / name / f"seed-{e['seed']}")
-            assert (e["kp"], e["kd"], e["fitness"]) == (t.best_gains["kp"], t.best_gains["kd"], t.best_fitness)
+            saved = (t.best_gains["kp"], t.best_gains["kd"], t.best_fitness)
+            assert (e["kp"], e["kd"], e["fitness"]) == saved
             assert f"| {e['kp']:.5g} | {e['kd']:.5g} | {e['fitness']:.6g} |" in text
         e = a[name][1]  # the fitness is the fitness of the switch it names
         assert e["fitness"] == pytest.approx(fitness(system, e["kp"], e["kd"], **opts), rel=1e-12)
     assert set(a["no_torque_limit"][0]) >= {"seed", "kp", "kd", "fitness"}
     land = np.load(folder / "ablation" / "landscape.npz")
     paper_kp, paper_kd = 42950.816466, 312.897062
-    assert land["kp"][0] <= 16 and land["kp"][-1] >= paper_kp and land["kd"][0] <= 10 and land["kd"][-1] >= paper_kd
+    assert land["kp"][0] <= 16 and land["kp"][-1] >= paper_kp
+    assert land["kd"][0] <= 10 and land["kd"][-1] >= paper_kd
     f = land["unlimited"]
     assert a["landscape"]["unlimited"]["min_fitness"] == float(f[np.isfinite(f)].min())
     assert report_numbers(folder)["ablation"] == json.loads(json.dumps(a))  # reproducible from the files

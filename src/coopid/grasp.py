@@ -20,9 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamics import Terms
-from .system import PLANAR_AXES
-
 from .exceptions import UnknownName
+from .system import PLANAR_AXES
 
 __all__ = ["WRENCH_SPLITS", "split_wrench", "equal_share_map", "internal_basis", "internal_rows",
            "squeeze_wrench", "base_wrenches"]

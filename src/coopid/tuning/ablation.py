@@ -194,7 +194,8 @@ def ablation_numbers(folder: str | Path) -> dict[str, Any]:
                             "settling_time_limited": s["limited"], "settling_time_unlimited": s["unlimited"],
                             "decades_from_paper": _decades(kp, kd)})
         out[name] = entries
-        summary[name] = {"median_decades_from_paper": float(np.median([e["decades_from_paper"] for e in entries])),
+        decades = [e["decades_from_paper"] for e in entries]
+        summary[name] = {"median_decades_from_paper": float(np.median(decades)),
                          "median_kp": float(np.median([e["kp"] for e in entries])),
                          "median_kd": float(np.median([e["kd"] for e in entries]))}
     out["summary"] = summary
@@ -238,8 +239,9 @@ def render_ablation(a: dict[str, Any], figure: str = "figures/landscape/fitness_
              "|---|---|---|---|---|---|---|"]
     for name, (desc, _) in VARIANTS.items():
         for e in a[name]:
-            lines.append(f"| {desc} | {e['seed']} | {_g(e['kp'], 5)} | {_g(e['kd'], 5)} | {_g(e['fitness'], 6)} | "
-                         f"{_g(e['settling_time_limited'], 3, 's')} | {_g(e['settling_time_unlimited'], 3, 's')} |")
+            lines.append(f"| {desc} | {e['seed']} | {_g(e['kp'], 5)} | {_g(e['kd'], 5)} | "
+                         f"{_g(e['fitness'], 6)} | {_g(e['settling_time_limited'], 3, 's')} | "
+                         f"{_g(e['settling_time_unlimited'], 3, 's')} |")
     for k, label in (("hand", "hand-tuned"), ("paper", "the paper's gains")):
         r = a["references"][k]
         lines.append(f"| {label} (not tuned) | | {_g(r['kp'], 6)} | {_g(r['kd'], 4)} | "
@@ -253,14 +255,17 @@ def render_ablation(a: dict[str, Any], figure: str = "figures/landscape/fitness_
         d = S[name]["median_decades_from_paper"]
         fp, fh = P["fitness"][name], H["fitness"][name]
         text.append(
-            f"- **{desc[0].upper() + desc[1:]}**: the HEA finds kp {_span([x['kp'] for x in e])}, kd "
-            f"{_span([x['kd'] for x in e])} over {len(e)} seeds, a median {_g(d, 2)} decades from the paper's gains "
+            f"- **{desc[0].upper() + desc[1:]}**: the HEA finds kp {_span([x['kp'] for x in e])}, "
+            "kd "
+            f"{_span([x['kd'] for x in e])} over {len(e)} seeds, a median {_g(d, 2)} decades from the paper's "
+            "gains "
             f"({_g(d0, 2)} with coopid's reading). Under this fitness the paper's gains score {_g(fp, 5)}, "
             f"the hand-tuned {_g(fh, 5)}: the paper's gains are {'better' if fp < fh else 'worse'}.")
     L = a["landscape"]
     text.append(
         f"- **Landscape** ({L['points'][0]} x {L['points'][1]} gains, kp {_g(L['kp_range'][0])} to "
-        f"{_g(L['kp_range'][1])}, kd {_g(L['kd_range'][0])} to {_g(L['kd_range'][1])}): with the limit the grid's "
+        f"{_g(L['kp_range'][1])}, kd {_g(L['kd_range'][0])} to {_g(L['kd_range'][1])}): with the limit the "
+        "grid's "
         f"best is {_g(L['limited']['min_fitness'], 4)} at kp {_g(L['limited']['argmin_kp'])}, kd "
         f"{_g(L['limited']['argmin_kd'])}; without it {_g(L['unlimited']['min_fitness'], 4)} at kp "
         f"{_g(L['unlimited']['argmin_kp'])}, kd {_g(L['unlimited']['argmin_kd'])} "
@@ -268,8 +273,9 @@ def render_ablation(a: dict[str, Any], figure: str = "figures/landscape/fitness_
         f"{100 * L['limited']['diverged_fraction']:.0f} % with it).")
     text.append(
         f"- **Validation ({_g(T)} s)**: settling time of the paper's gains without the limit "
-        f"{_g(P['settling_time_unlimited'], 3, 's')}, with it {_g(P['settling_time_limited'], 3, 's')}; of the "
-        f"hand-tuned gains {_g(H['settling_time_unlimited'], 3, 's')} and {_g(H['settling_time_limited'], 3, 's')}.")
+        f"{_g(P['settling_time_unlimited'], 3, 's')}, with it {_g(P['settling_time_limited'], 3, 's')}; "
+        f"of the hand-tuned gains {_g(H['settling_time_unlimited'], 3, 's')} and "
+        f"{_g(H['settling_time_limited'], 3, 's')}.")
     best = min(list(VARIANTS)[1:], key=lambda k: S[k]["median_decades_from_paper"])
     db = S[best]["median_decades_from_paper"]
     explains = db < 0.5 * d0 and P["fitness"][best] < H["fitness"][best]

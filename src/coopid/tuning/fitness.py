@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InvalidArgument, UnknownName
-from ..system import System
 from ..grasp import WRENCH_SPLITS
+from ..system import System
 from .rollout import ERROR_SAMPLES, BatchRollout
 
 __all__ = ["GAIN_SPACES", "GainSpace", "FitnessConfig", "FitnessBatch", "FitnessProblem", "fitness",

@@ -70,8 +70,9 @@ def fitness_landscape(kp: Sequence[float], kd: Sequence[float], panels: Mapping[
         if len(axes) != n:
             raise InvalidArgument("axes", len(axes), f"{n} axes, one per panel")
         fig = axes[0].figure
-    finite = np.concatenate([np.asarray(v, float)[np.isfinite(v)].ravel() for v in panels.values()] + [np.ones(1)])
-    lo, hi = np.log10(max(finite.min(), 1e-12)), np.log10(max(finite.max(), 1e-12))
+    finite = np.concatenate([np.asarray(v, float)[np.isfinite(v)].ravel() for v in panels.values()])
+    finite = finite[finite > 0] if np.any(finite > 0) else np.ones(1)
+    lo, hi = np.log10(finite.min()), np.log10(finite.max())
     levels = np.linspace(np.floor(lo * 4) / 4, np.ceil(hi * 4) / 4 + 1e-9, 25)
     K, D = np.meshgrid(kp, kd)
     for ax, (name, values) in zip(axes, panels.items()):
@@ -100,7 +101,8 @@ def fitness_landscape(kp: Sequence[float], kd: Sequence[float], panels: Mapping[
     return fig
 
 
-def save_figure(fig: Any, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"), dpi: float = 150) -> list[Path]:
+def save_figure(fig: Any, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"),
+                dpi: float = 150) -> list[Path]:
     """Write ``fig`` as ``stem.<format>`` for each format, each file atomically (a temporary
     file in the same folder, then renamed).
 
