@@ -97,7 +97,7 @@ class CooperativeController:
         base_wrench_limit: Limits (fx, fy, mz) of the base actuation [N, N m]; the system's
             by default.
         wrench_split: Which part of the end-effector wrenches is internal:
-            ``"min-norm"`` (SPEC.md, ``f_i = (I - G^+ G) f``) or ``"equal"`` (equal shares of
+            ``"min-norm"`` (docs/paper.md, ``f_i = (I - G^+ G) f``) or ``"equal"`` (equal shares of
             the object wrench at the object centre, ``f_i = (I - E G) f``, see
             :func:`coopid.grasp.equal_share_map`). The internal rows hold ``f_i`` at its set
             point; without saturation the object motion is the same for both.

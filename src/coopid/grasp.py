@@ -26,7 +26,7 @@ from .system import PLANAR_AXES
 __all__ = ["WRENCH_SPLITS", "split_wrench", "equal_share_map", "internal_basis", "internal_rows",
            "squeeze_wrench", "base_wrenches"]
 
-#: The end-effector wrench splits: the minimum-norm one (SPEC.md) and equal shares at the
+#: The end-effector wrench splits: the minimum-norm one (docs/paper.md) and equal shares at the
 #: object centre.
 WRENCH_SPLITS = ("min-norm", "equal")
 

@@ -55,7 +55,6 @@ def _prefix() -> Path | None:
                                                       sysconfig.get_paths()["platlib"]}]
     try:
         import cmeel  # noqa: F401
-
         import cmeel as _c
         candidates.insert(0, Path(_c.__file__).resolve().parent.parent / "cmeel.prefix")
     except Exception:  # pragma: no cover - cmeel is a dependency of pin
@@ -245,7 +244,7 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
     the number of CPUs (at most 2 is useful here); individuals are split across threads.
     """
     from ...exceptions import InvalidArgument
-    from ..rollout import RolloutOutcome
+    from ..outcome import RolloutOutcome
 
     lib = _load()
     s, model = rollout.system, rollout.system.model

@@ -1,0 +1,73 @@
+"""The house rules of coopid's source tree, checked on every run.
+
+The import graph has no cycle and no module is over 400 lines (``scripts/import_graph.py``
+prints the graph); no file names the external reading note the paper page replaced; both
+command-line entry points list every subcommand.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import coopid
+from coopid.cli import SUBCOMMANDS, build_parser
+
+TOP = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def graph_tool():
+    spec = importlib.util.spec_from_file_location("import_graph", TOP / "scripts" / "import_graph.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_import_graph_has_no_cycles(graph_tool):
+    graph = graph_tool.import_graph()
+    assert "coopid.cli" in graph and "coopid.tuning.hea" in graph
+    assert graph_tool.cycles(graph) == []
+    layers = graph_tool.layers(graph)
+    assert layers["coopid.exceptions"] == 0
+    assert layers["coopid.cli"] > layers["coopid.simulator"] > layers["coopid.dynamics"] > layers["coopid.system"]
+
+
+def test_cycle_finder_finds_a_cycle(graph_tool):
+    assert graph_tool.cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_no_module_over_400_lines(graph_tool):
+    assert graph_tool.long_modules(max_lines=400) == {}
+
+
+def test_no_file_refers_to_the_external_reading_note():
+    needle = "SPEC" + ".md"
+    files = subprocess.run(["git", "ls-files"], cwd=TOP, capture_output=True, text=True, check=True).stdout.split()
+    hits = [f for f in files if (TOP / f).is_file() and needle.encode() in (TOP / f).read_bytes()]
+    assert hits == []
+
+
+def test_python_m_coopid_lists_every_subcommand():
+    out = subprocess.run([sys.executable, "-m", "coopid", "--help"], capture_output=True, text=True, check=True).stdout
+    names = [m.__name__.rpartition(".")[2] for m in SUBCOMMANDS]
+    assert names == ["simulate", "tune", "plot", "replay", "reproduce"]
+    for name in names:
+        assert f"    {name}" in out
+    assert set(build_parser()._subparsers._group_actions[0].choices) == set(names)
+
+
+def test_public_api_is_sorted_and_documented():
+    assert coopid.__all__ == sorted(coopid.__all__, key=str.lower) or coopid.__all__ == sorted(coopid.__all__)
+    for name in coopid.__all__:
+        obj = getattr(coopid, name)
+        if callable(obj):
+            assert (obj.__doc__ or "").strip(), name
+
+
+def test_py_typed_ships():
+    assert (Path(coopid.__file__).parent / "py.typed").is_file()
