@@ -18,7 +18,7 @@ __version__ = "0.1.0"
 from .controller import ControlOutput, CooperativeController, Gains
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
 from .exceptions import (CoopidError, GraspViolation, InvalidArgument, KernelBuildError, MissingDependency,
-                         ModelError, OutputExists, ReplayError, ResultFormatError, UnknownName)
+                         ModelError, OutputExists, ReplayError, ResultFormatError, SpecError, UnknownName)
 from .models import load_system
 from .presets import PRESETS
 from .results import SimulationResult
@@ -51,6 +51,7 @@ __all__ = [
     "ResultFormatError",
     "SimulationConfig",
     "SimulationResult",
+    "SpecError",
     "State",
     "System",
     "SystemSpec",

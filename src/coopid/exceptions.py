@@ -19,6 +19,7 @@ __all__ = [
     "OutputExists",
     "ReplayError",
     "ResultFormatError",
+    "SpecError",
     "UnknownName",
 ]
 
@@ -119,3 +120,9 @@ class KernelBuildError(CoopidError):
 
 class ReplayError(CoopidError):
     """A replay that cannot be shown: no free port, a run that cannot be loaded, ..."""
+
+
+class SpecError(ModelError):
+    """A system description (a :class:`~coopid.spec.SystemSpec` or a system file) that is
+    inconsistent: no grasps, an arm or joint listed twice, a joint without an initial angle,
+    a grasp frame on the wrong body, an object the arms cannot move in every direction, ..."""

@@ -10,24 +10,42 @@
   frame, so that it can hold station while the arms work.
 
 The paper's system is the preset ``"paper"``; it is loaded through the same code path as a
-user's own spec.
+user's own spec, or a system file (``.toml``, see :mod:`coopid.system_file`).
+
+Before anything is simulated the spec is checked (:meth:`SystemSpec.check` and
+:func:`check_against_model`): at least one grasp, every arm and joint listed once, an initial
+angle for every joint, every robot joint in an arm, each end-effector frame on its arm's
+chain and each grasp frame on the object, and the mobility of the closed chain
+(:func:`object_mobility`): the arms must be able to move the object in x, y and gamma.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import warnings
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidArgument, ModelError, UnknownName
+from .exceptions import InvalidArgument, ModelError, ResultFormatError, SpecError, UnknownName
 from .presets import PAPER, PRESETS
 from .spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
-from .system import System
+from .system import PLANAR_AXES, System
+from .system_file import is_system_file
 
 # ArmSpec, GraspSpec, SystemSpec, models_dir, PAPER and PRESETS moved to coopid.spec and
 # coopid.presets; they stay importable from here.
-__all__ = ["PAPER", "PRESETS", "ArmSpec", "GraspSpec", "SystemSpec", "load_system", "models_dir"]
+__all__ = ["MOBILITY_MODES", "PAPER", "PRESETS", "ArmSpec", "GraspSpec", "SystemSpec", "check_against_model",
+           "load_system", "models_dir", "object_mobility", "system_from_meta"]
+
+#: What :func:`load_system` does when the arms cannot move the object in every direction.
+MOBILITY_MODES = ("error", "warn", "ignore")
+#: Singular values below this (relative to the largest) count as zero in the mobility rank.
+MOBILITY_TOLERANCE = 1e-9
+_DIRECTIONS = ("x", "y", "gamma")
 
 
 def _planar_placement(pose: tuple[float, float, float]) -> pin.SE3:
@@ -40,29 +58,40 @@ def _planar_q(pose: tuple[float, float, float]) -> np.ndarray:
     return np.array([x, y, math.cos(th), math.sin(th)])
 
 
-def load_system(spec: str | SystemSpec = "paper", base: str = "fixed") -> System:
+def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fixed",
+                mobility: str = "error") -> System:
     """Load a cooperative system into one Pinocchio model.
 
     Args:
-        spec: A preset name (see :data:`PRESETS`) or a :class:`SystemSpec`.
+        spec: A preset name (see :data:`PRESETS`), the path of a system file (a str or
+            Path ending in ``.toml``) or a :class:`SystemSpec`.
         base: ``"fixed"``, ``"floating"`` or ``"flying"``.
+        mobility: When the arms cannot move the object in x, y and gamma at the initial
+            state: ``"error"`` (raise), ``"warn"`` (a :class:`UserWarning`) or ``"ignore"``.
 
     Returns:
         The :class:`~coopid.system.System`, with its initial state checked against the grasps.
 
     Raises:
         UnknownName: Unknown preset, base mode, frame or joint.
+        SpecError: A spec or system file that is inconsistent (see the module docstring),
+            naming what is wrong.
         ModelError: A URDF that cannot be read or describes motion outside the plane.
         GraspViolation: The initial configuration does not satisfy a grasp (residual > 1e-9).
     """
-    if isinstance(spec, str):
+    if is_system_file(spec):
+        spec = SystemSpec.from_toml(spec)  # type: ignore[arg-type]
+    elif isinstance(spec, str):
         if spec not in PRESETS:
             raise UnknownName("system preset", spec, sorted(PRESETS))
         spec = PRESETS[spec]
     elif not isinstance(spec, SystemSpec):
-        raise InvalidArgument("spec", spec, "a preset name or a coopid.SystemSpec")
+        raise InvalidArgument("spec", spec, "a preset name, the path of a .toml system file or a coopid.SystemSpec")
     if base not in BASE_MODES:
         raise UnknownName("base mode", base, BASE_MODES)
+    if mobility not in MOBILITY_MODES:
+        raise UnknownName("mobility mode", mobility, MOBILITY_MODES)
+    spec.check()
 
     robot_path, object_path = spec.resolve(spec.robot_urdf), spec.resolve(spec.object_urdf)
     for label, path in (("robot_urdf", robot_path), ("object_urdf", object_path)):
@@ -86,6 +115,7 @@ def load_system(spec: str | SystemSpec = "paper", base: str = "fixed") -> System
     model, geom = pin.appendModel(model, obj, geom, obj_geom, 0, pin.SE3.Identity())
     model.name = spec.name
     model.gravity = pin.Motion(np.asarray(spec.gravity, dtype=float), np.zeros(3))
+    check_against_model(spec, model)
 
     q0 = pin.neutral(model)
     for name, angle in spec.initial_joints.items():
@@ -99,7 +129,146 @@ def load_system(spec: str | SystemSpec = "paper", base: str = "fixed") -> System
     jid = model.getJointId("object_root_joint")
     q0[model.idx_qs[jid] : model.idx_qs[jid] + 4] = _planar_q(spec.initial_object_pose)
 
-    return System(spec=spec, base=base, model=model, visual_model=geom, q0=q0)
+    system = System(spec=spec, base=base, model=model, visual_model=geom, q0=q0)
+    if mobility != "ignore":
+        missing = object_mobility(system)[1]
+        if missing:
+            message = (f"system {spec.name!r}: the arms cannot move the object along {' and '.join(missing)} "
+                       f"at the initial state (the grasp constraints leave it "
+                       f"{3 - len(missing)} of the 3 degrees of freedom the controller tracks); "
+                       "give the arms more joints or change the grasps, or pass mobility='warn'")
+            if mobility == "error":
+                raise SpecError(message)
+            warnings.warn(message, UserWarning, stacklevel=2)
+    return system
+
+
+def check_against_model(spec: SystemSpec, model: pin.Model) -> None:
+    """Check a spec against the combined model of its URDFs (robot, then object).
+
+    Raises:
+        UnknownName: A joint or frame of the spec that the URDFs do not have.
+        SpecError: A robot joint in no arm, a joint without an initial angle, an
+            end-effector frame off its arm's chain, or a grasp frame off the object (or an
+            end-effector frame on it).
+    """
+    object_root = model.getJointId("object_root_joint")
+    base_root = model.getJointId("base_root_joint") if model.existJointName("base_root_joint") else 0
+    robot_joints = [model.names[j] for j in range(1, object_root) if j != base_root]
+    in_arms = {j: arm.name for arm in spec.arms for j in arm.joints}
+    for name in in_arms:
+        _joint_id(model, name)
+        if model.getJointId(name) >= object_root:
+            raise SpecError(f"system {spec.name!r}: joint {name!r} of arm {in_arms[name]!r} belongs to the object")
+    for name in spec.initial_joints:
+        if name not in in_arms:
+            _joint_id(model, name)
+    free = [j for j in robot_joints if j not in in_arms]
+    if free:
+        raise SpecError(f"system {spec.name!r}: robot joint {free[0]!r} is in no arm; coopid actuates every "
+                        f"joint of the robot, so list it in an arm's joints (arms: "
+                        f"{', '.join(repr(a.name) for a in spec.arms)})")
+
+    def frame(name: str) -> int:
+        if not model.existFrame(name):
+            raise UnknownName("frame", name, [f.name for f in model.frames])
+        return model.frames[model.getFrameId(name)].parentJoint
+
+    def on_object(joint: int) -> bool:
+        return object_root in model.supports[joint]
+
+    for arm in spec.arms:
+        joint = frame(arm.ee_frame)
+        chain = set(model.supports[joint])
+        off = [j for j in arm.joints if model.getJointId(j) not in chain]
+        if on_object(joint) or off:
+            where = "the object" if on_object(joint) else f"a body that joint {off[0]!r} does not move"
+            raise SpecError(f"system {spec.name!r}: end-effector frame {arm.ee_frame!r} of arm {arm.name!r} is on "
+                            f"{where}; it must be on the arm's last link")
+    for grasp in spec.grasps:
+        if on_object(frame(grasp.ee_frame)):
+            raise SpecError(f"grasp {grasp.label}: the end-effector frame {grasp.ee_frame!r} is on the object; "
+                            "it must be on the robot")
+        if not on_object(frame(grasp.object_frame)):
+            raise SpecError(f"grasp {grasp.label}: the object frame {grasp.object_frame!r} is on the robot; "
+                            "it must be on the object")
+
+
+def object_mobility(system: System) -> tuple[int, list[str]]:
+    """Degrees of freedom the arms give the object at the initial state, base held still.
+
+    The velocities consistent with the grasps are the null space of the grasp constraint
+    Jacobian restricted to the arm joints and the object (the base's velocity is left out:
+    a passive base cannot be steered and a flying one holds station). The object's twists
+    (vx, vy, wz in world axes) reachable with them span the object's mobility; its rank is
+    the number of degrees of freedom.
+
+    Args:
+        system: A loaded system.
+
+    Returns:
+        The rank (0..3) and the directions the arms cannot move the object in: ``"x"``,
+        ``"y"``, ``"gamma"``, or a combination such as ``"0.707 x + 0.707 gamma"``.
+    """
+    from .dynamics import compute_terms
+
+    cols = np.concatenate([*system.arm_v, system.object_v]).astype(int)
+    Jc = compute_terms(system, system.q0, system.v0).Jc[:, cols]
+    model, data = system.model, system.data
+    pin.computeJointJacobians(model, data, system.q0)
+    pin.updateFramePlacements(model, data)
+    Jo = pin.getFrameJacobian(model, data, system.object_frame, pin.LOCAL_WORLD_ALIGNED)[list(PLANAR_AXES)][:, cols]
+    _, sv, vt = np.linalg.svd(Jc)
+    rank_c = int(np.sum(sv > MOBILITY_TOLERANCE * max(sv.max(initial=0.0), 1.0)))
+    null = vt[rank_c:].T  # consistent velocities
+    reach = Jo @ null
+    if reach.size == 0:
+        return 0, list(_DIRECTIONS)
+    u, s, _ = np.linalg.svd(reach)
+    rank = int(np.sum(s > MOBILITY_TOLERANCE * max(np.abs(Jo).max(), 1.0)))
+    missing = []
+    for d in u[:, rank:].T:  # the directions no consistent velocity reaches
+        d = d / d[np.argmax(np.abs(d))]
+        d = d / np.linalg.norm(d)
+        axes = [i for i in range(3) if abs(d[i]) > 1e-6]
+        if len(axes) == 1:
+            missing.append(_DIRECTIONS[axes[0]])
+        else:
+            missing.append(" ".join(f"{d[i]:+.3f} {_DIRECTIONS[i]}" for i in axes))
+    return rank, missing
+
+
+def system_from_meta(meta: Mapping[str, Any], mobility: str = "ignore") -> System:
+    """Rebuild the system of a saved run from its ``run.json`` (``result.meta``).
+
+    A run records its full spec, with absolute URDF paths, in ``meta["system"]["spec"]``, so
+    it can be rebuilt without the system file; older runs name only a preset.
+
+    Args:
+        meta: A result's metadata (or its ``"system"`` entry).
+        mobility: Passed to :func:`load_system` (a recorded run is not refused again).
+
+    Returns:
+        The :class:`System` the run was simulated on.
+
+    Raises:
+        ResultFormatError: The metadata names no system and base, or a spec that cannot be read.
+        SpecError, ModelError: The recorded spec no longer loads (a URDF moved, ...).
+    """
+    sys_meta = meta.get("system", meta) if isinstance(meta, Mapping) else None
+    if not isinstance(sys_meta, Mapping) or not isinstance(sys_meta.get("base"), str):
+        raise ResultFormatError("the run's metadata names no system and base (meta['system']['base'])")
+    base = sys_meta["base"]
+    recorded = sys_meta.get("spec")
+    if recorded is not None:
+        try:
+            spec = SystemSpec.from_dict(recorded, where="the run's recorded system spec")
+        except SpecError as exc:
+            raise ResultFormatError(str(exc)) from None
+        return load_system(spec, base=base, mobility=mobility)
+    if not isinstance(sys_meta.get("name"), str):
+        raise ResultFormatError("the run's metadata records neither a system spec nor a preset name")
+    return load_system(sys_meta["name"], base=base, mobility=mobility)
 
 
 def _joint_id(model: pin.Model, name: str) -> int:

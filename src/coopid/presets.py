@@ -1,14 +1,15 @@
 """Named systems that :func:`coopid.load_system` accepts by name.
 
 Each preset is a :class:`~coopid.spec.SystemSpec` loaded through the same code path as a
-user's own spec.
+user's own spec. Its URDF paths are relative to coopid's own folder
+(``urdf_dir=PACKAGED``, see :func:`coopid.models_dir`), never to the current directory.
 """
 
 from __future__ import annotations
 
 import math
 
-from .spec import ArmSpec, GraspSpec, SystemSpec
+from .spec import PACKAGED, ArmSpec, GraspSpec, SystemSpec
 
 __all__ = ["PAPER", "PRESETS"]
 
@@ -33,6 +34,8 @@ PAPER = SystemSpec(
         "arm2_joint1": -2 * _PI / 3, "arm2_joint2": _PI / 3, "arm2_joint3": _PI / 3,
     },
     initial_object_pose=(0.0, -math.sqrt(3.0), 0.0),
+    task={"kind": "circle"},  # the paper's circle (section 5.2), coopid.CircleTrajectory()
+    urdf_dir=PACKAGED,
 )
 
 #: Named systems that :func:`load_system` accepts by name.

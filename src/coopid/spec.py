@@ -6,18 +6,27 @@ which end-effector frame holds which grasp frame of the object, and the initial 
 :func:`coopid.load_system` turns it into a :class:`~coopid.system.System` for one of the
 :data:`BASE_MODES`. This module imports neither Pinocchio nor NumPy, so specs can be built,
 compared and pickled anywhere (a Dask worker, a command-line parser).
+
+A spec can be written to and read from a TOML *system file* (:meth:`SystemSpec.to_toml`,
+:meth:`SystemSpec.from_toml`, :mod:`coopid.system_file`), and to and from the plain
+dictionary a run stores in its ``run.json`` (:meth:`SystemSpec.to_dict`,
+:meth:`SystemSpec.from_dict`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from .defaults import BASE_WRENCH_LIMIT
-from .exceptions import ModelError
+from .exceptions import ModelError, SpecError
 
-__all__ = ["ArmSpec", "BASE_MODES", "GraspSpec", "SystemSpec", "models_dir"]
+__all__ = ["ArmSpec", "BASE_MODES", "PACKAGED", "GraspSpec", "SystemSpec", "models_dir"]
 
 #: The base modes :func:`coopid.load_system` accepts:
 #:
@@ -27,6 +36,10 @@ __all__ = ["ArmSpec", "BASE_MODES", "GraspSpec", "SystemSpec", "models_dir"]
 #: - ``"flying"``: the base is free and actuated by a planar wrench (fx, fy, mz) in its own
 #:   frame, so that it can hold station while the arms work.
 BASE_MODES = ("fixed", "floating", "flying")
+
+#: Value of :attr:`SystemSpec.urdf_dir` meaning "coopid's own URDF folder" (:func:`models_dir`),
+#: which the presets use so that they load from any current directory and on any machine.
+PACKAGED = "coopid:models"
 
 
 def models_dir() -> Path:
@@ -44,6 +57,22 @@ def models_dir() -> Path:
     raise ModelError(f"coopid's URDF folder is missing (looked in {packaged} and {checkout})")
 
 
+def _names(value: Any, what: str) -> tuple[str, ...]:
+    if isinstance(value, str) or not all(isinstance(v, str) for v in value):
+        raise SpecError(f"{what} must be a list of names, got {value!r}")
+    return tuple(value)
+
+
+def _numbers(value: Any, n: int, what: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        out = ()
+    if len(out) != n or not all(math.isfinite(v) for v in out):
+        raise SpecError(f"{what} must be {n} finite numbers, got {value!r}")
+    return out
+
+
 @dataclass(frozen=True)
 class ArmSpec:
     """One arm: its actuated joints, base to tip, and its end-effector frame."""
@@ -51,6 +80,9 @@ class ArmSpec:
     name: str
     joints: tuple[str, ...]
     ee_frame: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "joints", _names(self.joints, f"arm {self.name!r}: joints"))
 
 
 @dataclass(frozen=True)
@@ -66,12 +98,22 @@ class GraspSpec:
         return f"{self.ee_frame} -> {self.object_frame}"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SystemSpec:
     """Everything needed to build a cooperative system.
 
-    URDF paths that are relative are looked up in :func:`models_dir`. Masses, inertias,
-    lengths, mount positions and joint torque limits (the URDF ``effort``) live in the URDFs.
+    A relative URDF path is relative to :attr:`urdf_dir`; when that is None (the default
+    for a spec built in Python) it is relative to the **current directory** at the time the
+    spec is loaded, like any path a Python program opens. The presets set ``urdf_dir`` to
+    :data:`PACKAGED` (coopid's own folder); :meth:`from_toml` makes the paths of a system
+    file absolute, relative to the file. Masses, inertias, lengths, mount positions and
+    joint torque limits (the URDF ``effort``) live in the URDFs.
+
+    The fields are normalised on construction (paths to :class:`~pathlib.Path`, lists to
+    tuples, numbers to floats). Two specs are equal when they describe the same system:
+    the same fields with the URDF paths resolved (``description`` is not compared), so a
+    spec read back from a file or a run compares equal to the one written. :meth:`check` finds structural mistakes; :func:`coopid.load_system`
+    also checks the spec against the URDFs (see ``docs/own-robot.md``).
 
     Attributes:
         name: Name of the system (stored with every result).
@@ -86,6 +128,12 @@ class SystemSpec:
         initial_base_pose: Initial (x, y, theta) of the base frame in the world [m, rad].
         gravity: Gravity in the world [m/s^2] (zero for the paper's space manipulator).
         base_wrench_limit: Limits (fx, fy, mz) of the free-flying base's actuation [N, N m].
+        task: The system's default task, a trajectory description such as
+            ``{"kind": "circle", "center": (0.0, -1.5), "radius": 0.2}`` (see
+            :func:`coopid.trajectories.trajectory_from_dict`); None: hold the initial pose.
+        urdf_dir: Folder of relative URDF paths (None: the current directory; :data:`PACKAGED`:
+            coopid's own).
+        description: Free text.
     """
 
     name: str
@@ -100,9 +148,193 @@ class SystemSpec:
     initial_base_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     base_wrench_limit: tuple[float, float, float] = BASE_WRENCH_LIMIT
+    task: Mapping[str, Any] | None = None
+    urdf_dir: str | Path | None = None
     description: str = field(default="", compare=False)
 
+    def __post_init__(self) -> None:
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        for name in ("robot_urdf", "object_urdf"):
+            value = getattr(self, name)
+            if not isinstance(value, (str, os.PathLike)):
+                raise SpecError(f"{name} must be a path, got {value!r}")
+            put(name, Path(value))
+        if self.urdf_dir is not None and self.urdf_dir != PACKAGED:
+            put("urdf_dir", Path(self.urdf_dir))
+        arms = tuple(self.arms)
+        if not all(isinstance(a, ArmSpec) for a in arms):
+            raise SpecError(f"arms must be coopid.ArmSpec values, got {self.arms!r}")
+        grasps = tuple(self.grasps)
+        if not all(isinstance(g, GraspSpec) for g in grasps):
+            raise SpecError(f"grasps must be coopid.GraspSpec values, got {self.grasps!r}")
+        put("arms", arms)
+        put("grasps", grasps)
+        if not isinstance(self.initial_joints, Mapping):
+            raise SpecError(f"initial_joints must map joint names to angles, got {self.initial_joints!r}")
+        put("initial_joints", {str(k): _numbers([v], 1, f"initial_joints[{k!r}]")[0]
+                               for k, v in self.initial_joints.items()})
+        for name in ("initial_object_pose", "initial_base_pose", "gravity", "base_wrench_limit"):
+            put(name, _numbers(getattr(self, name), 3, name))
+        if self.task is not None:
+            if not isinstance(self.task, Mapping) or not isinstance(self.task.get("kind"), str):
+                raise SpecError(f"task must be a trajectory description with a 'kind', got {self.task!r}")
+            put("task", {k: tuple(v) if isinstance(v, list) else v for k, v in self.task.items()})
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SystemSpec):
+            return NotImplemented
+        return self._identity() == other._identity()
+
+    def __hash__(self) -> int:
+        return hash(repr(self._identity()))
+
+    def _identity(self) -> dict[str, Any]:
+        d = self.to_dict(absolute=True)
+        d.pop("description", None)
+        return d
+
     def resolve(self, path: str | Path) -> Path:
-        """The absolute path of one of the spec's URDFs (relative ones are in :func:`models_dir`)."""
+        """The absolute path of one of the spec's URDFs.
+
+        A relative path is taken relative to :attr:`urdf_dir`: the current directory when
+        it is None, :func:`models_dir` when it is :data:`PACKAGED`.
+        """
         p = Path(path)
-        return p if p.is_absolute() else models_dir() / p
+        if p.is_absolute():
+            return p
+        if self.urdf_dir == PACKAGED:
+            return models_dir() / p
+        return Path(self.urdf_dir if self.urdf_dir is not None else os.getcwd()).absolute() / p
+
+    def check(self) -> None:
+        """Structural checks that need no URDF: grasps, arms and joints listed once.
+
+        Raises:
+            SpecError: No arm, no grasp, an arm listed twice (or two arms of one name), a
+                joint in two arms, an arm without joints, or a grasp listed twice.
+        """
+        if not self.arms:
+            raise SpecError(f"system {self.name!r} has no arms")
+        if not self.grasps:
+            raise SpecError(f"system {self.name!r} has no grasps: at least one arm must hold the object "
+                            "(a [[grasps]] entry with ee_frame and object_frame)")
+        seen: dict[str, str] = {}
+        names: set[str] = set()
+        for arm in self.arms:
+            if arm.name in names:
+                raise SpecError(f"system {self.name!r}: arm {arm.name!r} is listed twice")
+            names.add(arm.name)
+            if not arm.joints:
+                raise SpecError(f"system {self.name!r}: arm {arm.name!r} has no joints")
+            for joint in arm.joints:
+                if joint in seen:
+                    where = "twice in arm" if seen[joint] == arm.name else f"in arms {seen[joint]!r} and"
+                    raise SpecError(f"system {self.name!r}: joint {joint!r} is {where} {arm.name!r}")
+                seen[joint] = arm.name
+        for kind in ("ee_frame", "object_frame"):
+            used = [getattr(g, kind) for g in self.grasps]
+            twice = sorted({f for f in used if used.count(f) > 1})
+            if twice:
+                raise SpecError(f"system {self.name!r}: {kind} {twice[0]!r} is in two grasps")
+        missing = [j for j in seen if j not in self.initial_joints]
+        if missing:
+            raise SpecError(f"system {self.name!r}: initial_joints has no angle for joint "
+                            f"{missing[0]!r}" + (f" (nor for {', '.join(map(repr, missing[1:]))})"
+                                                 if len(missing) > 1 else ""))
+
+    # -- dictionaries and files -----------------------------------------------------------
+    def to_dict(self, absolute: bool = True) -> dict[str, Any]:
+        """The spec as plain JSON/TOML types (what a run stores in ``run.json``).
+
+        Args:
+            absolute: Write the URDF paths resolved (absolute), so the dictionary does not
+                depend on the current directory; otherwise as given, with ``urdf_dir``.
+        """
+        out: dict[str, Any] = {"name": self.name}
+        if self.description:
+            out["description"] = self.description
+        for name in ("robot_urdf", "object_urdf"):
+            out[name] = str(self.resolve(getattr(self, name)) if absolute else getattr(self, name))
+        if not absolute and self.urdf_dir is not None:
+            out["urdf_dir"] = str(self.urdf_dir)
+        out.update(base_frame=self.base_frame, object_frame=self.object_frame,
+                   initial_object_pose=list(self.initial_object_pose),
+                   initial_base_pose=list(self.initial_base_pose), gravity=list(self.gravity),
+                   base_wrench_limit=list(self.base_wrench_limit))
+        out["arms"] = [{"name": a.name, "joints": list(a.joints), "ee_frame": a.ee_frame} for a in self.arms]
+        out["grasps"] = [{"ee_frame": g.ee_frame, "object_frame": g.object_frame} for g in self.grasps]
+        out["initial_joints"] = dict(self.initial_joints)
+        if self.task is not None:
+            out["trajectory"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task.items()}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], where: str = "system") -> SystemSpec:
+        """Build a spec from :meth:`to_dict`'s dictionary (or a parsed system file).
+
+        Args:
+            data: The dictionary.
+            where: Its origin, named in error messages (a file name).
+
+        Raises:
+            SpecError: Unknown or missing keys, or values of the wrong type, naming the key.
+        """
+        if not isinstance(data, Mapping):
+            raise SpecError(f"{where}: expected a table of system fields, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)} - {"arms", "grasps", "task"} | {"arms", "grasps", "trajectory"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise SpecError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(known))}")
+        required = ("name", "robot_urdf", "object_urdf", "arms", "grasps", "base_frame", "object_frame",
+                    "initial_joints", "initial_object_pose")
+        missing = [k for k in required if k not in data]
+        if missing:
+            raise SpecError(f"{where}: missing key {missing[0]!r} (required: {', '.join(required)})")
+
+        def table_list(key: str, keys: tuple[str, ...]) -> list[Mapping[str, Any]]:
+            items = data[key]
+            if isinstance(items, Mapping) or not isinstance(items, (list, tuple)):
+                raise SpecError(f"{where}: {key!r} must be a list of tables ([[{key}]]), got {items!r}")
+            for i, item in enumerate(items):
+                if not isinstance(item, Mapping) or set(item) != set(keys):
+                    raise SpecError(f"{where}: {key}[{i}] must have exactly the keys {', '.join(keys)}, "
+                                    f"got {item!r}")
+            return list(items)
+
+        arms = tuple(ArmSpec(str(a["name"]), a["joints"], str(a["ee_frame"]))
+                     for a in table_list("arms", ("name", "joints", "ee_frame")))
+        grasps = tuple(GraspSpec(str(g["ee_frame"]), str(g["object_frame"]))
+                       for g in table_list("grasps", ("ee_frame", "object_frame")))
+        kwargs = {k: v for k, v in data.items() if k not in ("arms", "grasps", "trajectory")}
+        for key in ("name", "base_frame", "object_frame", "description"):
+            if key in kwargs and not isinstance(kwargs[key], str):
+                raise SpecError(f"{where}: {key!r} must be a string, got {kwargs[key]!r}")
+        try:
+            return cls(arms=arms, grasps=grasps, task=data.get("trajectory"), **kwargs)
+        except SpecError as exc:
+            raise SpecError(f"{where}: {exc}") from None
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike) -> SystemSpec:
+        """Read a system file (TOML); its relative URDF paths are relative to the file.
+
+        Raises:
+            SpecError: A file that is missing, not TOML, or not a system description.
+        """
+        from .system_file import read_system_file
+
+        return read_system_file(path)
+
+    def to_toml(self, path: str | os.PathLike) -> Path:
+        """Write the spec as a system file that :meth:`from_toml` reads back equal.
+
+        URDF paths inside the file's folder are written relative to it, others absolute.
+
+        Returns:
+            The path written.
+        """
+        from .system_file import write_system_file
+
+        return write_system_file(self, path)

@@ -208,7 +208,12 @@ class System:
         return groups
 
     def describe(self) -> dict:
-        """A JSON-friendly description stored with results."""
+        """A JSON-friendly description stored with results.
+
+        ``"spec"`` is the whole spec with absolute URDF paths
+        (:meth:`~coopid.spec.SystemSpec.to_dict`), from which
+        :func:`coopid.models.system_from_meta` rebuilds the system without its system file.
+        """
         return {
             "name": self.spec.name,
             "base": self.base,
@@ -220,4 +225,5 @@ class System:
             "grasps": [g.label for g in self.grasps],
             "gravity": list(self.spec.gravity),
             "q0": self.q0.tolist(),
+            "spec": self.spec.to_dict(absolute=True),
         }

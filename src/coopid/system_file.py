@@ -1,0 +1,157 @@
+"""System files: a :class:`~coopid.spec.SystemSpec` as TOML.
+
+A system file holds the spec's fields as top-level keys, the arms and grasps as arrays of
+tables, the initial joint angles as a table and, optionally, the system's default task::
+
+    name = "two-arm"
+    robot_urdf = "two_arm_robot.urdf"      # relative to this file
+    object_urdf = "box.urdf"
+    base_frame = "base_center"
+    object_frame = "box_center"
+    initial_object_pose = [0.0, -1.2, 0.0]  # x [m], y [m], gamma [rad]
+
+    [[arms]]
+    name = "left"
+    joints = ["left_j1", "left_j2", "left_j3"]
+    ee_frame = "left_ee"
+
+    [[grasps]]
+    ee_frame = "left_ee"
+    object_frame = "box_left"
+
+    [initial_joints]
+    left_j1 = -1.0
+
+    [trajectory]                            # optional; without it the object holds its pose
+    kind = "circle"
+    center = [0.0, -1.2]
+    radius = 0.1
+
+Python's :mod:`tomllib` reads it; :func:`write_system_file` writes the few types a spec
+needs itself (strings, floats written with ``repr`` so they read back bit for bit, lists,
+tables), so writing needs no extra package.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from .exceptions import SpecError
+from .spec import SystemSpec
+
+__all__ = ["is_system_file", "read_system_file", "write_system_file", "toml_value"]
+
+
+def is_system_file(value: object) -> bool:
+    """Whether ``value`` names a system file: a path (str or PathLike) ending in ``.toml``."""
+    return isinstance(value, (str, os.PathLike)) and str(os.fspath(value)).lower().endswith(".toml")
+
+
+def read_system_file(path: str | os.PathLike) -> SystemSpec:
+    """Read a system file; relative URDF paths become absolute, relative to the file's folder.
+
+    Args:
+        path: The ``.toml`` file.
+
+    Returns:
+        The :class:`SystemSpec`.
+
+    Raises:
+        SpecError: The file is missing, is not valid TOML, or does not describe a system
+            (naming the file and the offending key).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"system file {path} does not exist")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"system file {path} cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"system file {path} is not valid TOML: {exc}") from None
+    folder = path.resolve().parent
+    for key in ("robot_urdf", "object_urdf"):
+        if isinstance(data.get(key), str):
+            data[key] = str(folder / Path(data[key]).expanduser())
+    if "urdf_dir" in data:
+        raise SpecError(f"{path}: 'urdf_dir' is not a system file key (paths are relative to the file)")
+    return SystemSpec.from_dict(data, where=str(path))
+
+
+def write_system_file(spec: SystemSpec, path: str | os.PathLike) -> Path:
+    """Write ``spec`` as a system file that :func:`read_system_file` reads back equal.
+
+    URDFs in the file's folder (or below it) are written relative to it, others absolute.
+
+    Args:
+        spec: The spec.
+        path: The ``.toml`` file to write (replaced if it exists).
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    folder = path.absolute().parent
+    data = spec.to_dict(absolute=True)
+    for key in ("robot_urdf", "object_urdf"):
+        urdf = Path(data[key])
+        try:
+            data[key] = urdf.relative_to(folder).as_posix()
+        except ValueError:
+            pass
+    lines = [f"# coopid system file: {spec.name}", ""]
+    tables: dict[str, Any] = {}
+    for key, value in data.items():
+        if key in ("arms", "grasps"):
+            continue
+        if isinstance(value, Mapping):
+            tables[key] = value
+        else:
+            lines.append(f"{_key(key)} = {toml_value(value)}")
+    for key in ("arms", "grasps"):
+        for item in data[key]:
+            lines += ["", f"[[{key}]]"] + [f"{_key(k)} = {toml_value(v)}" for k, v in item.items()]
+    for key, table in tables.items():
+        lines += ["", f"[{_key(key)}]"] + [f"{_key(k)} = {toml_value(v)}" for k, v in table.items()]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def _key(key: str) -> str:
+    ok = key and all(c.isalnum() or c in "-_" for c in key) and key.isascii()
+    return key if ok else json.dumps(key)
+
+
+def toml_value(value: Any) -> str:
+    """A TOML literal for a string, bool, int, float, or a list of those.
+
+    Floats are written with ``repr`` (the shortest string that reads back to the same
+    double); infinities and NaN as TOML's ``inf`` / ``nan``.
+
+    Raises:
+        SpecError: A value of another type (a nested table inside a list, None, ...).
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # a TOML basic string is a JSON string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    raise SpecError(f"cannot write {value!r} ({type(value).__name__}) to a system file")
