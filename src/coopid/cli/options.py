@@ -32,11 +32,12 @@ def control_period(text: str) -> float | str | None:
 
 
 def add_system_options(parser: argparse.ArgumentParser) -> None:
-    """``--system`` (a preset) and ``--base`` (a base mode)."""
+    """``--system`` (a preset or a system file) and ``--base`` (a base mode)."""
     # Checked by load_system (not argparse choices), so an unknown name gets coopid's own
-    # one-line error listing the presets.
-    parser.add_argument("--system", default="paper", metavar="PRESET",
-                        help=f"system preset: {', '.join(sorted(PRESETS))} (default: paper)")
+    # one-line error listing the presets, and a bad system file a one-line SpecError.
+    parser.add_argument("--system", default="paper", metavar="PRESET|FILE.toml",
+                        help=f"system preset ({', '.join(sorted(PRESETS))}) or the path of a system "
+                             "file (.toml, see docs/own-robot.md) (default: paper)")
     parser.add_argument("--base", default="fixed", choices=BASE_MODES, help="base mode (default: fixed)")
 
 

@@ -7,18 +7,19 @@ from pathlib import Path
 from typing import Any
 
 from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
+from ..trajectories import TRAJECTORY_KINDS
 from .options import add_system_options, control_period, finite, nonnegative, positive, refuse_existing
 
 __all__ = ["TRAJECTORIES", "add_parser", "format_summary", "run"]
 
-#: Trajectories ``--trajectory`` accepts.
-TRAJECTORIES = ("circle", "figure8", "hold")
+#: Trajectory kinds ``--trajectory`` accepts (each with ``:key=value`` parameters), and ``default``.
+TRAJECTORIES = (*TRAJECTORY_KINDS, "default")
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``coopid simulate``."""
     sim = subparsers.add_parser(
-        "simulate", help="run the paper's scenario (or a variant) and save the result",
+        "simulate", help="run the paper's scenario, a variant, or your own system file, and save the result",
         description="Simulate the cooperative system under the computed-torque "
                     "controller, save the result folder and print a summary.")
     add_system_options(sim)
@@ -30,7 +31,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help=f"|T| limit [N m] ({TORQUE_LIMIT:g}; inf: none)")
     sim.add_argument("--internal-force", type=finite, default=0.0,
                      help="squeeze set point [N] between the two grasps (0)")
-    sim.add_argument("--trajectory", default="circle", choices=TRAJECTORIES)
+    # Parsed by coopid.trajectories.parse_trajectory once the system is loaded, so that errors
+    # name the bad key and list the valid ones, and defaults come from the system.
+    sim.add_argument("--trajectory", default="default", metavar="KIND[:KEY=VALUE...]",
+                     help="desired object path: " + ", ".join(TRAJECTORIES) + "; e.g. "
+                          "circle:center=0,-1.5:radius=0.2, quintic:goal=0.1,-1.6,0.2:duration=2, "
+                          "hold:pose=0,-1.7,0 (default: the system's own task; the paper's circle for "
+                          "'paper', holding the initial pose for a system file without [trajectory])")
     sim.add_argument("--t-final", type=positive, default=SIM_T_FINAL, help=f"duration [s] ({SIM_T_FINAL:g})")
     sim.add_argument("--dt", type=positive, default=SIM_DT, help=f"RKMK4 step [s] ({SIM_DT:g})")
     sim.add_argument("--control-period", type=control_period, default="step",
@@ -41,27 +48,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return sim
 
 
-def _trajectory(name: str, system):
-    from ..trajectories import CircleTrajectory, ConstantPose, FigureEightTrajectory
-
-    if name == "circle":
-        return CircleTrajectory()
-    if name == "figure8":
-        return FigureEightTrajectory()
-    return ConstantPose(tuple(system.object_pose(system.q0)))
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``coopid simulate``; 1 when the run diverged."""
     from ..controller import CooperativeController
     from ..models import load_system
     from ..simulator import simulate
+    from ..trajectories import parse_trajectory
 
     out = Path(args.out)
     refuse_existing(out, args.force)  # before spending the run's time
     system = load_system(args.system, base=args.base)
+    trajectory = parse_trajectory(args.trajectory, system)
     controller = CooperativeController(
-        system, _trajectory(args.trajectory, system), kp=args.kp, kd=args.kd,
+        system, trajectory, kp=args.kp, kd=args.kd,
         torque_limit=args.torque_limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
