@@ -5,6 +5,20 @@ the system, controller, trajectory and integrator, the coopid, Pinocchio and Num
 the seed, whether the run diverged and why). :meth:`SimulationResult.save` writes both into
 a temporary folder beside the destination and moves it into place, so an interrupted save
 leaves nothing half-written, and it never replaces an existing folder unless asked.
+
+Even when asked (``force=True``, ``--force``) :func:`atomic_directory` replaces only coopid's
+own outputs, recognised by :func:`coopid_output_kind`: a run (``run.json`` with
+``"format": "coopid.simulation"``), a tuning (``tuning.json`` with ``"format":
+"coopid.tuning"``), a report of ``coopid reproduce`` (``report.json`` and ``report.md``), a
+figure set (the marker :data:`FIGURES_MARKER`, see below), or an empty folder. Anything
+else (a folder of the user's own files, a plain file) is refused with the reason.
+
+A figure set is the folder ``coopid plot`` / ``write_figures`` writes. It is marked by a
+file ``figures.json`` holding a JSON object with at least ``"format": "coopid.figures"``
+(:data:`FIGURES_FORMAT`), and by convention ``"format_version": 1`` and ``"files"``: the
+list of figure file names it wrote. Folders written before the marker existed are
+recognised by their content: only ``.png/.svg/.pdf/.eps/.ps`` files whose names end in a
+coopid figure name (:data:`FIGURE_NAMES`).
 """
 
 from __future__ import annotations
@@ -15,6 +29,8 @@ import os
 import platform
 import shutil
 import tempfile
+import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,12 +38,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .exceptions import OutputExists, ResultFormatError
+from .spec import BASE_MODES
 
 if TYPE_CHECKING:
     from .system import System
 
-__all__ = ["SimulationResult", "FORMAT", "FORMAT_VERSION", "SETTLING_TOLERANCE", "versions",
-           "atomic_directory"]
+__all__ = ["read_npz", "SimulationResult", "FORMAT", "FORMAT_VERSION", "SETTLING_TOLERANCE", "versions",
+           "atomic_directory", "check_replaceable", "coopid_output_kind", "FIGURES_MARKER", "FIGURES_FORMAT",
+           "FIGURE_NAMES", "OUTPUT_KINDS"]
 
 FORMAT = "coopid.simulation"
 FORMAT_VERSION = 1
@@ -56,15 +74,93 @@ def versions() -> dict[str, str]:
             "python": platform.python_version()}
 
 
+#: Marker file of a figure set (written by ``write_figures``) and its ``"format"`` value.
+FIGURES_MARKER = "figures.json"
+FIGURES_FORMAT = "coopid.figures"
+#: Names of coopid's figures (run figures and tuning figures), for folders without a marker.
+FIGURE_NAMES = ("object_pose", "xy_path", "object_velocity", "joint_torques", "internal_forces",
+                "base_motion", "base_forces", "gain_history", "fitness_history")
+_FIGURE_SUFFIXES = (".png", ".svg", ".pdf", ".eps", ".ps")
+#: What :func:`coopid_output_kind` recognises.
+OUTPUT_KINDS = ("run", "tuning", "report", "figures", "empty")
+_TUNING_FORMAT = "coopid.tuning"  # coopid.tuning.tune.TUNING_FORMAT (not imported: no cycle)
+
+
+def _json_format(path: Path) -> Any:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return data.get("format") if isinstance(data, dict) else None
+
+
+def coopid_output_kind(path: str | os.PathLike) -> str | None:
+    """Which of coopid's outputs folder ``path`` is, or None (not a coopid output, or a file).
+
+    Returns:
+        One of :data:`OUTPUT_KINDS`: ``"run"``, ``"tuning"``, ``"report"``, ``"figures"``,
+        ``"empty"`` (a folder with nothing in it), or None.
+    """
+    path = Path(path)
+    if not path.is_dir() or path.is_symlink():
+        return None
+    entries = list(path.iterdir())
+    if not entries:
+        return "empty"
+    if _json_format(path / "run.json") == FORMAT:
+        return "run"
+    if _json_format(path / "tuning.json") == _TUNING_FORMAT:
+        return "tuning"
+    if (path / "report.json").is_file() and (path / "report.md").is_file():
+        try:
+            report = json.loads((path / "report.json").read_text())
+        except (OSError, ValueError):
+            report = None
+        if isinstance(report, dict) and "coopid" in (report.get("versions") or {}):
+            return "report"
+    if _json_format(path / FIGURES_MARKER) == FIGURES_FORMAT:
+        return "figures"
+    if all(p.is_file() and p.suffix.lower() in _FIGURE_SUFFIXES and p.stem.endswith(FIGURE_NAMES)
+           for p in entries):
+        return "figures"
+    return None
+
+
+def check_replaceable(dest: str | os.PathLike, force: bool) -> None:
+    """Refuse to overwrite ``dest`` unless ``force`` and it is one of coopid's own outputs.
+
+    Args:
+        dest: The output path.
+        force: Whether the user asked to replace an existing output (``--force``).
+
+    Raises:
+        OutputExists: ``dest`` exists and ``force`` is false; or it exists and is not a
+            coopid output (a plain file, a folder of other files), which ``force`` never replaces.
+    """
+    dest = Path(dest)
+    if not (dest.exists() or dest.is_symlink()):
+        return
+    if not force:
+        raise OutputExists(f"{dest} exists; pass force=True (--force) to replace it")
+    if coopid_output_kind(dest) is None:
+        what = "a file" if not dest.is_dir() or dest.is_symlink() else "a folder that is not a coopid output"
+        raise OutputExists(
+            f"{dest} is {what} (not a coopid run, tuning, figure set or report), so it is not replaced "
+            "even with --force, to keep what is in it; choose another output path or remove it yourself")
+
+
 def atomic_directory(dest: str | os.PathLike, write, force: bool = False) -> Path:
     """Create folder ``dest`` by calling ``write(tmp_folder)`` and renaming it into place.
 
+    An existing ``dest`` is replaced (atomically: the old folder is moved aside, the new one
+    renamed in, then the old one deleted) only when ``force`` is true and it is one of
+    coopid's own outputs (:func:`coopid_output_kind`).
+
     Raises:
-        OutputExists: ``dest`` exists and ``force`` is false.
+        OutputExists: ``dest`` exists and ``force`` is false, or ``dest`` is not a coopid output.
     """
     dest = Path(dest)
-    if dest.exists() and not force:
-        raise OutputExists(f"{dest} exists; pass force=True (--force) to replace it")
+    check_replaceable(dest, force)
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent))
     umask = os.umask(0)
@@ -236,23 +332,93 @@ class SimulationResult:
         try:
             meta = json.loads(js.read_text())
         except (OSError, ValueError) as exc:
-            raise ResultFormatError(f"{js} is corrupt: {exc}") from exc
+            raise ResultFormatError(f"{js} is corrupt: {_line(exc)}") from exc
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
             raise ResultFormatError(f"{js} is not a coopid simulation record")
         if meta.get("format_version") != FORMAT_VERSION:
+            written = meta.get("versions")
+            written = written.get("coopid", "?") if isinstance(written, dict) else "?"
             raise ResultFormatError(
                 f"{path} has result format version {meta.get('format_version')!r}; this coopid "
-                f"reads version {FORMAT_VERSION} (written by coopid "
-                f"{meta.get('versions', {}).get('coopid', '?')})")
-        try:
-            with np.load(npz, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in _ARRAYS}
-        except (OSError, ValueError, KeyError, EOFError) as exc:
-            raise ResultFormatError(f"{npz} is corrupt or incomplete: {exc}") from exc
+                f"reads version {FORMAT_VERSION} (written by coopid {written})")
+        _check_meta(meta, js)
+        arrays = read_npz(npz, tuple(_ARRAYS), "a coopid result")
         n = len(arrays["t"])
-        if any(len(a) != n for a in arrays.values()):
-            raise ResultFormatError(f"{npz} has arrays of different lengths")
+        for k, a in arrays.items():
+            if a.ndim < 1 or len(a) != n:
+                raise ResultFormatError(f"{npz} is corrupt: array {k!r} has {a.shape[:1] or 'no'} rows, "
+                                        f"'t' has {n}")
+        system = meta["system"]
+        expected = {"q": system.get("nq"), "v": system.get("nv"), "joint_torque": len(system["inputs"]),
+                    "commanded_torque": len(system["inputs"]), "grasp_wrench": len(system["grasps"])}
+        for k, cols in expected.items():
+            if isinstance(cols, int) and (arrays[k].ndim < 2 or arrays[k].shape[1] != cols):
+                raise ResultFormatError(f"{npz} does not match {js.name}: {k!r} has shape "
+                                        f"{arrays[k].shape}, the system needs {cols} columns")
         return cls(**arrays, meta=meta)
+
+
+def _line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def read_npz(path: Path, keys: tuple[str, ...], what: str) -> dict[str, np.ndarray]:
+    """Read arrays ``keys`` of ``.npz`` file ``path``.
+
+    Raises:
+        ResultFormatError: A missing, truncated, corrupt or foreign file (lacking ``keys``),
+            in one line naming the file.
+    """
+    if not path.is_file():
+        raise ResultFormatError(f"{path} is missing")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise ResultFormatError(f"{path} is not {what}: it holds one array, not an .npz archive")
+            missing = [k for k in keys if k not in data.files]
+            if missing:
+                raise ResultFormatError(f"{path} is not {what}: it lacks the arrays "
+                                        f"{', '.join(map(repr, missing[:4]))}{' ...' if len(missing) > 4 else ''}")
+            return {k: data[k] for k in keys}
+    except ResultFormatError:
+        raise
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error, NotImplementedError) as exc:
+        raise ResultFormatError(f"{path} is corrupt or truncated: {_line(exc)}") from exc
+
+
+def _check_meta(meta: dict, js: Path) -> None:
+    """Raise ResultFormatError naming the first missing or mistyped key of a run's metadata."""
+    def bad(key: str, expected: str) -> ResultFormatError:
+        return ResultFormatError(f"{js} is not a valid coopid run record: {key} must be {expected}")
+
+    system = meta.get("system")
+    if not isinstance(system, dict):
+        raise bad("'system'", "a table describing the system") if "system" in meta else \
+            ResultFormatError(f"{js} is not a valid coopid run record: key 'system' is missing")
+    for key, ok, expected in (
+        ("name", lambda v: isinstance(v, str), "a name"),
+        ("base", lambda v: v in BASE_MODES, f"one of {', '.join(BASE_MODES)}"),
+        ("inputs", lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v), "a list of names"),
+        ("input_limit", lambda v: isinstance(v, list) and len(v) == len(system.get("inputs") or ())
+         and all(isinstance(x, (int, float)) for x in v), "one number per input"),
+        ("input_groups", lambda v: isinstance(v, dict) and all(
+            isinstance(c, list) and all(isinstance(i, int) and 0 <= i < len(system.get("inputs") or ())
+                                        for i in c) for c in v.values()), "a table of input indices"),
+        ("grasps", lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v), "a list of names"),
+    ):
+        if key not in system:
+            raise ResultFormatError(f"{js} is not a valid coopid run record: key 'system.{key}' is missing")
+        if not ok(system[key]):
+            raise bad(f"'system.{key}'", f"{expected}, got {system[key]!r}"[:200])
+    for key in ("nq", "nv"):
+        if key in system and not isinstance(system[key], int):
+            raise bad(f"'system.{key}'", f"an integer, got {system[key]!r}")
+    for key in ("controller", "trajectory"):
+        if key in meta and not isinstance(meta[key], (dict, str)):
+            raise bad(f"'{key}'", f"a table, got {meta[key]!r}"[:200])
+    if "config" in meta and not isinstance(meta["config"], dict):
+        raise bad("'config'", f"a table, got {meta['config']!r}"[:200])
 
 
 def _json_default(obj: Any) -> Any:

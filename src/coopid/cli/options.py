@@ -8,6 +8,7 @@ from pathlib import Path
 from ..defaults import CONTROL_PERIOD
 from ..exceptions import OutputExists
 from ..presets import PRESETS
+from ..results import check_replaceable
 from ..spec import BASE_MODES
 from .argtypes import integer, real
 
@@ -42,6 +43,12 @@ def add_system_options(parser: argparse.ArgumentParser) -> None:
 
 
 def refuse_existing(out: Path, force: bool) -> None:
-    """Refuse an existing ``out`` unless ``force``: checked before any time is spent."""
-    if out.exists() and not force:
+    """Refuse an existing ``out`` unless ``force`` and it is coopid's own output (checked
+    before any time is spent; :func:`coopid.results.check_replaceable` says why).
+
+    Raises:
+        OutputExists: ``out`` exists without ``--force``, or is not a coopid output.
+    """
+    if (out.exists() or out.is_symlink()) and not force:
         raise OutputExists(f"{out} exists; pass --force to replace it")
+    check_replaceable(out, force)
