@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, TORQUE_LIMIT
-from ..exceptions import CoopidError, OutputExists
+from ..exceptions import CoopidError, InvalidArgument, OutputExists
+from ..results import coopid_output_kind
 from ..tuning.fitness import GAIN_SPACES
 from ..tuning.optimizers import OPTIMIZERS
 from .options import add_system_options, int_at_least, positive, refuse_existing
@@ -37,7 +38,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     tune.add_argument("--no-validation", action="store_true", help="skip the 4 s run with the tuned gains")
     tune.add_argument("--no-progress", action="store_true", help="no progress bar")
     tune.add_argument("--out", required=True, help="tuning folder to create")
-    tune.add_argument("--resume", action="store_true", help="continue an interrupted run of the same --out")
+    tune.add_argument("--resume", action="store_true",
+                      help="continue an interrupted run of the same --out, or extend a finished one "
+                           "to --generations (with the history of a run that asked for them at once)")
     tune.add_argument("--force", action="store_true", help="replace --out if it exists")
     tune.set_defaults(func=run)
     return tune
@@ -52,29 +55,45 @@ def partial_folder(out: str | Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Run ``coopid tune``; 130 when interrupted (the checkpoint is kept for ``--resume``)."""
     from ..models import load_system
-    from ..tuning.tune import tune_gains
+    from ..tuning.tune import TuningResult, tune_gains, write_checkpoint_from
 
     out = Path(args.out)
     partial = partial_folder(out)
-    refuse_existing(out, args.force)
+    finished = args.resume and coopid_output_kind(out) == "tuning"  # extended in place
+    if not finished:
+        refuse_existing(out, args.force)
+    system = load_system(args.system, base=args.base)
+    wrote_checkpoint = False
     if args.resume and not partial.is_dir():
-        raise CoopidError(f"nothing to resume: no interrupted run of {out} ({partial} is missing)")
+        if not finished:
+            raise CoopidError(f"nothing to resume: no interrupted run of {out} ({partial} is missing) "
+                              "and no finished tuning there to extend")
+        previous = TuningResult.load(out)
+        done = previous.history.generations
+        if args.generations <= done:
+            raise InvalidArgument("--generations", args.generations,
+                                  f"more than the {done} generations {out} already has, to extend it")
+        write_checkpoint_from(previous, partial)
+        wrote_checkpoint = True
     if partial.exists() and not args.resume:
         if not args.force:
             raise OutputExists(f"an interrupted run of {out} is in {partial}; pass --resume to continue it "
                                "or --force to start again")
         shutil.rmtree(partial)
-    system = load_system(args.system, base=args.base)
     try:
         result = tune_gains(system, args.optimizer, popsize=args.popsize, generations=args.generations,
                             seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
                             fitness_options={"torque_limit": args.torque_limit}, checkpoint_dir=partial,
                             resume=args.resume, progress=not args.no_progress, validate=not args.no_validation)
+    except CoopidError:
+        if wrote_checkpoint:  # e.g. other settings than the tuning's: leave no checkpoint behind
+            shutil.rmtree(partial, ignore_errors=True)
+        raise
     except KeyboardInterrupt:
         print(f"coopid tune: interrupted; continue with the same command and --resume "
               f"(checkpoint in {partial})", file=sys.stderr)
         return 130
-    result.save(out, force=args.force)
+    result.save(out, force=args.force or finished)
     shutil.rmtree(partial, ignore_errors=True)
     print(format_tuning(result, out))
     return 0

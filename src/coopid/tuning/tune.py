@@ -5,7 +5,10 @@ evaluating each population in batches on the chosen evaluator, and records the h
 every individual evaluated and its fitness, per generation the best so far and the
 population's mean. After each generation it writes a checkpoint (every evaluation so far);
 ``resume=True`` replays the seeded optimiser against those stored values, which brings it
-back to exactly where it stopped, and then goes on. A validation run of the tuned controller
+back to exactly where it stopped, and then goes on. A finished tuning is extended the same
+way: :func:`write_checkpoint_from` turns its history into a checkpoint, and resuming with
+more generations gives the history a run that asked for them from the start would have
+(``coopid tune --resume --generations N``). A validation run of the tuned controller
 (4 s at 1 ms, the core result format) closes the tuning.
 """
 
@@ -22,13 +25,13 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import CoopidError, InvalidArgument, ResultFormatError
-from ..results import SimulationResult, atomic_directory, versions
+from ..results import SimulationResult, atomic_directory, read_npz, versions
 from ..system import System
 from .evaluate import make_evaluator
 from .fitness import FitnessConfig, FitnessProblem, gain_space
 from .optimizers import SearchDomain, check_run, run_optimizer
 
-__all__ = ["TuningHistory", "TuningResult", "tune_gains", "TUNING_FORMAT"]
+__all__ = ["TuningHistory", "TuningResult", "tune_gains", "TUNING_FORMAT", "write_checkpoint_from"]
 
 TUNING_FORMAT = "coopid.tuning"
 _CHECKPOINT = "checkpoint.npz"
@@ -96,18 +99,77 @@ class TuningResult:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> TuningResult:
+        """Read a tuning folder written by :meth:`save`.
+
+        Raises:
+            ResultFormatError: A missing folder, ``tuning.json`` or ``history.npz``, corrupt
+                content, or missing or mistyped keys, in one line naming the file.
+        """
         path = Path(path)
+        js, npz = path / "tuning.json", path / "history.npz"
+        if not path.is_dir():
+            raise ResultFormatError(f"{path} is not a coopid tuning folder (no such folder)")
+        if not js.is_file():
+            raise ResultFormatError(f"{path} is not a coopid tuning folder: tuning.json is missing")
+        if not npz.is_file():
+            raise ResultFormatError(f"{path} is a tuning folder without its history: history.npz is missing")
         try:
-            meta = json.loads((path / "tuning.json").read_text())
-            with np.load(path / "history.npz", allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError, KeyError) as exc:
-            raise ResultFormatError(f"{path} is not a readable coopid tuning folder: {exc}") from exc
-        if meta.get("format") != TUNING_FORMAT:
-            raise ResultFormatError(f"{path}/tuning.json is not a coopid tuning record")
+            meta = json.loads(js.read_text())
+        except (OSError, ValueError) as exc:
+            raise ResultFormatError(f"{js} is corrupt: {str(exc).splitlines()[0]}") from exc
+        if not isinstance(meta, dict) or meta.get("format") != TUNING_FORMAT:
+            raise ResultFormatError(f"{js} is not a coopid tuning record")
+        for key, ok, expected in (
+            ("genes", lambda v: isinstance(v, list) and v and all(isinstance(g, str) for g in v), "a list of names"),
+            ("best_gains", lambda v: isinstance(v, dict) and all(isinstance(g, (int, float)) for g in v.values()),
+             "a table of numbers"),
+            ("best_fitness", lambda v: isinstance(v, (int, float)), "a number"),
+            ("config", lambda v: isinstance(v, dict), "a table"),
+        ):
+            if key not in meta:
+                raise ResultFormatError(f"{js} is not a valid coopid tuning record: key {key!r} is missing")
+            if not ok(meta[key]):
+                raise ResultFormatError(f"{js} is not a valid coopid tuning record: {key!r} must be {expected}, "
+                                        f"got {meta[key]!r}"[:300])
+        arrays = read_npz(npz, _HISTORY_ARRAYS, "a coopid tuning history")
+        dim = len(meta["genes"])
+        x, f, g = arrays["evaluated_x"], arrays["evaluated_f"], arrays["evaluated_generation"]
+        if x.ndim != 2 or x.shape[1] != dim or f.shape != (len(x),) or g.shape != (len(x),) \
+                or arrays["best_x"].ndim != 2 or len(arrays["best_x"]) != len(arrays["best_f"]):
+            raise ResultFormatError(f"{npz} does not match {js.name}: inconsistent array shapes "
+                                    f"(evaluated_x {x.shape}, evaluated_f {f.shape}, {dim} genes)")
         hist = TuningHistory(tuple(meta["genes"]), **arrays)
         val = SimulationResult.load(path / "validation") if (path / "validation").is_dir() else None
         return cls(meta["best_gains"], float(meta["best_fitness"]), hist, val, meta)
+
+
+_HISTORY_ARRAYS = ("evaluated_x", "evaluated_f", "evaluated_generation", "best_x", "best_f", "mean_f")
+
+
+def write_checkpoint_from(result: TuningResult, checkpoint_dir: str | os.PathLike) -> Path:
+    """Write a finished tuning's evaluations as a checkpoint, to extend it with ``resume=True``.
+
+    ``tune_gains(..., generations=N, checkpoint_dir=checkpoint_dir, resume=True)`` with the
+    tuning's own settings then replays its evaluations and goes on to generation N: the
+    history equals that of a run that asked for N generations from the start.
+
+    Args:
+        result: The finished tuning (:meth:`TuningResult.load`).
+        checkpoint_dir: Folder to write ``checkpoint.npz`` into (created if missing).
+
+    Returns:
+        The checkpoint's path.
+    """
+    folder = Path(checkpoint_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / _CHECKPOINT
+    tmp = path.with_name(path.name + ".tmp")
+    h = result.history
+    with open(tmp, "wb") as fh:
+        np.savez(fh, x=np.asarray(h.evaluated_x, float), f=np.asarray(h.evaluated_f, float),
+                 generation=np.asarray(h.evaluated_generation), config=np.array(json.dumps(result.meta["config"])))
+    os.replace(tmp, path)
+    return path
 
 
 class _Recorder:
