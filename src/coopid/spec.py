@@ -63,13 +63,14 @@ def _names(value: Any, what: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _numbers(value: Any, n: int, what: str) -> tuple[float, ...]:
+def _numbers(value: Any, n: int, what: str, limits: bool = False) -> tuple[float, ...]:
     try:
-        out = tuple(float(v) for v in value)
+        out = tuple(float(v) for v in value if not isinstance(v, (str, bool)))
     except (TypeError, ValueError):
         out = ()
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise SpecError(f"{what} must be {n} finite numbers, got {value!r}")
+    ok = (lambda v: v > 0) if limits else math.isfinite  # a limit may be inf (none)
+    if len(out) != n or len(out) != len(value) or not all(ok(v) for v in out):
+        raise SpecError(f"{what} must be {n} {'positive' if limits else 'finite'} numbers, got {value!r}")
     return out
 
 
@@ -176,7 +177,7 @@ class SystemSpec:
         put("initial_joints", {str(k): _numbers([v], 1, f"initial_joints[{k!r}]")[0]
                                for k, v in self.initial_joints.items()})
         for name in ("initial_object_pose", "initial_base_pose", "gravity", "base_wrench_limit"):
-            put(name, _numbers(getattr(self, name), 3, name))
+            put(name, _numbers(getattr(self, name), 3, name, limits=name == "base_wrench_limit"))
         if self.task is not None:
             if not isinstance(self.task, Mapping) or not isinstance(self.task.get("kind"), str):
                 raise SpecError(f"task must be a trajectory description with a 'kind', got {self.task!r}")
