@@ -304,18 +304,18 @@ class SystemSpec:
                                     f"got {item!r}")
             return list(items)
 
-        arms = tuple(ArmSpec(str(a["name"]), a["joints"], str(a["ee_frame"]))
-                     for a in table_list("arms", ("name", "joints", "ee_frame")))
-        grasps = tuple(GraspSpec(str(g["ee_frame"]), str(g["object_frame"]))
-                       for g in table_list("grasps", ("ee_frame", "object_frame")))
         kwargs = {k: v for k, v in data.items() if k not in ("arms", "grasps", "trajectory")}
         for key in ("name", "base_frame", "object_frame", "description"):
             if key in kwargs and not isinstance(kwargs[key], str):
                 raise SpecError(f"{where}: {key!r} must be a string, got {kwargs[key]!r}")
         try:
+            arms = tuple(ArmSpec(str(a["name"]), a["joints"], str(a["ee_frame"]))
+                         for a in table_list("arms", ("name", "joints", "ee_frame")))
+            grasps = tuple(GraspSpec(str(g["ee_frame"]), str(g["object_frame"]))
+                           for g in table_list("grasps", ("ee_frame", "object_frame")))
             return cls(arms=arms, grasps=grasps, task=data.get("trajectory"), **kwargs)
         except SpecError as exc:
-            raise SpecError(f"{where}: {exc}") from None
+            raise (exc if str(exc).startswith(f"{where}:") else SpecError(f"{where}: {exc}")) from None
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike) -> SystemSpec:
