@@ -373,9 +373,10 @@ def read_npz(path: Path, keys: tuple[str, ...], what: str) -> dict[str, np.ndarr
     if not path.is_file():
         raise ResultFormatError(f"{path} is missing")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            if not hasattr(data, "files"):
-                raise ResultFormatError(f"{path} is not {what}: it holds one array, not an .npz archive")
+        data = np.load(path, allow_pickle=False)
+        if not hasattr(data, "files"):
+            raise ResultFormatError(f"{path} is not {what}: it holds one array, not an .npz archive")
+        with data:
             missing = [k for k in keys if k not in data.files]
             if missing:
                 raise ResultFormatError(f"{path} is not {what}: it lacks the arrays "
