@@ -25,7 +25,7 @@ def same_history(a: TuningResult, b: TuningResult) -> None:
 @pytest.mark.parametrize("native", ["1", "0"], ids=["native", "numpy"])
 def test_cli_extends_a_finished_tuning(tmp_path, capsys, monkeypatch, native):
     monkeypatch.setenv("COOPID_NATIVE", native)
-    short, extended, direct = tmp_path / "short", tmp_path / "extended", tmp_path / "direct"
+    extended, direct = tmp_path / "extended", tmp_path / "direct"
     assert main([*ARGS, "--generations", "2", "--no-validation", "--out", str(direct)]) == 0
     first = TuningResult.load(direct)
     assert main([*ARGS, "--generations", "4", "--out", str(direct), "--resume"]) == 0  # extended in place
@@ -46,7 +46,6 @@ def test_cli_extends_a_finished_tuning(tmp_path, capsys, monkeypatch, native):
     assert "popsize was 4, now 5" in capsys.readouterr().err
     assert not partial_folder(direct).exists()
     same_history(TuningResult.load(direct), once)
-    del short
 
 
 class InterruptAfter:
