@@ -26,6 +26,7 @@ from .exceptions import (
                          OutputExists,
                          ReplayError,
                          ResultFormatError,
+                         SpecError,
                          UnknownName,
 )
 from .models import load_system
@@ -66,6 +67,7 @@ __all__ = [
     "ResultFormatError",
     "SimulationConfig",
     "SimulationResult",
+    "SpecError",
     "State",
     "System",
     "SystemSpec",

@@ -20,6 +20,7 @@ __all__ = [
     "OutputExists",
     "ReplayError",
     "ResultFormatError",
+    "SpecError",
     "UnknownName",
 ]
 
@@ -126,4 +127,12 @@ class MissingReplayDependency(MissingDependency, ReplayError):
     """meshcat is not installed: a missing dependency, and a replay that cannot be shown.
 
     Catching either :class:`MissingDependency` or :class:`ReplayError` catches it.
+    """
+
+
+class SpecError(ModelError):
+    """A system description (a :class:`~coopid.spec.SystemSpec` or a system file) that is inconsistent.
+
+    For example no grasps, an arm or joint listed twice, a joint without an initial angle, a
+    grasp frame on the wrong body, an object the arms cannot move in every direction.
     """

@@ -8,6 +8,7 @@ from pathlib import Path
 from ..defaults import CONTROL_PERIOD
 from ..exceptions import OutputExists
 from ..presets import PRESETS
+from ..results import check_replaceable
 from ..spec import BASE_MODES
 from .argtypes import integer, real
 
@@ -32,15 +33,22 @@ def control_period(text: str) -> float | str | None:
 
 
 def add_system_options(parser: argparse.ArgumentParser) -> None:
-    """``--system`` (a preset) and ``--base`` (a base mode)."""
+    """``--system`` (a preset or a system file) and ``--base`` (a base mode)."""
     # Checked by load_system (not argparse choices), so an unknown name gets coopid's own
-    # one-line error listing the presets.
-    parser.add_argument("--system", default="paper", metavar="PRESET",
-                        help=f"system preset: {', '.join(sorted(PRESETS))} (default: paper)")
+    # one-line error listing the presets, and a bad system file a one-line SpecError.
+    parser.add_argument("--system", default="paper", metavar="PRESET|FILE.toml",
+                        help=f"system preset ({', '.join(sorted(PRESETS))}) or the path of a system "
+                             "file (.toml, see docs/own-robot.md) (default: paper)")
     parser.add_argument("--base", default="fixed", choices=BASE_MODES, help="base mode (default: fixed)")
 
 
 def refuse_existing(out: Path, force: bool) -> None:
-    """Refuse an existing ``out`` unless ``force``: checked before any time is spent."""
-    if out.exists() and not force:
+    """Refuse an existing ``out`` unless ``force`` and it is coopid's own output (checked
+    before any time is spent; :func:`coopid.results.check_replaceable` says why).
+
+    Raises:
+        OutputExists: ``out`` exists without ``--force``, or is not a coopid output.
+    """
+    if (out.exists() or out.is_symlink()) and not force:
         raise OutputExists(f"{out} exists; pass --force to replace it")
+    check_replaceable(out, force)
