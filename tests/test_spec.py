@@ -32,10 +32,14 @@ def test_urdfs_come_from_the_package(monkeypatch, tmp_path):
     assert coopid.load_system("paper").model.nv == 9
 
 
-def test_relative_urdfs_are_in_the_models_folder(tmp_path):
+def test_relative_urdfs_resolve_against_the_current_directory(tmp_path, monkeypatch):
+    # A spec built in Python finds relative URDFs next to the user's files (the current
+    # directory); presets keep finding coopid's own folder.
+    monkeypatch.chdir(tmp_path)
     spec = minimal_spec(robot_urdf=tmp_path / "mine.urdf")
-    assert spec.resolve(spec.object_urdf) == models_dir() / "o.urdf"
+    assert spec.resolve(spec.object_urdf) == tmp_path / "o.urdf"
     assert spec.resolve(spec.robot_urdf) == tmp_path / "mine.urdf"  # absolute: as given
+    assert PAPER.resolve(PAPER.robot_urdf) == models_dir() / "paper_two_arm.urdf"
     assert PAPER.resolve(PAPER.robot_urdf).is_file()
 
 
@@ -56,10 +60,9 @@ def test_specs_are_frozen_values():
     assert GraspSpec("arm1_ee", "object_grasp1").label == "arm1_ee -> object_grasp1"
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="SystemSpec.initial_joints is a dict, so a frozen spec cannot be hashed")
 def test_system_specs_are_hashable():
     assert hash(minimal_spec()) == hash(minimal_spec())
+    assert len({minimal_spec(), minimal_spec()}) == 1
 
 
 def test_spec_defaults_come_from_coopid_defaults():

@@ -324,9 +324,9 @@ class SystemSpec:
         Raises:
             SpecError: A file that is missing, not TOML, or not a system description.
         """
-        from .system_file import read_system_file
+        from .system_file import read_system_table
 
-        return read_system_file(path)
+        return cls.from_dict(read_system_table(path), where=str(path))
 
     def to_toml(self, path: str | os.PathLike) -> Path:
         """Write the spec as a system file that :meth:`from_toml` reads back equal.
@@ -336,6 +336,6 @@ class SystemSpec:
         Returns:
             The path written.
         """
-        from .system_file import write_system_file
+        from .system_file import write_system_table
 
-        return write_system_file(self, path)
+        return write_system_table(self.to_dict(absolute=True), path)

@@ -1,4 +1,8 @@
-"""System files: a :class:`~coopid.spec.SystemSpec` as TOML.
+"""System files: the fields of a :class:`~coopid.spec.SystemSpec` as TOML.
+
+This module reads and writes the file's table; :meth:`SystemSpec.from_toml` and
+:meth:`SystemSpec.to_toml` turn it into a spec and back (so this module does not import the
+spec module that uses it).
 
 A system file holds the spec's fields as top-level keys, the arms and grasps as arrays of
 tables, the initial joint angles as a table and, optionally, the system's default task::
@@ -27,7 +31,7 @@ tables, the initial joint angles as a table and, optionally, the system's defaul
     center = [0.0, -1.2]
     radius = 0.1
 
-Python's :mod:`tomllib` reads it; :func:`write_system_file` writes the few types a spec
+Python's :mod:`tomllib` reads it; :func:`write_system_table` writes the few types a spec
 needs itself (strings, floats written with ``repr`` so they read back bit for bit, lists,
 tables), so writing needs no extra package.
 """
@@ -43,9 +47,8 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import SpecError
-from .spec import SystemSpec
 
-__all__ = ["is_system_file", "read_system_file", "write_system_file", "toml_value"]
+__all__ = ["is_system_file", "read_system_table", "toml_value", "write_system_table"]
 
 
 def is_system_file(value: object) -> bool:
@@ -53,14 +56,14 @@ def is_system_file(value: object) -> bool:
     return isinstance(value, (str, os.PathLike)) and str(os.fspath(value)).lower().endswith(".toml")
 
 
-def read_system_file(path: str | os.PathLike) -> SystemSpec:
-    """Read a system file; relative URDF paths become absolute, relative to the file's folder.
+def read_system_table(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a system file's table; relative URDF paths become absolute, relative to the file's folder.
 
     Args:
         path: The ``.toml`` file.
 
     Returns:
-        The :class:`SystemSpec`.
+        The keys and values, for :meth:`SystemSpec.from_dict <coopid.spec.SystemSpec.from_dict>`.
 
     Raises:
         SpecError: The file is missing, is not valid TOML, or does not describe a system
@@ -81,16 +84,17 @@ def read_system_file(path: str | os.PathLike) -> SystemSpec:
             data[key] = str(folder / Path(data[key]).expanduser())
     if "urdf_dir" in data:
         raise SpecError(f"{path}: 'urdf_dir' is not a system file key (paths are relative to the file)")
-    return SystemSpec.from_dict(data, where=str(path))
+    return data
 
 
-def write_system_file(spec: SystemSpec, path: str | os.PathLike) -> Path:
-    """Write ``spec`` as a system file that :func:`read_system_file` reads back equal.
+def write_system_table(data: Mapping[str, Any], path: str | os.PathLike) -> Path:
+    """Write a spec's table (:meth:`SystemSpec.to_dict` with absolute paths) as a system file.
 
-    URDFs in the file's folder (or below it) are written relative to it, others absolute.
+    URDFs in the file's folder (or below it) are written relative to it, others absolute; the
+    file is written to a temporary name and renamed into place.
 
     Args:
-        spec: The spec.
+        data: The spec's keys and values.
         path: The ``.toml`` file to write (replaced if it exists).
 
     Returns:
@@ -98,14 +102,14 @@ def write_system_file(spec: SystemSpec, path: str | os.PathLike) -> Path:
     """
     path = Path(path)
     folder = path.absolute().parent
-    data = spec.to_dict(absolute=True)
+    data = dict(data)
     for key in ("robot_urdf", "object_urdf"):
         urdf = Path(data[key])
         try:
             data[key] = urdf.relative_to(folder).as_posix()
         except ValueError:
             pass
-    lines = [f"# coopid system file: {spec.name}", ""]
+    lines = [f"# coopid system file: {data.get('name', '')}", ""]
     tables: dict[str, Any] = {}
     for key, value in data.items():
         if key in ("arms", "grasps"):
