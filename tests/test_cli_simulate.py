@@ -32,8 +32,15 @@ def test_existing_output_is_refused(tmp_path, capsys):
     assert main(["simulate", "--t-final", "0.01", "--out", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
     assert (out / "keep.txt").read_text() == "mine"
-    assert main(["simulate", "--t-final", "0.01", "--out", str(out), "--force"]) == 0
-    assert not (out / "keep.txt").exists() and (out / "result.npz").is_file()
+    # --force replaces only coopid's own outputs: a folder of the user's files is kept
+    assert main(["simulate", "--t-final", "0.01", "--out", str(out), "--force"]) == 2
+    assert "not a coopid" in capsys.readouterr().err
+    assert (out / "keep.txt").read_text() == "mine" and not (out / "result.npz").exists()
+    run = tmp_path / "run2"
+    assert main(["simulate", "--t-final", "0.01", "--out", str(run)]) == 0
+    (run / "result.npz").write_bytes(b"old")
+    assert main(["simulate", "--t-final", "0.01", "--out", str(run), "--force"]) == 0
+    assert coopid.SimulationResult.load(run).t[-1] > 0  # an earlier run is replaced
 
 
 @pytest.mark.parametrize("args, message", [

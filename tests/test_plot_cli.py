@@ -43,7 +43,8 @@ def test_cmd_plot_writes_refuses_and_replaces(floating_run, tmp_path, capsys):
     args = _plot_parser().parse_args(["plot", str(run), "--out", str(out), "--format", "png", "--dpi", "40"])
     assert args.func is plot_cli.run and args.func(args) == 0
     assert "free-floating base" in capsys.readouterr().out
-    assert sorted(p.name for p in out.iterdir()) == sorted(f"{n}.png" for n in plots.FIGURES)
+    # the figures, and the marker that makes the folder a coopid figure set for a later --force
+    assert sorted(p.name for p in out.iterdir()) == sorted([f"{n}.png" for n in plots.FIGURES] + ["figures.json"])
     (out / "mine.txt").write_text("keep")
     with pytest.raises(coopid.OutputExists, match="--force"):
         args.func(args)

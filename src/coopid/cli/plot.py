@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import InvalidArgument
-from ..results import SimulationResult, atomic_directory
+from ..outputs import atomic_directory, mark_figures
+from ..results import SimulationResult
 from ..viz.plots.files import FIGURES, FORMATS, check_formats, write_figures
 from ..viz.plots.runs import as_result, run_label
 from .argtypes import integer
@@ -66,8 +67,12 @@ def run(args: argparse.Namespace) -> int:
                                                  "and does not contain it (it would be replaced)")
     refuse_existing(out, args.force)
     written: list[Path] = []
-    atomic_directory(out, lambda tmp: written.extend(write_figures(result, tmp, formats, dpi=args.dpi)),
-                     force=args.force)
+
+    def write(tmp: Path) -> None:
+        written.extend(write_figures(result, tmp, formats, dpi=args.dpi))
+        mark_figures(tmp, [p.name for p in written])  # so a later --force knows the folder is coopid's
+
+    atomic_directory(out, write, force=args.force)
     names = sorted({p.stem for p in written}, key=FIGURES.index)
     print(f"coopid plot: {len(names)} figures of {run_dir} ({run_label(result)})")
     print(f"  saved to  {out}")

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import CoopidError, InvalidArgument, ResultFormatError
+from ..outputs import TUNING_FORMAT
 from ..results import SimulationResult, atomic_directory, read_npz, versions
 from ..system import System
 from .evaluate import make_evaluator
@@ -33,7 +34,6 @@ from .optimizers import SearchDomain, check_run, run_optimizer
 
 __all__ = ["TuningHistory", "TuningResult", "tune_gains", "TUNING_FORMAT", "write_checkpoint_from"]
 
-TUNING_FORMAT = "coopid.tuning"
 _CHECKPOINT = "checkpoint.npz"
 
 
