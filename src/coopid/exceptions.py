@@ -12,6 +12,7 @@ from collections.abc import Iterable
 __all__ = [
     "CoopidError",
     "GraspViolation",
+    "IKError",
     "InvalidArgument",
     "KernelBuildError",
     "MissingDependency",
@@ -20,6 +21,8 @@ __all__ = [
     "OutputExists",
     "ReplayError",
     "ResultFormatError",
+    "SingularConfiguration",
+    "UnassignedJoint",
     "UnknownName",
 ]
 
@@ -127,3 +130,60 @@ class MissingReplayDependency(MissingDependency, ReplayError):
 
     Catching either :class:`MissingDependency` or :class:`ReplayError` catches it.
     """
+
+
+class UnassignedJoint(ModelError):
+    """A joint of an assembled robot that is neither an arm joint nor locked.
+
+    Attributes:
+        joint: Name of the joint.
+        arm_joints: The joints of the arms.
+        locked: The joints that are locked.
+    """
+
+    def __init__(self, joint: str, arm_joints: Iterable[str], locked: Iterable[str]) -> None:
+        self.joint = joint
+        self.arm_joints = tuple(arm_joints)
+        self.locked = tuple(locked)
+        super().__init__(
+            f"joint {joint!r} is neither in an arm nor locked; lock it (give its value) or add it "
+            f"to an arm. Arm joints: {', '.join(self.arm_joints) or '(none)'}; "
+            f"locked: {', '.join(self.locked) or '(none)'}"
+        )
+
+
+class IKError(ModelError):
+    """Inverse kinematics could not put an end-effector on its grasp frame.
+
+    Attributes:
+        arm: Name of the arm.
+        residual: Norm of the pose error (log6, m and rad mixed) it reached.
+        iterations: Iterations it used.
+    """
+
+    def __init__(self, arm: str, residual: float, iterations: int, reason: str = "") -> None:
+        self.arm = arm
+        self.residual = residual
+        self.iterations = iterations
+        super().__init__(
+            f"arm {arm!r}: {reason or 'the grasp frame is unreachable from the seed posture'} "
+            f"(residual {residual:.3e} after {iterations} iterations)"
+        )
+
+
+class SingularConfiguration(IKError):
+    """An arm whose grasp Jacobian is (nearly) singular at its initial configuration.
+
+    Attributes:
+        sigma_min: Smallest singular value of the arm's end-effector Jacobian.
+        threshold: The smallest value accepted.
+    """
+
+    def __init__(self, arm: str, residual: float, iterations: int, sigma_min: float, threshold: float) -> None:
+        self.sigma_min = sigma_min
+        self.threshold = threshold
+        super().__init__(
+            arm, residual, iterations,
+            f"singular initial configuration: the smallest singular value of the end-effector "
+            f"Jacobian is {sigma_min:.3e} < {threshold:.0e}; move the object or change the seed",
+        )
