@@ -219,7 +219,7 @@ def solve_grasps(model: pin.Model, q_seed: np.ndarray, grasps: Sequence[ArmGrasp
     if len(set(used.tolist())) != used.size:
         raise InvalidArgument("grasps", [g.arm for g in grasps], "arms that do not share joints")
     residual, iterations, sig = {}, {}, {}
-    for grasp, iv in zip(grasps, slices):
+    for grasp, iv in zip(grasps, slices, strict=True):
         q, r, it = _solve_arm(model, data, q, grasp, iv, tolerance, max_iterations)
         if check_limits:
             _check_limits(model, q, grasp, r, it)

@@ -239,7 +239,9 @@ def build_robot(assembly: RobotAssembly, root_joint: pin.JointModel | None = Non
         raise UnknownName(f"base frame of {base_path.name}", assembly.base_frame,
                           [f.name for f in model.frames[1:]])
     base_model = model
-    _check_names(base_model, "", base_path, "base", (), assembly.base_frame, assembly.locked)
+    for name in assembly.locked:
+        if not base_model.existJointName(name):
+            raise UnknownName(f"locked joint of {base_path.name}", name, list(base_model.names[1:]))
     arms: list[Arm] = []
     locked = {str(k): float(v) for k, v in assembly.locked.items()}
     for mount in assembly.arms:

@@ -111,8 +111,8 @@ PANDA_PAIR = RobotPreset(
     object_urdf="box.urdf",
     object_xyz_rpy=(0.0, 0.4, 0.6, 0.0, 0.0, 0.0),
     grasps=(("left", "object_grasp2"), ("right", "object_grasp1")),
-    seed={**{f"left_{j}": v for j, v in zip(_PANDA, _LEFT_SEED)},
-          **{f"right_{j}": v for j, v in zip(_PANDA, _RIGHT_SEED)}},
+    seed={**{f"left_{j}": v for j, v in zip(_PANDA, _LEFT_SEED, strict=True)},
+          **{f"right_{j}": v for j, v in zip(_PANDA, _RIGHT_SEED, strict=True)}},
     gravity=(0.0, 0.0, 0.0),
 )
 
@@ -138,8 +138,8 @@ BAXTER = RobotPreset(
     object_urdf="box.urdf",
     object_xyz_rpy=(0.65, 0.0, 0.3, 0.0, 0.0, _PI / 2),
     grasps=(("left", "object_grasp1"), ("right", "object_grasp2")),
-    seed={**{f"left_{j}": v for j, v in zip(_BAXTER_ARM, _BAXTER_LEFT_SEED)},
-          **{f"right_{j}": v for j, v in zip(_BAXTER_ARM, _BAXTER_RIGHT_SEED)}},
+    seed={**{f"left_{j}": v for j, v in zip(_BAXTER_ARM, _BAXTER_LEFT_SEED, strict=True)},
+          **{f"right_{j}": v for j, v in zip(_BAXTER_ARM, _BAXTER_RIGHT_SEED, strict=True)}},
     gravity=(0.0, 0.0, -9.81),
 )
 

@@ -1,0 +1,116 @@
+"""Initial grasp by inverse kinematics: residual, limits, conditioning, and the clear errors."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from coopid.exceptions import IKError, InvalidArgument, SingularConfiguration
+from coopid.ik import SIGMA_THRESHOLD, ArmGrasp, grasp_residual, sigma_min, solve_grasps
+from coopid.robots import attach_object, build_robot, placement
+from coopid.robots.presets import PANDA_PAIR, ROBOT_PRESETS, build_preset, limit_margin
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOT_PRESETS))
+def built(request):
+    return build_preset(request.param)
+
+
+def test_presets_grasp_to_1e_10_within_limits_and_well_conditioned(built):
+    m, q = built.model, built.q0
+    for grasp in built.arm_grasps:
+        assert grasp_residual(m, q, grasp.ee_frame, grasp.object_frame) <= 1e-10
+        assert built.ik.residual[grasp.arm] <= 1e-10
+        assert limit_margin(m, q, grasp.joints) > 0.1  # rad, inside the URDF limits
+        assert built.ik.sigma_min[grasp.arm] == pytest.approx(sigma_min(m, q, grasp.ee_frame, grasp.joints))
+        assert built.ik.sigma_min[grasp.arm] > SIGMA_THRESHOLD
+        assert 0 < built.ik.iterations[grasp.arm] < 20
+    # the seed was only a start: it missed the grasps by centimetres
+    q_seed = q.copy()
+    for name, value in built.preset.seed.items():
+        q_seed[m.idx_qs[m.getJointId(name)]] = value
+    assert all(grasp_residual(m, q_seed, g.ee_frame, g.object_frame) > 1e-2 for g in built.arm_grasps)
+    # only arm joints moved: the object (and everything else) is where it was
+    arm_q = [m.idx_qs[m.getJointId(j)] for g in built.arm_grasps for j in g.joints]
+    others = np.setdiff1d(np.arange(m.nq), arm_q)
+    assert np.array_equal(q[others], q_seed[others])
+    assert built.initial_joints().keys() == built.preset.seed.keys()
+
+
+def test_gravity_is_the_presets():
+    assert np.allclose(build_preset("panda-pair").model.gravity.linear, 0.0)
+    assert np.allclose(build_preset("baxter").model.gravity.linear, [0, 0, -9.81])
+
+
+def test_moving_base_and_box_together_keeps_the_joint_solution():
+    fixed = build_preset("panda-pair")
+    offset = placement((0.4, -1.0, 0.3, 0.3, -0.2, 1.2))
+    moved = dataclasses.replace(
+        PANDA_PAIR,
+        base_xyz_rpy=_xyz_rpy(offset),
+        object_xyz_rpy=_xyz_rpy(offset * placement(PANDA_PAIR.object_xyz_rpy)),
+    )
+    for root in (None, pin.JointModelFreeFlyer()):
+        other = build_preset(moved, root)
+        assert np.allclose(list(other.initial_joints().values()), list(fixed.initial_joints().values()),
+                           atol=1e-9)
+
+
+def _xyz_rpy(M: pin.SE3) -> tuple[float, ...]:
+    return tuple(M.translation) + tuple(pin.rpy.matrixToRpy(M.rotation))
+
+
+def test_box_out_of_reach_is_an_ik_error_with_arm_residual_and_iterations():
+    far = dataclasses.replace(PANDA_PAIR, object_xyz_rpy=(0.0, 3.0, 0.6, 0.0, 0.0, 0.0))
+    with pytest.raises(IKError, match="arm 'left'.*residual") as err:
+        build_preset(far)
+    assert err.value.arm == "left"
+    assert err.value.residual > 1.0  # the box is 3 m away: metres short
+    assert 0 < err.value.iterations <= 200
+    assert f"{err.value.iterations} iterations" in str(err.value)
+
+
+def test_solution_outside_the_joint_limits_is_refused():
+    # Box low between the arms: they reach it only folded past joint 4's limit (-3.07 rad).
+    seed = {f"{side}_panda_joint{i + 1}": v for side in ("left", "right")
+            for i, v in enumerate((0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785))}
+    close = dataclasses.replace(PANDA_PAIR, object_xyz_rpy=(0.0, 0.0, 0.25, 0.0, 0.0, 0.0), seed=seed)
+    with pytest.raises(IKError, match="outside its URDF limits") as err:
+        build_preset(close)
+    assert err.value.residual <= 1e-10  # reached, but not allowed
+
+
+def test_singular_configuration_is_refused():
+    robot = build_robot(PANDA_PAIR.assembly, visual=False)
+    model, _, q = attach_object(robot, "box.urdf", visual=False)
+    left = robot.arms[0]
+    # The arm straight up (joint 4 at 0, outside its limits, hence no limit check) aligns the
+    # axes of joints 1, 3, 5 and 7: a singular posture. Put the box's grasp frame where its hand is.
+    d = model.createData()
+    pin.framesForwardKinematics(model, d, q)
+    oMee = d.oMf[model.getFrameId(left.ee_frame)]
+    box_M_grasp = d.oMf[model.getFrameId("object_center")].actInv(d.oMf[model.getFrameId("object_grasp2")])
+    oMbox = oMee * box_M_grasp.inverse()
+    i = model.idx_qs[model.getJointId("object_root_joint")]
+    q[i : i + 7] = pin.SE3ToXYZQUAT(oMbox)
+    grasp = ArmGrasp("left", left.joints, left.ee_frame, "object_grasp2")
+    assert grasp_residual(model, q, left.ee_frame, "object_grasp2") < 1e-12
+    with pytest.raises(SingularConfiguration, match="arm 'left'.*singular initial configuration") as err:
+        solve_grasps(model, q, [grasp], check_limits=False)
+    assert err.value.sigma_min < 1e-8 and err.value.threshold == SIGMA_THRESHOLD
+    assert isinstance(err.value, IKError)
+    # a regular posture of the same arm passes
+    ok = solve_grasps(model, q, [grasp], check_limits=False, sigma_threshold=0.0)
+    assert ok.residual["left"] < 1e-12
+
+
+def test_bad_arguments():
+    built = build_preset("panda-pair")
+    g = built.arm_grasps
+    with pytest.raises(InvalidArgument, match="nq = 21"):
+        solve_grasps(built.model, built.q0[:-1], g)
+    with pytest.raises(InvalidArgument, match="do not share joints"):
+        solve_grasps(built.model, built.q0, [g[0], dataclasses.replace(g[0], arm="again")])
