@@ -82,16 +82,15 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
     t0 = time.perf_counter()
 
     def write(tmp: Path) -> None:
-        from .controller import CooperativeController
-        from .models import load_system
-        from .viz.plots import fitness_history, gain_history, write_figures
-        from .simulator import simulate
-        from .tuning.fitness import fitness
-        from .tuning.tune import tune_gains
-
         import threading
 
+        from .controller import CooperativeController
+        from .models import load_system
+        from .simulator import simulate
         from .tuning import native
+        from .tuning.fitness import fitness
+        from .tuning.tune import tune_gains
+        from .viz.plots import fitness_history, gain_history, write_figures
 
         # The compiled rollout kernel builds (about a minute, once per machine) on the other
         # core while the runs that do not need it are simulated and drawn.

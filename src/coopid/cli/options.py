@@ -43,8 +43,9 @@ def add_system_options(parser: argparse.ArgumentParser) -> None:
 
 
 def refuse_existing(out: Path, force: bool) -> None:
-    """Refuse an existing ``out`` unless ``force`` and it is coopid's own output (checked
-    before any time is spent; :func:`coopid.results.check_replaceable` says why).
+    """Refuse an existing ``out`` unless ``force`` and it is coopid's own output.
+
+    Checked before any time is spent; :func:`coopid.outputs.check_replaceable` says why.
 
     Raises:
         OutputExists: ``out`` exists without ``--force``, or is not a coopid output.

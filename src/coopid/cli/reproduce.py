@@ -29,7 +29,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     rep.add_argument("--t-final", type=positive, default=SIM_T_FINAL,
                      help=f"duration of the shown runs [s] ({SIM_T_FINAL:g})")
     rep.add_argument("--quick", action="store_true",
-                     help="a small version for smoke tests (6 x 3 HEA, 1 s runs, PNG only)")
+                     help="a small version for smoke tests (6 x 3 HEA, 1 s runs, a 15 x 15 landscape, PNG only)")
     rep.set_defaults(func=run)
     return rep
 
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     refuse_existing(out, args.force)
     if args.quick:
         cfg = ReproduceConfig(popsize=6, generations=3, seed=args.seed, t_final=1.0, workers=args.workers,
-                              formats=("png",))
+                              formats=("png",), landscape_points=15)
     else:
         cfg = ReproduceConfig(popsize=args.popsize, generations=args.generations, seed=args.seed,
                               t_final=args.t_final, workers=args.workers)

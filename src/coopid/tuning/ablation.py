@@ -92,8 +92,10 @@ def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 
         folder: Output folder (inside the reproduce folder being written).
         system: The fixed-base paper system.
         seeds: HEA seeds, each tuned under every variant.
-        popsize, generations: HEA settings.
-        t_final, dt: Duration and step of the validation runs [s].
+        popsize: HEA individuals.
+        generations: HEA generations.
+        t_final: Duration of the validation runs [s].
+        dt: Step of the validation runs [s].
         workers: Local processes for the tunings' rollouts.
         landscape_points: Grid points per axis of the landscape.
         log: Progress messages.
@@ -141,7 +143,7 @@ def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 
     for name, (_, options) in VARIANTS.items():
         f = batch_fitness(system, [g[0] for g in REFERENCE_GAINS.values()],
                           [g[1] for g in REFERENCE_GAINS.values()], **options).values
-        ref[name] = dict(zip(REFERENCE_GAINS, map(float, f)))
+        ref[name] = dict(zip(REFERENCE_GAINS, map(float, f), strict=True))
     (folder / "reference_fitness.json").write_text(json.dumps(ref, indent=2))
 
     kp, kd = _grid(landscape_points, [(r[1], r[2]) for r in rows])

@@ -75,7 +75,7 @@ def fitness_landscape(kp: Sequence[float], kd: Sequence[float], panels: Mapping[
     lo, hi = np.log10(finite.min()), np.log10(finite.max())
     levels = np.linspace(np.floor(lo * 4) / 4, np.ceil(hi * 4) / 4 + 1e-9, 25)
     K, D = np.meshgrid(kp, kd)
-    for ax, (name, values) in zip(axes, panels.items()):
+    for ax, (name, values) in zip(axes, panels.items(), strict=True):
         values = np.asarray(values, float)
         ax.set_facecolor("0.8")  # diverged (+inf): the background shows through
         logf = np.ma.masked_invalid(np.log10(np.where(np.isfinite(values) & (values > 0), values, np.nan)))
@@ -103,8 +103,9 @@ def fitness_landscape(kp: Sequence[float], kd: Sequence[float], panels: Mapping[
 
 def save_figure(fig: Any, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"),
                 dpi: float = 150) -> list[Path]:
-    """Write ``fig`` as ``stem.<format>`` for each format, each file atomically (a temporary
-    file in the same folder, then renamed).
+    """Write ``fig`` as ``stem.<format>`` for each format, each file atomically.
+
+    Each file goes to a temporary file in the same folder and is then renamed.
 
     Args:
         fig: A matplotlib figure.
