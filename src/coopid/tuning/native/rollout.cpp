@@ -278,7 +278,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
   Mat6V J, dJ;
   MatCV Jc;
   MatVC Y;   // U^{-T} Jc^T
-  MatCC S;   // Jc M^{-1} Jc^T = Y^T Y, LU-factored in place (row-major storage in Sl)
+  MatCC schur;  // Schur complement Jc M^{-1} Jc^T = Y^T Y, factored in place (row-major storage in schur_rm)
   RowMat K, rhs, MiJt, JJ, Mw;  // the general LU path (projection, fallback)
   MatVU Sx;
   VecV h, dq, invd, zv, wv;
@@ -286,16 +286,16 @@ struct Worker : Dims<NV_, NC_, NU_> {
   VecU ui;
   VecV a1;
   Eigen::VectorXd tmp, vd;
-  std::vector<double> Sl;
+  std::vector<double> schur_rm;
   std::vector<C> ee_rot, ee_pos;
   std::vector<int> piv, pivS;
   double pin_time = 0;
 
   explicit Worker(const Problem& p)
       : Base(p), pb(p), data(*p.model), M(nv, nv), U(nv, nv), J(6, nv), dJ(6, nv), Jc(nc, nv),
-        Y(nv, nc), S(nc, nc), K(RowMat::Zero(n, n)), rhs(n, nu + 1), MiJt(nv, nc), JJ(nc, nc),
+        Y(nv, nc), schur(nc, nc), K(RowMat::Zero(n, n)), rhs(n, nu + 1), MiJt(nv, nc), JJ(nc, nc),
         Mw(nv, nv), Sx(p.Sx), h(nv), dq(nv), invd(nv), zv(nv), wv(nv), drift(nc), perr(nc), vres(nc),
-        lam(nc), rl(nc), invs(nc), ui(nu), a1(nv), tmp(n), vd(nv), Sl(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
+        lam(nc), rl(nc), invs(nc), ui(nu), a1(nv), tmp(n), vd(nv), schur_rm(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
         piv(std::max(n, nu) + 1), pivS(nc + 1) {
     structure();
   }
@@ -471,20 +471,20 @@ struct Worker : Dims<NV_, NC_, NU_> {
           const int k = sl[t];
           s += yc_[k] * yd[k];
         }
-        Sl[c * nc + d] = s;  // upper triangle, row-major
+        schur_rm[c * nc + d] = s;  // upper triangle, row-major
       }
-    // Cholesky S = R^T R in place (upper triangle of Sl, row-major)
+    // Cholesky of the Schur complement = R^T R in place (upper triangle of schur_rm, row-major)
     for (int i = 0; i < nc; ++i) {
-      double d = Sl[i * nc + i];
-      for (int k = 0; k < i; ++k) d -= Sl[k * nc + i] * Sl[k * nc + i];
+      double d = schur_rm[i * nc + i];
+      for (int k = 0; k < i; ++k) d -= schur_rm[k * nc + i] * schur_rm[k * nc + i];
       if (!(d > 0)) return false;
       const double r = std::sqrt(d);
-      Sl[i * nc + i] = r;
+      schur_rm[i * nc + i] = r;
       invs[i] = 1.0 / r;
       for (int j = i + 1; j < nc; ++j) {
-        double s = Sl[i * nc + j];
-        for (int k = 0; k < i; ++k) s -= Sl[k * nc + i] * Sl[k * nc + j];
-        Sl[i * nc + j] = s * invs[i];
+        double s = schur_rm[i * nc + j];
+        for (int k = 0; k < i; ++k) s -= schur_rm[k * nc + i] * schur_rm[k * nc + j];
+        schur_rm[i * nc + j] = s * invs[i];
       }
     }
     return true;
@@ -512,12 +512,12 @@ struct Worker : Dims<NV_, NC_, NU_> {
     }
     for (int i = 0; i < nc; ++i) {  // R^T y = l, R l = y
       double s = l[i];
-      for (int k = 0; k < i; ++k) s -= Sl[k * nc + i] * l[k];
+      for (int k = 0; k < i; ++k) s -= schur_rm[k * nc + i] * l[k];
       l[i] = s * invs[i];
     }
     for (int i = nc - 1; i >= 0; --i) {
       double s = l[i];
-      for (int k = i + 1; k < nc; ++k) s -= Sl[i * nc + k] * l[k];
+      for (int k = i + 1; k < nc; ++k) s -= schur_rm[i * nc + k] * l[k];
       l[i] = s * invs[i];
     }
     for (int i = 0; i < nv; ++i) {
@@ -579,7 +579,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
     for (int i = 0; i < nc; ++i) {
       double* li = Lr + i * m;
       for (int k = 0; k < i; ++k) {
-        const double r = Sl[k * nc + i];
+        const double r = schur_rm[k * nc + i];
         const double* lk = Lr + k * m;
         for (int j = 0; j < m; ++j) li[j] -= r * lk[j];
       }
@@ -589,7 +589,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
     for (int i = nc - 1; i >= 0; --i) {
       double* li = Lr + i * m;
       for (int k = i + 1; k < nc; ++k) {
-        const double r = Sl[i * nc + k];
+        const double r = schur_rm[i * nc + k];
         const double* lk = Lr + k * m;
         for (int j = 0; j < m; ++j) li[j] -= r * lk[j];
       }
