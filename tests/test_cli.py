@@ -29,8 +29,8 @@ def test_python_m_coopid_lists_every_subcommand(monkeypatch, capsys):
         runpy.run_module("coopid", run_name="__main__")
     assert info.value.code == 0
     text = capsys.readouterr().out
-    names = [m.__name__.rsplit(".", 1)[1] for m in SUBCOMMANDS]
-    assert names == ["simulate", "tune", "plot", "replay", "reproduce"]
+    names = [m.__name__.rsplit(".", 1)[1].replace("_", "-") for m in SUBCOMMANDS]
+    assert names == ["simulate", "tune", "plot", "replay", "reproduce", "build-kernel"]
     for name in names:
         assert name in text
     with pytest.raises(SystemExit):

@@ -54,8 +54,8 @@ def test_no_file_refers_to_the_external_reading_note():
 
 def test_python_m_coopid_lists_every_subcommand():
     out = subprocess.run([sys.executable, "-m", "coopid", "--help"], capture_output=True, text=True, check=True).stdout
-    names = [m.__name__.rpartition(".")[2] for m in SUBCOMMANDS]
-    assert names == ["simulate", "tune", "plot", "replay", "reproduce"]
+    names = [m.__name__.rpartition(".")[2].replace("_", "-") for m in SUBCOMMANDS]
+    assert names == ["simulate", "tune", "plot", "replay", "reproduce", "build-kernel"]
     for name in names:
         assert f"    {name}" in out
     assert set(build_parser()._subparsers._group_actions[0].choices) == set(names)

@@ -11,7 +11,7 @@ import coopid
 from coopid.tuning import native
 from coopid.tuning.rollout import BatchRollout
 
-pytestmark = pytest.mark.skipif(not native.available(),
+pytestmark = pytest.mark.skipif(not (native.available() or native.can_build()),
                                 reason=f"native rollout unavailable: {native.unavailable_reason()}")
 
 RTOL = 1e-9  # measured: <= 3e-14 relative on these cases

@@ -95,7 +95,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
 
         # The compiled rollout kernel builds (about a minute, once per machine) on the other
         # core while the runs that do not need it are simulated and drawn.
-        kernel = threading.Thread(target=native.available, daemon=True)
+        kernel = threading.Thread(target=native.use_kernel, daemon=True)
         kernel.start()
         systems = {base: load_system("paper", base=base) for base in BASES}
         kp, kd = PAPER_CLAIMS["tuned_kp"], PAPER_CLAIMS["tuned_kd"]

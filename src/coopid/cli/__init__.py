@@ -15,13 +15,13 @@ import sys
 from collections.abc import Sequence
 
 from ..exceptions import CoopidError
-from . import plot, replay, reproduce, simulate, tune
+from . import build_kernel, plot, replay, reproduce, simulate, tune
 from .tune import partial_folder
 
 __all__ = ["SUBCOMMANDS", "build_parser", "main", "partial_folder"]
 
 #: The subcommands, in the order ``coopid --help`` lists them.
-SUBCOMMANDS = (simulate, tune, plot, replay, reproduce)
+SUBCOMMANDS = (simulate, tune, plot, replay, reproduce, build_kernel)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -185,10 +185,8 @@ class BatchRollout:
         from . import native
 
         if self.backend == "native":
-            if not native.available():
-                raise ModelError(f"the native rollout is unavailable: {native.unavailable_reason()}")
-            return True
-        return os.environ.get("COOPID_NATIVE", "1") != "0" and native.available()
+            return native.use_kernel(required=True)  # builds it once, or raises KernelBuildError
+        return os.environ.get("COOPID_NATIVE", "1") != "0" and native.use_kernel()
 
     def run(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
             base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:

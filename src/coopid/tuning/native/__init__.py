@@ -1,12 +1,16 @@
 """Compiled kernel of :meth:`coopid.tuning.rollout.BatchRollout.run` (optional).
 
 ``rollout.cpp`` computes, individual by individual, what the NumPy batch computes, with
-Pinocchio's C++ API and Eigen, and is called through ctypes. It is compiled on first use with
-g++ against the headers and libraries of the installed ``pin`` wheel (``cmeel.prefix``) and
-the ``cmeel-eigen`` headers, into a cache folder (``$COOPID_NATIVE_CACHE`` or
-``~/.cache/coopid``), keyed by a hash of the source, the compiler flags and the Pinocchio
-version. Nothing here raises at import: :func:`available` says whether the kernel can be used
-and :func:`unavailable_reason` why not.
+Pinocchio's C++ API and Eigen, and is called through ctypes. It is compiled with the C++
+compiler (``$CXX`` or ``g++``) against the installed ``pin`` wheel (:mod:`.toolchain`) into a
+cache folder (``$COOPID_NATIVE_CACHE`` or ``~/.cache/coopid``), under a file lock so that
+parallel processes compile it once (:mod:`.builder`).
+
+Nothing compiles at import or in a check: :func:`available` says whether an up-to-date,
+loadable kernel is cached, :func:`can_build` whether it could be compiled here, and
+:func:`unavailable_reason` why not. It is compiled by :func:`build` (``coopid build-kernel``),
+or on first use: by :func:`use_kernel`, which a rollout asking for the kernel calls, and by
+:func:`native_run`.
 
 >>> import coopid
 >>> from coopid.tuning import native
@@ -19,161 +23,176 @@ and :func:`unavailable_reason` why not.
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import math
 import os
-import shutil
-import subprocess
 import sys
-import sysconfig
-import tempfile
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["available", "build", "library_path", "native_run", "needs_build", "unavailable_reason"]
+from ...exceptions import KernelBuildError
+from . import builder as _builder
+from .toolchain import kernel_recipe
 
-_SOURCE = Path(__file__).with_name("rollout.cpp")
-_DEFINES = (
-    "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
-    "BOOST_MPL_LIMIT_LIST_SIZE=30",
-    "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
-    "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
-    "BOOST_FUSION_INVOKE_MAX_ARITY=12",
-)
-_FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared", "-pthread", "-DNDEBUG", "-fno-math-errno")
-
-_lock = threading.Lock()
-_lib: ctypes.CDLL | None = None
-_reason: str | None = None
-
-
-def _prefix() -> Path | None:
-    """The cmeel prefix holding Pinocchio's headers and libraries."""
-    candidates = [Path(p) / "cmeel.prefix" for p in {sysconfig.get_paths()["purelib"],
-                                                      sysconfig.get_paths()["platlib"]}]
-    try:
-        import cmeel  # noqa: F401
-        import cmeel as _c
-        candidates.insert(0, Path(_c.__file__).resolve().parent.parent / "cmeel.prefix")
-    except Exception:  # pragma: no cover - cmeel is a dependency of pin
-        pass
-    for c in candidates:
-        if (c / "include" / "pinocchio").is_dir():
-            return c
-    return None
-
-
-def _pinocchio_version() -> str:
-    try:
-        import pinocchio
-
-        return str(pinocchio.__version__)
-    except Exception:  # pragma: no cover
-        return "unknown"
-
-
-def _command(prefix: Path, output: Path) -> list[str]:
-    cxx = os.environ.get("CXX", "g++")
-    inc = prefix / "include"
-    lib = prefix / "lib"
-    return [cxx, *_FLAGS, *(f"-D{d}" for d in _DEFINES), f"-I{inc}", f"-I{inc / 'eigen3'}",
-            str(_SOURCE), "-o", str(output), f"-L{lib}", f"-Wl,-rpath,{lib}",
-            "-lpinocchio_default", "-lboost_serialization"]
-
-
-def _cache_dir() -> Path:
-    env = os.environ.get("COOPID_NATIVE_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME")
-    return (Path(base) if base else Path.home() / ".cache") / "coopid"
-
-
-def needs_build() -> bool:
-    """True when the kernel is not compiled yet for this source and Pinocchio version."""
-    return _lib is None and not library_path().is_file()
-
-
-def library_path() -> Path:
-    """Where the compiled kernel for this source, flags and Pinocchio version lives."""
-    key = hashlib.sha256()
-    key.update(_SOURCE.read_bytes())
-    key.update(repr((_FLAGS, _DEFINES, _pinocchio_version(), sys.platform)).encode())
-    return _cache_dir() / f"native-{key.hexdigest()[:16]}.so"
-
-
-def build(force: bool = False) -> Path:
-    """Compile the kernel (if not cached) and return the shared library's path.
-
-    Raises:
-        RuntimeError: No compiler, no headers, or a failed compilation (with its output).
-    """
-    prefix = _prefix()
-    if prefix is None:
-        raise RuntimeError("Pinocchio's C++ headers (cmeel.prefix/include/pinocchio) not found")
-    if not (prefix / "include" / "eigen3" / "Eigen" / "Dense").is_file():
-        raise RuntimeError("Eigen headers not found: pip install cmeel-eigen")
-    cxx = os.environ.get("CXX", "g++")
-    if shutil.which(cxx) is None:
-        raise RuntimeError(f"no C++ compiler ({cxx!r}) on PATH")
-    out = library_path()
-    if out.is_file() and not force:
-        return out
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=out.stem + ".", suffix=".tmp.so", dir=out.parent)
-    os.close(fd)
-    try:
-        proc = subprocess.run(_command(prefix, Path(tmp)), capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError("compiling the native rollout failed:\n" + proc.stderr[-4000:])
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return out
-
+__all__ = ["available", "build", "can_build", "library_path", "native_run", "needs_build",
+           "unavailable_reason", "use_kernel"]
 
 _P = ctypes.c_void_p
 _I = ctypes.c_int
 
+_lock = threading.RLock()
+_lib: ctypes.CDLL | None = None
+_reason: str | None = None
+_noticed = False
 
-def _load() -> ctypes.CDLL:
+
+def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
+    lib.coopid_model_load.restype = _P
+    lib.coopid_model_load.argtypes = [ctypes.c_char_p, ctypes.c_long, ctypes.c_char_p, _I]
+    lib.coopid_model_free.restype = None
+    lib.coopid_model_free.argtypes = [_P]
+    lib.coopid_model_dims.restype = _I
+    lib.coopid_model_dims.argtypes = [_P, _P]
+    lib.coopid_rollout.restype = _I
+    lib.coopid_rollout.argtypes = [_P, _I, _I] + [_P] * 26 + [ctypes.c_char_p, _I]
+    return lib
+
+
+def _load(auto_build: bool = True) -> ctypes.CDLL:
+    """The loaded kernel, compiled first (once per machine) when ``auto_build`` allows it.
+
+    Raises:
+        KernelBuildError: It is not built (and may not be), cannot be built, or does not load.
+    """
     global _lib, _reason
     with _lock:
         if _lib is not None:
             return _lib
-        if _reason is not None:
-            raise RuntimeError(_reason)
         try:
-            lib = ctypes.CDLL(str(build()))
-            lib.coopid_model_load.restype = _P
-            lib.coopid_model_load.argtypes = [ctypes.c_char_p, ctypes.c_long, ctypes.c_char_p, _I]
-            lib.coopid_model_free.restype = None
-            lib.coopid_model_free.argtypes = [_P]
-            lib.coopid_model_dims.restype = _I
-            lib.coopid_model_dims.argtypes = [_P, _P]
-            lib.coopid_rollout.restype = _I
-            lib.coopid_rollout.argtypes = [_P, _I, _I] + [_P] * 26 + [ctypes.c_char_p, _I]
-        except Exception as exc:  # kept, never raised at import
-            _reason = f"{type(exc).__name__}: {exc}"
-            raise RuntimeError(_reason) from exc
-        _lib = lib
+            lib = _bind(_builder.load(kernel_recipe(), auto_build=auto_build))
+        except KernelBuildError as exc:
+            _reason = exc.reason
+            raise
+        except AttributeError as exc:  # a library without the kernel's functions
+            _reason = f"the compiled kernel lacks a function: {exc}"
+            raise KernelBuildError(_reason) from exc
+        _lib, _reason = lib, None
         return lib
 
 
+def library_path() -> Path:
+    """Where the compiled kernel for this source, compiler, headers and flags is cached.
+
+    Returns:
+        The library's path (it may not exist yet).
+
+    Raises:
+        KernelBuildError: No compiler or no Pinocchio/Eigen headers (the key needs both).
+    """
+    return _builder.library_path(kernel_recipe())
+
+
 def available() -> bool:
-    """Whether the compiled kernel can be used (compiles it on first call)."""
+    """Whether an up-to-date, loadable kernel is cached (loads it; never compiles).
+
+    Returns:
+        True when :func:`native_run` can run without compiling; else False, with the reason in
+        :func:`unavailable_reason`.
+    """
     try:
-        _load()
+        _load(auto_build=False)
         return True
-    except Exception:
+    except KernelBuildError:
+        return False
+
+
+def can_build() -> bool:
+    """Whether the kernel could be compiled here: a compiler and the headers (never compiles).
+
+    Returns:
+        True when :func:`build` can be tried; else False, with the reason in
+        :func:`unavailable_reason`.
+    """
+    global _reason
+    try:
+        why = _builder.can_build(kernel_recipe())
+    except KernelBuildError as exc:
+        why = exc.reason
+    if why is not None:
+        _reason = why
+    return why is None
+
+
+def needs_build() -> bool:
+    """Whether first use will compile the kernel: it is not cached yet but can be built.
+
+    Returns:
+        True when :func:`use_kernel` would compile (about a minute and 3 GB of memory).
+    """
+    return not available() and can_build()
+
+
+def build(force: bool = False, log: Callable[[str], None] | None = None) -> Path:
+    """Compile the kernel unless an up-to-date one is cached, and return its path.
+
+    Concurrent calls, in threads or processes, compile once (a file lock in the cache folder).
+
+    Args:
+        force: Compile even when an up-to-date kernel is cached.
+        log: Called with a line when it compiles.
+
+    Returns:
+        The shared library's path.
+
+    Raises:
+        KernelBuildError: No compiler, no headers, or a failed compilation (with its output).
+    """
+    global _lib, _reason
+    with _lock:
+        path = _builder.build(kernel_recipe(), force=force, log=log)
+        if force:
+            _lib = None  # a forced build replaced the file; load it anew
+        _reason = None
+        return path
+
+
+def use_kernel(required: bool = False) -> bool:
+    """Whether the rollout can run on the kernel, compiling it on first use.
+
+    Args:
+        required: The kernel was asked for by name: failing to build or load it raises.
+            Otherwise the NumPy rollout is used, with one notice on stderr per process.
+
+    Returns:
+        True when the kernel is loaded; False (not ``required``) when it cannot be.
+
+    Raises:
+        KernelBuildError: ``required`` and the kernel cannot be built or loaded.
+    """
+    global _noticed
+    try:
+        _load(auto_build=True)
+        return True
+    except KernelBuildError as exc:
+        if required:
+            raise
+        with _lock:
+            if not _noticed:
+                _noticed = True
+                first = exc.reason.strip().splitlines()[0] if exc.reason.strip() else "unknown reason"
+                print(f"coopid: the compiled rollout kernel is unavailable ({first}); using the NumPy "
+                      "rollout, several times slower (`coopid build-kernel` says why)", file=sys.stderr)
         return False
 
 
 def unavailable_reason() -> str | None:
-    """Why :func:`available` is False (None if it is not, or not asked yet)."""
+    """Why :func:`available` or :func:`can_build` is False (None if not asked, or no reason).
+
+    Returns:
+        The reason, with the compiler's output where there is one.
+    """
     return _reason
 
 

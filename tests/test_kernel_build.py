@@ -1,0 +1,219 @@
+"""Building the compiled kernel: cache key, file lock, stale files, no compiler, build-kernel.
+
+The lock and cache tests compile a one-function C++ file (a fraction of a second) through a
+``$CXX`` wrapper that logs every compilation, into an empty ``$COOPID_NATIVE_CACHE``; only the
+tests marked as needing the real kernel use it, and only when it is cached already.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from coopid.cli import main
+from coopid.exceptions import KernelBuildError
+from coopid.tuning import native
+from coopid.tuning.native import builder, toolchain
+
+GXX = shutil.which("g++")
+pytestmark = pytest.mark.skipif(GXX is None, reason="no g++")
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+@pytest.fixture
+def cxx(tmp_path, monkeypatch):
+    """A $CXX that logs each compilation ('start'/'end' with times) and waits 2 s in it."""
+    log = tmp_path / "cxx.log"
+    wrapper = tmp_path / "cxx-wrapper"
+    wrapper.write_text(f"""#!/bin/sh
+case "$1" in --version) exec {GXX} "$@";; esac
+echo "start $(date +%s.%N)" >> {log}
+sleep "${{CXX_DELAY:-0}}"
+{GXX} "$@"; rc=$?
+echo "end $(date +%s.%N)" >> {log}
+exit $rc
+""")
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CXX", str(wrapper))
+    monkeypatch.setenv("COOPID_NATIVE_CACHE", str(tmp_path / "cache"))
+    return log
+
+
+def compilations(log: Path) -> int:
+    return log.read_text().count("start") if log.is_file() else 0
+
+
+@pytest.fixture
+def tiny(tmp_path) -> builder.Recipe:
+    src = tmp_path / "tiny.cpp"
+    src.write_text('extern "C" int answer(void) { return 42; }\n')
+    return builder.Recipe(sources=(src,), name="tiny")
+
+
+CHILD = """
+import json, sys, time
+from pathlib import Path
+from coopid.tuning.native.builder import Recipe, load
+recipe = Recipe(sources=(Path(sys.argv[1]),), name="tiny")
+t0 = time.time()
+lib = load(recipe)
+print(json.dumps({"t0": t0, "answer": lib.answer()}))
+"""
+
+
+def test_two_processes_building_at_once_compile_once(cxx, tiny, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(SRC), "CXX_DELAY": "3"}
+    procs = [subprocess.Popen([sys.executable, "-c", CHILD, str(tiny.sources[0])], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    results = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
+    assert [r["answer"] for r in results] == [42, 42]
+    assert compilations(cxx) == 1
+    end = float(cxx.read_text().split("end ")[1].split()[0])
+    assert all(r["t0"] < end for r in results)  # both asked while it compiled: one waited
+    lib_files = sorted(p.name for p in (tmp_path / "cache").iterdir() if p.suffix == ".so")
+    assert lib_files == [builder.library_path(tiny).name]
+
+
+def test_checks_do_not_compile(cxx, tiny):
+    assert builder.can_build(tiny) is None
+    with pytest.raises(KernelBuildError, match="not built"):
+        builder.load(tiny, auto_build=False)
+    assert compilations(cxx) == 0
+    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 1
+    assert builder.load(tiny).answer() == 42 and builder.build(tiny) and compilations(cxx) == 1
+    builder.build(tiny, force=True)
+    assert compilations(cxx) == 2
+
+
+def test_import_availability_and_test_collection_never_compile(cxx, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    check = ("from coopid.tuning import native; import coopid.tuning.rollout; "
+             "print(native.available(), native.can_build(), native.needs_build())")
+    out = subprocess.run([sys.executable, "-c", check], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True", "True"]
+    test_file = Path(__file__).with_name("test_native_rollout.py")
+    subprocess.run([sys.executable, "-m", "pytest", "-q", "--collect-only", "-p", "no:cacheprovider",
+                    str(test_file)], env=env, capture_output=True, text=True, check=True, cwd=tmp_path)
+    assert compilations(cxx) == 0
+
+
+def test_cache_key_covers_compiler_flags_sources_and_headers(cxx, tiny, tmp_path, monkeypatch):
+    header = tmp_path / "version.hpp"
+    header.write_text("#define V 1\n")
+    base = builder.Recipe(sources=tiny.sources, key_files=(header,), name="tiny")
+    key = builder.cache_key(base)
+    assert builder.cache_key(builder.Recipe(sources=tiny.sources, key_files=(header,), name="tiny")) == key
+    assert builder.cache_key(builder.Recipe(sources=tiny.sources, key_files=(header,), defines=("X=1",))) != key
+    assert builder.cache_key(builder.Recipe(sources=tiny.sources, key_files=(header,), options=("-O0",))) != key
+    header.write_text("#define V 2\n")
+    assert builder.cache_key(base) != key
+    header.write_text("#define V 1\n")
+    tiny.sources[0].write_text('extern "C" int answer(void) { return 43; }\n')
+    assert builder.cache_key(base) != key
+    tiny.sources[0].write_text('extern "C" int answer(void) { return 42; }\n')
+    other = tmp_path / "other-cxx"
+    other.symlink_to(os.environ["CXX"])
+    monkeypatch.setenv("CXX", str(other))
+    assert builder.cache_key(base) == key  # the same compiler under another name
+    monkeypatch.setenv("CXX", GXX)
+    assert builder.cache_key(base) != key
+
+
+def test_a_truncated_library_is_rebuilt(cxx, tiny):
+    out = builder.library_path(tiny)
+    out.parent.mkdir(parents=True)
+    out.write_bytes(b"\x7fELF\x02\x01\x01" + b"\0" * 40)  # the start of a shared library, cut off
+    with pytest.raises(KernelBuildError, match="does not load"):
+        builder.load(tiny, auto_build=False)
+    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 1
+
+
+def test_a_library_with_another_key_is_stale_and_rebuilt(cxx, tiny, tmp_path):
+    foreign = builder.Recipe(sources=tiny.sources, defines=("FOREIGN",), name="tiny")
+    shutil.copy(builder.build(foreign), tmp_path / "foreign.so")
+    out = builder.library_path(tiny)
+    shutil.copy(tmp_path / "foreign.so", out)
+    with pytest.raises(KernelBuildError, match="stale"):
+        builder.load(tiny, auto_build=False)
+    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 2
+    assert builder.load(tiny, auto_build=False).answer() == 42
+
+
+def test_a_failed_build_is_reported_and_retried_only_when_asked(cxx, tmp_path):
+    bad = tmp_path / "bad.cpp"
+    bad.write_text("this is not C++\n")
+    recipe = builder.Recipe(sources=(bad,), name="bad")
+    for _ in range(2):
+        with pytest.raises(KernelBuildError, match="compiling bad-.* failed"):
+            builder.load(recipe)
+    assert compilations(cxx) == 1  # the second automatic build did not compile again
+    with pytest.raises(KernelBuildError, match="not C"):
+        builder.build(recipe)
+    assert compilations(cxx) == 2
+
+
+@pytest.fixture
+def no_compiler(monkeypatch, tmp_path):
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
+    monkeypatch.setenv("COOPID_NATIVE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(native, "_lib", None)
+    monkeypatch.setattr(native, "_noticed", False)
+
+
+def test_without_a_compiler_one_notice_and_the_numpy_path(no_compiler, fixed_system, capsys):
+    from coopid.tuning.rollout import BatchRollout
+
+    assert not native.can_build() and "no C++ compiler" in native.unavailable_reason()
+    assert not native.available() and not native.needs_build()
+    rollout = BatchRollout(fixed_system)
+    assert not rollout.uses_native() and not rollout.uses_native()
+    err = capsys.readouterr().err
+    assert err.count("coopid: the compiled rollout kernel is unavailable") == 1 and "NumPy" in err
+    with pytest.raises(KernelBuildError, match="no C\\+\\+ compiler"):
+        BatchRollout(fixed_system, backend="native").uses_native()
+    assert main(["build-kernel"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no C++ compiler" in err
+
+
+def test_pinocchio_exported_definitions_are_read_from_its_cmake_targets():
+    root = toolchain.prefix()
+    if root is None:
+        pytest.skip("no cmeel.prefix")
+    defines, source = toolchain.compile_definitions(root)
+    assert source.endswith("pinocchioTargets.cmake")
+    assert set(toolchain.FALLBACK_DEFINES) <= set(defines)  # what was hand-copied before
+    assert not any("$<" in d for d in defines)
+
+
+def test_definitions_fall_back_without_cmake_files(tmp_path):
+    assert toolchain.compile_definitions(tmp_path / "empty") == (toolchain.FALLBACK_DEFINES, "fallback")
+    cm = tmp_path / "lib" / "cmake"
+    (cm / "pinocchio").mkdir(parents=True)
+    (cm / "dep").mkdir()
+    (cm / "pinocchio" / "pinocchioTargets.cmake").write_text(
+        'set_target_properties(pinocchio::pinocchio_headers PROPERTIES\n'
+        '  INTERFACE_COMPILE_DEFINITIONS "A=1;B"\n  INTERFACE_INCLUDE_DIRECTORIES "x"\n)\n'
+        'set_target_properties(pinocchio::pinocchio_default PROPERTIES\n'
+        '  INTERFACE_COMPILE_DEFINITIONS "C;\\$<TARGET_PROPERTY:dep::dep,INTERFACE_COMPILE_DEFINITIONS>"\n)\n'
+        'set_target_properties(pinocchio::pinocchio_parsers PROPERTIES\n'
+        '  INTERFACE_COMPILE_DEFINITIONS "NOT_USED"\n)\n')
+    (cm / "dep" / "depTargets.cmake").write_text(
+        'set_target_properties(dep::dep PROPERTIES\n  INTERFACE_COMPILE_DEFINITIONS "D=2"\n)\n')
+    assert toolchain.compile_definitions(tmp_path)[0] == ("A=1", "B", "C", "D=2")
+
+
+def test_build_kernel_when_up_to_date_compiles_nothing(capsys):
+    if not native.available():
+        pytest.skip(f"the kernel is not cached: {native.unavailable_reason()}")
+    assert main(["build-kernel"]) == 0
+    out = capsys.readouterr().out
+    assert "up to date" in out and str(native.library_path()) in out and "building" not in out
