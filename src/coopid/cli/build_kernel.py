@@ -37,8 +37,8 @@ def run(args: argparse.Namespace) -> int:
 
     def log(_line: str) -> None:
         compiled.append(_line)
-        print("coopid build-kernel: building the rollout kernel (about a minute, ~3 GB of memory) ...",
-              flush=True)
+        print("coopid build-kernel: building the rollout kernel (one to two minutes, about 3.5 GB of "
+              "memory) ...", flush=True)
 
     try:
         path = native.build(force=args.force, log=log)

@@ -129,7 +129,7 @@ def needs_build() -> bool:
     """Whether first use will compile the kernel: it is not cached yet but can be built.
 
     Returns:
-        True when :func:`use_kernel` would compile (about a minute and 3 GB of memory).
+        True when :func:`use_kernel` would compile (one to two minutes, about 3.5 GB of memory).
     """
     return not available() and can_build()
 
