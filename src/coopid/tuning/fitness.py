@@ -21,6 +21,12 @@ switch for each (the defaults are coopid's reading; each switch changes only wha
 - ``wrench_split="equal"``: the controller's internal rows use equal shares of the object
   wrench at the object centre instead of the minimum-norm split (:mod:`coopid.grasp`).
 
+The rollouts follow the system's own task by default (``SystemSpec.task``: the paper's circle
+for the paper's system, holding the initial object pose for a system file without a
+``[trajectory]``) from the system's initial state; ``trajectory``, ``q0`` and ``v0`` of
+:class:`FitnessConfig` (or of :func:`fitness`, :func:`batch_fitness` and
+:func:`~coopid.tuning.tune.tune_gains`) choose others.
+
 Gains are searched in one of the :data:`GAIN_SPACES`: the paper's two gains (one kp, one kd
 for every controlled variable), one kp and one kd per variable, each optionally with the
 station-keeping gains of a free-flying base.
@@ -28,8 +34,10 @@ station-keeping gains of a free-flying base.
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -38,9 +46,10 @@ from ..exceptions import InvalidArgument, UnknownName
 from ..grasp import WRENCH_SPLITS
 from ..system import System
 from .rollout import ERROR_SAMPLES, BatchRollout
+from .task import describe_trajectory, resolve_trajectory
 
 __all__ = ["GAIN_SPACES", "GainSpace", "FitnessConfig", "FitnessBatch", "FitnessProblem", "fitness",
-           "batch_fitness"]
+           "batch_fitness", "describe_trajectory", "fitness_config"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +70,7 @@ class GainSpace:
 
     @property
     def dim(self) -> int:
+        """Number of genes."""
         return len(self.genes)
 
     def decode(self, X: np.ndarray) -> dict[str, np.ndarray]:
@@ -121,6 +131,16 @@ class FitnessConfig:
             or ``"after"`` (after each step); see :data:`~coopid.tuning.rollout.ERROR_SAMPLES`.
         wrench_split: Ablation switch: the controller's split of the end-effector wrenches,
             ``"min-norm"`` or ``"equal"``; see :data:`coopid.grasp.WRENCH_SPLITS`.
+        trajectory: The desired object trajectory of the rollouts: None (the system's own
+            task, see :func:`~coopid.tuning.rollout.default_trajectory`), a trajectory object
+            (``sample(t)``), a description (``{"kind": "circle", "radius": 0.1}``, see
+            :func:`coopid.trajectories.trajectory_from_dict`) or command-line text
+            (``"quintic:goal=0.1,-1.6,0.2:duration=2"``, see
+            :func:`coopid.trajectories.parse_trajectory`); descriptions are completed from the
+            system (a quintic's start, the pose to hold).
+        q0: Initial configuration of the rollouts (nq,), the system's by default; checked
+            against the grasps when the rollout is built.
+        v0: Initial velocity (nv,), at rest by default; it must keep the grasps.
     """
 
     t_max: float = 0.5  # [s]
@@ -131,8 +151,24 @@ class FitnessConfig:
     apply_torque_limit: bool = True
     error_sample: str = "start"
     wrench_split: str = "min-norm"
+    trajectory: Any = field(default=None, hash=False)
+    q0: Any = field(default=None, hash=False)
+    v0: Any = field(default=None, hash=False)
 
     def __post_init__(self) -> None:
+        t = self.trajectory
+        if isinstance(t, Mapping):
+            object.__setattr__(self, "trajectory", dict(t))
+        elif not (t is None or isinstance(t, str) or callable(getattr(t, "sample", None))):
+            raise InvalidArgument("trajectory", t, "None, a trajectory (with sample(t)), a description "
+                                  "{'kind': ..., ...} or text such as 'circle:radius=0.1'")
+        for name in ("q0", "v0"):  # tuples: the configuration stays comparable and picklable
+            value = getattr(self, name)
+            if value is not None:
+                arr = np.asarray(value, dtype=float) if _numeric(value) else None
+                if arr is None or arr.ndim != 1 or not np.all(np.isfinite(arr)):
+                    raise InvalidArgument(name, value, "a 1-D array of finite numbers")
+                object.__setattr__(self, name, tuple(float(x) for x in arr))
         for name in ("t_max", "dt"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -157,11 +193,52 @@ class FitnessConfig:
         defaults = {"apply_torque_limit": True, "error_sample": "start", "wrench_split": "min-norm"}
         return {k: getattr(self, k) for k, v in defaults.items() if getattr(self, k) != v}
 
+    def trajectory_for(self, system: System) -> Any:
+        """The trajectory of the rollouts on ``system`` (:func:`~coopid.tuning.task.resolve_trajectory`)."""
+        return resolve_trajectory(self.trajectory, system)
+
     def rollout(self, system: System, **options: Any) -> BatchRollout:
         """The :class:`BatchRollout` of this configuration (``options``: more of its fields)."""
-        return BatchRollout(system, t_final=self.t_max, dt=self.dt, torque_limit=self.rollout_torque_limit,
-                            internal_force=self.internal_force, station_keeping=self.station_keeping,
-                            error_sample=self.error_sample, wrench_split=self.wrench_split, **options)
+        state = {k: np.array(getattr(self, k)) for k in ("q0", "v0") if getattr(self, k) is not None}
+        return BatchRollout(system, trajectory=self.trajectory_for(system), t_final=self.t_max, dt=self.dt,
+                            torque_limit=self.rollout_torque_limit, internal_force=self.internal_force,
+                            station_keeping=self.station_keeping, error_sample=self.error_sample,
+                            wrench_split=self.wrench_split, **state, **options)
+
+
+def _numeric(value: Any) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def fitness_config(options: Mapping[str, Any] | None = None, **more: Any) -> FitnessConfig:
+    """A :class:`FitnessConfig` from options, naming an unknown option and the valid ones.
+
+    Args:
+        options: Fields of :class:`FitnessConfig` by name.
+        **more: More fields (``trajectory``, ``q0``, ``v0`` given as arguments); None: not given.
+
+    Returns:
+        The configuration.
+
+    Raises:
+        UnknownName: An option that is not a field of :class:`FitnessConfig`.
+        InvalidArgument: A field given both in ``options`` and as an argument, or a bad value.
+    """
+    opts = dict(options or {})
+    valid = [f.name for f in fields(FitnessConfig)]
+    for key in opts:
+        if key not in valid:
+            raise UnknownName("fitness option", str(key), valid)
+    for key, value in more.items():
+        if value is not None:
+            if opts.get(key) is not None:
+                raise InvalidArgument(key, value, f"given once (it is also in the fitness options as {key!r})")
+            opts[key] = value
+    return FitnessConfig(**opts)
 
 
 @dataclass(frozen=True)
@@ -193,21 +270,25 @@ class FitnessProblem:
 
     @property
     def rollout(self) -> BatchRollout:
+        """The :class:`BatchRollout` of the problem (built on first use)."""
         if self._rollout is None:
             self._rollout = self.config.rollout(self.system)
         return self._rollout
 
     def __call__(self, X: np.ndarray) -> FitnessBatch:
+        """Fitness of the gene vectors ``X`` (P, dim)."""
         g = self.space.decode(X)
         out = self.rollout.run(g["kp"], g["kd"], g.get("base_kp"), g.get("base_kd"))
         return FitnessBatch(out.fitness, out.reasons, out.pinocchio_time)
 
     def describe(self) -> dict[str, Any]:
+        """The problem's settings for the tuning record, with its trajectory's description."""
         c = self.config
         return {"system": self.system.describe()["name"], "base": self.system.base, "space": self.space.name,
                 "genes": list(self.space.genes), "t_max": c.t_max, "dt": c.dt, "torque_limit": c.torque_limit,
                 "internal_force": c.internal_force, "station_keeping": self.rollout.station_keeping,
-                **c.ablations()}
+                **c.ablations(), "trajectory": describe_trajectory(self.rollout.trajectory),
+                **{k: list(getattr(c, k)) for k in ("q0", "v0") if getattr(c, k) is not None}}
 
     # pickling: ship the spec and base mode, rebuild the Pinocchio model on the other side
     def __getstate__(self) -> dict:
@@ -221,7 +302,7 @@ class FitnessProblem:
 
 
 _SYSTEMS: dict[tuple[int, str], System] = {}
-_ROLLOUTS: dict[tuple[int, FitnessConfig], BatchRollout] = {}  # reused by fitness() calls
+_ROLLOUTS: dict[tuple, BatchRollout] = {}  # reused by fitness() calls
 
 
 def _cached_system(spec, base, load):
@@ -231,25 +312,45 @@ def _cached_system(spec, base, load):
     return _SYSTEMS[key]
 
 
-def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, **options: Any) -> FitnessBatch:
+def _rollout_key(system: System, c: FitnessConfig) -> tuple:
+    """Cache key of a configuration's rollout (a trajectory object by identity)."""
+    t = c.trajectory
+    if isinstance(t, Mapping):
+        t = json.dumps(t, sort_keys=True, default=repr)
+    elif t is not None and not isinstance(t, str):
+        t = ("object", id(t))
+    return id(system), replace(c, trajectory=None), t
+
+
+def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory: Any = None,
+                  **options: Any) -> FitnessBatch:
     """Fitness of P gain sets at once; gains are (P,) or (P, 3) arrays.
 
     Args:
-        system: The system (its initial state starts every rollout).
-        kp, kd: Gains, one per individual (P,) or per individual and variable (P, 3).
-        base_kp, base_kd: Station-keeping gains of a free-flying base (16 and 10 by default).
-        **options: Fields of :class:`FitnessConfig` (t_max, dt, torque_limit, the ablation
-            switches apply_torque_limit, error_sample, wrench_split, ...).
+        system: The system.
+        kp: Proportional gains, one per individual (P,) or per individual and variable (P, 3).
+        kd: Derivative gains, like ``kp``.
+        base_kp: Station-keeping proportional gains of a free-flying base (16 by default).
+        base_kd: Station-keeping derivative gains of a free-flying base (10 by default).
+        trajectory: The desired object trajectory (see :attr:`FitnessConfig.trajectory`);
+            the system's own task by default.
+        **options: Fields of :class:`FitnessConfig` (t_max, dt, torque_limit, q0, v0, the
+            ablation switches apply_torque_limit, error_sample, wrench_split, ...).
 
     Returns:
         The fitness of each gain set (+inf for a diverged rollout) with the reasons.
 
     Raises:
-        InvalidArgument: Negative or non-finite gains, or a bad option.
+        InvalidArgument: Negative or non-finite gains, a bad option, or an initial state of
+            the wrong size or that breaks the grasps.
+        UnknownName: An unknown option, or a trajectory of an unknown kind.
+        GraspViolation: A ``q0`` whose end-effectors are not on their grasp frames.
     """
-    c = FitnessConfig(**options)
-    key = (id(system), c)
-    if key not in _ROLLOUTS or _ROLLOUTS[key].system is not system:
+    c = fitness_config(options, trajectory=trajectory)
+    key = _rollout_key(system, c)
+    cached = _ROLLOUTS.get(key)
+    if cached is None or cached.system is not system or (key[2] and key[2][0] == "object"
+                                                         and cached.trajectory is not c.trajectory):
         if len(_ROLLOUTS) > 16:
             _ROLLOUTS.clear()
         _ROLLOUTS[key] = c.rollout(system)
@@ -262,12 +363,24 @@ def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, **options:
     return FitnessBatch(out.fitness, out.reasons, out.pinocchio_time)
 
 
-def fitness(system: System, kp, kd, base_kp=None, base_kd=None, **options: Any) -> float:
+def fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory: Any = None,
+            **options: Any) -> float:
     """Eq. 14 for one gain set: scalars (the paper's one kp, one kd) or 3 values each.
 
-    Returns +inf for a rollout that diverges (see :func:`batch_fitness` for the reason).
+    Args:
+        system: The system.
+        kp: Proportional gain, a scalar or one per variable (3,).
+        kd: Derivative gain, like ``kp``.
+        base_kp: Station-keeping proportional gain of a free-flying base.
+        base_kd: Station-keeping derivative gain of a free-flying base.
+        trajectory: The desired object trajectory (the system's own task by default).
+        **options: Fields of :class:`FitnessConfig`, as for :func:`batch_fitness`.
+
+    Returns:
+        The fitness; +inf for a rollout that diverges (see :func:`batch_fitness` for the reason).
     """
     def one(g):
         return None if g is None else np.asarray(g, float)[None]
 
-    return float(batch_fitness(system, one(kp), one(kd), one(base_kp), one(base_kd), **options).values[0])
+    return float(batch_fitness(system, one(kp), one(kd), one(base_kp), one(base_kd), trajectory,
+                               **options).values[0])

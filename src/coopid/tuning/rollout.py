@@ -40,9 +40,10 @@ import numpy as np
 from ..exceptions import InvalidArgument, ModelError, UnknownName
 from ..grasp import WRENCH_SPLITS
 from ..system import PLANAR_AXES, System
-from ..trajectories import CircleTrajectory, TrajectoryLike
+from ..trajectories import TrajectoryLike
 from .outcome import RolloutOutcome
 from .planar_batch import RootFrame, dexp_inv, integrate, planar, support_mask
+from .task import default_trajectory, initial_state
 
 __all__ = ["ERROR_SAMPLES", "BatchRollout", "RolloutOutcome"]
 
@@ -50,15 +51,15 @@ __all__ = ["ERROR_SAMPLES", "BatchRollout", "RolloutOutcome"]
 ERROR_SAMPLES = ("start", "after")
 
 _AX = list(PLANAR_AXES)
-
-
 @dataclass
 class BatchRollout:
     """Closed-loop rollouts of the cooperative controller for many gain sets at once.
 
     Args:
-        system: The system (its initial state is every rollout's).
-        trajectory: Desired object trajectory; the paper's circle by default.
+        system: The system.
+        trajectory: Desired object trajectory; the system's own task by default
+            (``SystemSpec.task``: the paper's circle for the paper's system, holding the
+            initial object pose for a system without one).
         t_final: Rollout duration [s] (the paper's t_max = 0.5 s).
         dt: RK4 step [s] (0.005 s); the controller is sampled once per step and held.
         torque_limit: Arm joint torque limit [N m] (50); ``math.inf``: the controller's
@@ -79,6 +80,15 @@ class BatchRollout:
         backend: ``"auto"``: the compiled kernel (:mod:`coopid.tuning.native`) when it is
             available and ``$COOPID_NATIVE`` is not ``0``, else NumPy; ``"native"``;
             ``"python"`` (NumPy). Both compute the same rollouts (tested to 1e-9).
+        q0: Initial configuration of every rollout (the system's by default); it must
+            satisfy the grasps.
+        v0: Initial velocity (at rest by default); it must keep the grasps (no relative
+            velocity of a grasped end-effector and its object frame).
+
+    Raises:
+        InvalidArgument: A bad setting, an initial state of the wrong shape or a ``v0`` that
+            breaks the grasps.
+        GraspViolation: A ``q0`` whose end-effectors are not on their grasp frames.
     """
 
     system: System
@@ -96,6 +106,8 @@ class BatchRollout:
     backend: str = "auto"
     error_sample: str = "start"
     wrench_split: str = "min-norm"
+    q0: np.ndarray | None = None
+    v0: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.system, System):
@@ -106,9 +118,12 @@ class BatchRollout:
                 raise InvalidArgument(name, value, "a positive finite number of seconds")
         if not self.torque_limit > 0:
             raise InvalidArgument("torque_limit", self.torque_limit, "positive (math.inf for none)")
-        if self.trajectory is None:
-            self.trajectory = CircleTrajectory()
         s = self.system
+        if self.trajectory is None:
+            self.trajectory = default_trajectory(s)
+        if not callable(getattr(self.trajectory, "sample", None)):
+            raise InvalidArgument("trajectory", self.trajectory, "an object with a sample(t) method")
+        self.q0, self.v0 = initial_state(s, self.q0, self.v0)
         self.flying = s.base == "flying"
         if self.station_keeping is None:
             self.station_keeping = self.flying
@@ -166,7 +181,7 @@ class BatchRollout:
             limit[:3] = np.asarray(bw, float)
         self.input_limit = limit
         if self.base_pose is None:
-            self.base_pose = s.base_pose(s.q0)
+            self.base_pose = s.base_pose(self.q0)
         self.n_vars = 6 if self.station_keeping else 3
 
     # -- batched kinematics ----------------------------------------------------------------

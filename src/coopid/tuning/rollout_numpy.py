@@ -47,8 +47,8 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
     P = len(kp)
     nv, nc, nu, ng = model.nv, s.nc, s.nu, len(s.grasps)
     n = nv + nc
-    q = np.tile(s.q0, (P, 1))
-    v = np.tile(s.v0, (P, 1))
+    q = np.tile(self.q0, (P, 1))
+    v = np.tile(self.v0, (P, 1))
     M, h = np.empty((P, nv, nv)), np.empty((P, nv))
     J, dJ = np.empty((P, 6, nv)), np.empty((P, 6, nv))
     K = np.zeros((P, n, n))

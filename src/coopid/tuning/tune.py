@@ -28,42 +28,13 @@ from ..exceptions import CoopidError, InvalidArgument, ResultFormatError
 from ..outputs import TUNING_FORMAT
 from ..results import SimulationResult, atomic_directory, read_npz, versions
 from ..system import System
+from ..trajectories import CircleTrajectory, trajectory_from_dict
 from .evaluate import make_evaluator
-from .fitness import FitnessConfig, FitnessProblem, gain_space
+from .fitness import FitnessProblem, fitness_config, gain_space
 from .optimizers import SearchDomain, check_run, run_optimizer
+from .recorder import _CHECKPOINT, TuningHistory, _read_checkpoint, _Recorder, write_checkpoint_from
 
 __all__ = ["TuningHistory", "TuningResult", "tune_gains", "TUNING_FORMAT", "write_checkpoint_from"]
-
-_CHECKPOINT = "checkpoint.npz"
-
-
-@dataclass
-class TuningHistory:
-    """What a tuning evaluated.
-
-    Attributes:
-        genes: Names of the genes (columns of the x arrays).
-        evaluated_x, evaluated_f: Every individual evaluated, (E, dim), and its fitness (E,).
-        evaluated_generation: The generation each was evaluated in (0: initial population).
-        best_x, best_f: Best individual found up to and including each generation.
-        mean_f: Mean fitness of the population after each generation (finite values).
-    """
-
-    genes: tuple[str, ...]
-    evaluated_x: np.ndarray
-    evaluated_f: np.ndarray
-    evaluated_generation: np.ndarray
-    best_x: np.ndarray
-    best_f: np.ndarray
-    mean_f: np.ndarray
-
-    @property
-    def generations(self) -> int:
-        return len(self.best_f) - 1
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in ("evaluated_x", "evaluated_f", "evaluated_generation",
-                                              "best_x", "best_f", "mean_f")}
 
 
 @dataclass
@@ -85,6 +56,7 @@ class TuningResult:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def write_into(self, folder: Path) -> None:
+        """Write the tuning's files into an existing, empty ``folder`` (see :meth:`save`)."""
         np.savez_compressed(folder / "history.npz", **self.history.arrays())
         meta = {**self.meta, "best_gains": self.best_gains, "best_fitness": self.best_fitness,
                 "genes": list(self.history.genes)}
@@ -142,125 +114,30 @@ class TuningResult:
         val = SimulationResult.load(path / "validation") if (path / "validation").is_dir() else None
         return cls(meta["best_gains"], float(meta["best_fitness"]), hist, val, meta)
 
+    def trajectory(self, system: System | None = None) -> Any:
+        """The trajectory the tuning's rollouts followed, rebuilt from ``tuning.json``.
+
+        Args:
+            system: Not needed: the record holds every parameter (kept for symmetry with
+                :func:`coopid.trajectories.trajectory_from_dict`).
+
+        Returns:
+            The trajectory (the paper's circle for a tuning recorded before trajectories were).
+
+        Raises:
+            ResultFormatError: The record describes a trajectory that is not one of coopid's
+                kinds (a user's own class), which cannot be rebuilt.
+        """
+        record = (self.meta.get("config") or {}).get("trajectory")
+        if record is None:
+            return CircleTrajectory()
+        if "kind" not in record:
+            raise ResultFormatError(f"the tuning followed a trajectory of its own ({record!r}); "
+                                    "coopid cannot rebuild it from the record")
+        return trajectory_from_dict(record, system)
+
 
 _HISTORY_ARRAYS = ("evaluated_x", "evaluated_f", "evaluated_generation", "best_x", "best_f", "mean_f")
-
-
-def write_checkpoint_from(result: TuningResult, checkpoint_dir: str | os.PathLike) -> Path:
-    """Write a finished tuning's evaluations as a checkpoint, to extend it with ``resume=True``.
-
-    ``tune_gains(..., generations=N, checkpoint_dir=checkpoint_dir, resume=True)`` with the
-    tuning's own settings then replays its evaluations and goes on to generation N: the
-    history equals that of a run that asked for N generations from the start.
-
-    Args:
-        result: The finished tuning (:meth:`TuningResult.load`).
-        checkpoint_dir: Folder to write ``checkpoint.npz`` into (created if missing).
-
-    Returns:
-        The checkpoint's path.
-    """
-    folder = Path(checkpoint_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / _CHECKPOINT
-    tmp = path.with_name(path.name + ".tmp")
-    h = result.history
-    with open(tmp, "wb") as fh:
-        np.savez(fh, x=np.asarray(h.evaluated_x, float), f=np.asarray(h.evaluated_f, float),
-                 generation=np.asarray(h.evaluated_generation), config=np.array(json.dumps(result.meta["config"])))
-    os.replace(tmp, path)
-    return path
-
-
-class _Recorder:
-    """Collects evaluations per generation, writes checkpoints, serves replayed values."""
-
-    def __init__(self, problem, evaluator, genes, checkpoint: Path | None, config: dict, memo, progress):
-        self.problem, self.evaluator, self.genes = problem, evaluator, genes
-        self.checkpoint, self.config, self.memo, self.progress = checkpoint, config, memo, progress
-        self.x: list[np.ndarray] = []
-        self.f: list[np.ndarray] = []
-        self.gen: list[np.ndarray] = []
-        self.best_x: list[np.ndarray] = []
-        self.best_f: list[float] = []
-        self.mean_f: list[float] = []
-        self.generation = 0
-        self.rollouts = 0
-        self.pin_time = 0.0
-        self.reasons: dict[str, int] = {}
-        self._best = (None, math.inf)
-        self._t0 = time.perf_counter()
-
-    def evaluate(self, X: np.ndarray) -> np.ndarray:
-        X = np.ascontiguousarray(X, dtype=float)
-        f = np.empty(len(X))
-        todo = []
-        for i, x in enumerate(X):
-            key = x.tobytes()
-            if key in self.memo:
-                f[i] = self.memo[key]
-            else:
-                todo.append(i)
-        if todo:
-            out = self.evaluator(self.problem, X[todo])
-            if out.values.shape != (len(todo),):
-                raise CoopidError(f"the evaluator returned {out.values.shape} values for {len(todo)} individuals")
-            f[todo] = out.values
-            self.rollouts += len(todo)
-            self.pin_time += out.pinocchio_time
-            for r in out.reasons:
-                if r:
-                    self.reasons[r.split(" at t")[0]] = self.reasons.get(r.split(" at t")[0], 0) + 1
-        self.x.append(X)
-        self.f.append(f)
-        self.gen.append(np.full(len(X), self.generation))
-        i = int(np.argmin(np.where(np.isfinite(f), f, np.inf)))
-        if f[i] < self._best[1]:
-            self._best = (X[i].copy(), float(f[i]))
-        return f
-
-    def end_generation(self, population_f: np.ndarray) -> None:
-        pf = np.asarray(population_f, float)
-        finite = pf[np.isfinite(pf) & (pf < 1e299)]
-        self.best_x.append(self._best[0] if self._best[0] is not None else np.full(len(self.genes), np.nan))
-        self.best_f.append(self._best[1])
-        self.mean_f.append(float(finite.mean()) if len(finite) else math.inf)
-        self.generation += 1
-        if self.checkpoint is not None:
-            self.write_checkpoint()
-        if self.progress is not None:
-            wall = time.perf_counter() - self._t0
-            gains = ", ".join(f"{g} {v:.4g}" for g, v in zip(self.genes, self.best_x[-1]))
-            self.progress.set_postfix_str(f"best {self.best_f[-1]:.4f}, mean {self.mean_f[-1]:.4g}, {gains}, "
-                                          f"{self.rollouts / max(wall, 1e-9):.0f} rollouts/s")
-            self.progress.update(1)
-
-    def write_checkpoint(self) -> None:
-        tmp = self.checkpoint.with_name(self.checkpoint.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            np.savez(fh, x=np.concatenate(self.x), f=np.concatenate(self.f),
-                     generation=np.concatenate(self.gen), config=np.array(json.dumps(self.config)))
-        os.replace(tmp, self.checkpoint)
-
-    def history(self) -> TuningHistory:
-        return TuningHistory(self.genes, np.concatenate(self.x), np.concatenate(self.f),
-                             np.concatenate(self.gen), np.array(self.best_x), np.array(self.best_f),
-                             np.array(self.mean_f))
-
-
-def _read_checkpoint(path: Path, config: dict) -> dict[bytes, float]:
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            x, f, saved = data["x"], data["f"], json.loads(str(data["config"]))
-    except (OSError, ValueError, KeyError, EOFError) as exc:
-        raise ResultFormatError(f"checkpoint {path} is corrupt: {exc}; remove it or start again with --force") from exc
-    mismatch = {k: (saved.get(k), v) for k, v in config.items() if k != "generations" and saved.get(k) != v}
-    if mismatch:
-        raise CoopidError("the checkpoint is from a different tuning: " +
-                          ", ".join(f"{k} was {a!r}, now {b!r}" for k, (a, b) in mismatch.items()))
-    if x.ndim != 2 or len(x) != len(f):
-        raise ResultFormatError(f"checkpoint {path} is corrupt: inconsistent arrays")
-    return {np.ascontiguousarray(row).tobytes(): float(v) for row, v in zip(x, f)}
 
 
 def tune_gains(
@@ -275,6 +152,9 @@ def tune_gains(
     scheduler: str | None = None,
     executor: Any = None,
     fitness_options: dict[str, Any] | None = None,
+    trajectory: Any = None,
+    q0: Any = None,
+    v0: Any = None,
     domain: SearchDomain | None = None,
     checkpoint_dir: str | os.PathLike | None = None,
     resume: bool = False,
@@ -296,14 +176,29 @@ def tune_gains(
         scheduler: Address of a Dask scheduler (``tcp://host:port``) to evaluate on.
         executor: Any ``concurrent.futures``-style executor to evaluate on.
         fitness_options: Fields of :class:`~coopid.tuning.fitness.FitnessConfig`.
+        trajectory: The desired object trajectory of the rollouts and of the validation run:
+            a trajectory object, a description (``{"kind": "quintic", "goal": [...]}``) or
+            command-line text (``"circle:radius=0.1"``); the system's own task by default
+            (the paper's circle for the paper's system). Recorded in ``tuning.json``.
+        q0: Initial configuration of the rollouts and of the validation run (the system's
+            by default); it must satisfy the grasps.
+        v0: Initial velocity (at rest by default); it must keep the grasps.
         domain: Search domain of the optimisers.
         checkpoint_dir: Folder for the per-generation checkpoint (none if not given).
         resume: Continue from the checkpoint in ``checkpoint_dir``.
         progress: Show a progress bar on stderr.
         validate: Simulate the tuned controller (``validation_t_final`` at ``validation_dt``).
+        validation_t_final: Duration of the validation run [s] (4).
+        validation_dt: Step of the validation run [s] (0.001).
 
     Returns:
         A :class:`TuningResult`.
+
+    Raises:
+        UnknownName: An unknown fitness option or trajectory kind.
+        InvalidArgument: A bad setting, a field given twice, or an initial state that breaks
+            the grasps.
+        CoopidError: ``resume`` with a checkpoint of another tuning (other settings or trajectory).
     """
     from ..controller import CooperativeController
     from ..simulator import simulate
@@ -312,7 +207,7 @@ def tune_gains(
     if not isinstance(seed, (int, np.integer)):
         raise InvalidArgument("seed", seed, "an integer")
     gs = gain_space(space)
-    fconf = FitnessConfig(**(fitness_options or {}))
+    fconf = fitness_config(fitness_options, trajectory=trajectory, q0=q0, v0=v0)
     problem = FitnessProblem(system, gs, fconf)
     dom = domain or SearchDomain()
     config = {"optimizer": optimizer, "popsize": int(popsize), "generations": int(generations),
@@ -354,16 +249,17 @@ def tune_gains(
     wall = time.perf_counter() - start
     hist = rec.history()
     best_x, best_f = hist.best_x[-1], float(hist.best_f[-1])
-    best = {g: float(v) for g, v in zip(gs.genes, best_x)}
+    best = {g: float(v) for g, v in zip(gs.genes, best_x, strict=True)}
     validation = None
     if validate and math.isfinite(best_f):
-        gains = gs.decode(best_x[None])
-        ctrl = CooperativeController(system, kp=gains["kp"][0], kd=gains["kd"][0],
+        gains, ro = gs.decode(best_x[None]), problem.rollout  # the same task as the rollouts
+        ctrl = CooperativeController(system, ro.trajectory, kp=gains["kp"][0], kd=gains["kd"][0],
                                      torque_limit=fconf.rollout_torque_limit, internal_force=fconf.internal_force,
-                                     wrench_split=fconf.wrench_split,
+                                     wrench_split=fconf.wrench_split, base_pose=ro.base_pose,
                                      **({"base_kp": gains["base_kp"][0], "base_kd": gains["base_kd"][0]}
                                         if gs.base else {}))
-        validation = simulate(system, ctrl, t_final=validation_t_final, dt=validation_dt, seed=int(seed))
+        validation = simulate(system, ctrl, t_final=validation_t_final, dt=validation_dt, seed=int(seed),
+                              q0=ro.q0, v0=ro.v0)
     meta = {"format": TUNING_FORMAT, "format_version": 1, "config": config, "versions": versions(),
             "seed": int(seed), "wall_time": wall, "rollouts": rec.rollouts, "replayed": len(memo),
             "evaluations": int(len(hist.evaluated_f)), "pinocchio_time": rec.pin_time,

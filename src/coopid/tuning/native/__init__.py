@@ -240,8 +240,11 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
                record: bool = False):
     """What ``rollout.run(kp, kd, base_kp, base_kd, record)`` returns, computed by the C++ kernel.
 
-    ``errors`` is recorded only with ``record=True`` (None otherwise). ``threads`` defaults to ``$COOPID_NATIVE_THREADS`` or
-    the number of CPUs (at most 2 is useful here); individuals are split across threads.
+    Every rollout starts from the rollout's initial state (``rollout.q0``, ``rollout.v0``)
+    and follows ``rollout.trajectory``, sampled here in Python at t_0 .. t_N. ``errors`` is
+    recorded only with ``record=True`` (None otherwise). ``threads`` defaults to
+    ``$COOPID_NATIVE_THREADS`` or the number of CPUs (at most 2 is useful here); individuals
+    are split across threads.
     """
     from ...exceptions import InvalidArgument
     from ..outcome import RolloutOutcome
@@ -279,7 +282,7 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
     ptime = np.zeros(P)
     errors = np.full((P, n_steps + 1, rollout.n_vars), np.nan) if record else None
     err = ctypes.create_string_buffer(2048)
-    keep = [_c(kp), _c(kd), _c(bkp), _c(bkd), traj, _c(rollout.input_limit), _c(s.q0), _c(s.v0),
+    keep = [_c(kp), _c(kd), _c(bkp), _c(bkd), traj, _c(rollout.input_limit), _c(rollout.q0), _c(rollout.v0),
             _c(rollout.base_pose)]
     ptr = lambda a: a.ctypes.data  # noqa: E731
     rc = lib.coopid_rollout(
