@@ -34,6 +34,7 @@ def test_run_whose_system_cannot_be_loaded(runs, tmp_path):
     shutil.copytree(runs[0], unknown)
     meta = json.loads((unknown / "run.json").read_text())
     meta["system"]["name"] = "my_own_robot"
+    del meta["system"]["spec"]  # a run written before runs recorded their spec names its system only
     (unknown / "run.json").write_text(json.dumps(meta))
     code, _, err = cli(str(unknown), "--html", str(tmp_path / "x.html"))
     assert code == 2 and "'my_own_robot'" in err and "cannot be loaded" in err

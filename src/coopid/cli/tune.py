@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, TORQUE_LIMIT
 from ..exceptions import CoopidError, InvalidArgument, OutputExists
 from ..results import coopid_output_kind
+from ..trajectories import TRAJECTORY_KINDS
 from ..tuning.fitness import GAIN_SPACES
 from ..tuning.optimizers import OPTIMIZERS
 from .options import add_system_options, int_at_least, positive, refuse_existing
@@ -34,6 +38,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     tune.add_argument("--seed", type=int, default=0, help="random seed (0)")
     tune.add_argument("--workers", type=int_at_least(1), default=1, help="local worker processes (1)")
     tune.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+    # Parsed by coopid.trajectories.parse_trajectory once the system is loaded (as for simulate).
+    tune.add_argument("--trajectory", default=None, metavar="KIND[:KEY=VALUE...]",
+                      help="desired object path of the rollouts and of the validation run, as for "
+                           "coopid simulate: " + ", ".join((*TRAJECTORY_KINDS, "default")) + "; e.g. "
+                           "circle:center=0,-1.5:radius=0.2, quintic:goal=0.1,-1.6,0.2:duration=2, hold "
+                           "(default: the system's own task, the paper's circle for 'paper'; with "
+                           "--resume: the trajectory of the tuning being continued)")
     tune.add_argument("--torque-limit", type=positive, default=TORQUE_LIMIT, help=f"|T| limit [N m] ({TORQUE_LIMIT:g})")
     tune.add_argument("--no-validation", action="store_true", help="skip the 4 s run with the tuned gains")
     tune.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -52,6 +63,31 @@ def partial_folder(out: str | Path) -> Path:
     return out.parent / f".{out.name}.partial"
 
 
+def _resumed_trajectory(out: Path, partial: Path) -> dict | None:
+    """The trajectory recorded by the tuning that ``--resume`` continues (None if none is)."""
+    try:
+        if (partial / "checkpoint.npz").is_file():
+            with np.load(partial / "checkpoint.npz", allow_pickle=False) as data:
+                config = json.loads(str(data["config"]))
+        else:
+            config = json.loads((out / "tuning.json").read_text()).get("config")
+    except (OSError, ValueError, KeyError, EOFError, AttributeError):
+        return None  # a damaged record is reported when it is read for the resume
+    record = config.get("trajectory") if isinstance(config, dict) else None
+    return record if isinstance(record, dict) and "kind" in record else None
+
+
+def _trajectory(args: argparse.Namespace, system, out: Path, partial: Path):
+    """What ``--trajectory`` asks for: a trajectory, or the resumed tuning's description."""
+    from ..trajectories import parse_trajectory
+
+    if args.trajectory is None and args.resume:
+        record = _resumed_trajectory(out, partial)
+        if record is not None:
+            return record
+    return parse_trajectory(args.trajectory or "default", system)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``coopid tune``; 130 when interrupted (the checkpoint is kept for ``--resume``)."""
     from ..models import load_system
@@ -63,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
     if not finished:
         refuse_existing(out, args.force)
     system = load_system(args.system, base=args.base)
+    trajectory = _trajectory(args, system, out, partial)  # a bad one is refused before any work
     wrote_checkpoint = False
     if args.resume and not partial.is_dir():
         if not finished:
@@ -83,8 +120,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = tune_gains(system, args.optimizer, popsize=args.popsize, generations=args.generations,
                             seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
-                            fitness_options={"torque_limit": args.torque_limit}, checkpoint_dir=partial,
-                            resume=args.resume, progress=not args.no_progress, validate=not args.no_validation)
+                            fitness_options={"torque_limit": args.torque_limit}, trajectory=trajectory,
+                            checkpoint_dir=partial, resume=args.resume, progress=not args.no_progress,
+                            validate=not args.no_validation)
     except CoopidError:
         if wrote_checkpoint:  # e.g. other settings than the tuning's: leave no checkpoint behind
             shutil.rmtree(partial, ignore_errors=True)
@@ -99,6 +137,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _describe(record: Any) -> str:
+    """``circle center=0,-1.5 radius=0.2 ...`` from a recorded trajectory."""
+    if not isinstance(record, dict):
+        return "the paper's circle (not recorded)"
+
+    def value(v: Any) -> str:
+        return ",".join(f"{x:g}" for x in v) if isinstance(v, list) else f"{v:g}" if isinstance(v, float) else str(v)
+
+    head = record.get("kind", record.get("type", "?"))
+    return " ".join([str(head)] + [f"{k}={value(v)}" for k, v in record.items() if k not in ("kind", "type")])
+
+
 def format_tuning(result, out) -> str:
     """Human-readable summary of a tuning result."""
     m = result.meta
@@ -106,10 +156,12 @@ def format_tuning(result, out) -> str:
     lines = [f"coopid tune: {m['config']['optimizer']} on {m['config']['base']} base, "
              f"popsize {m['config']['popsize']}, {m['config']['generations']} generations, seed {m['seed']}",
              f"  saved to            {out}",
+             f"  trajectory          {_describe(m['config'].get('trajectory'))}",
              f"  best gains          {gains}",
              f"  best fitness        {result.best_fitness:.6f}",
              f"  evaluations         {m['evaluations']} ({m['rollouts']} rollouts run, {m['replayed']} replayed)",
-             f"  wall time           {m['wall_time']:.2f} s ({m['rollouts'] / max(m['wall_time'], 1e-9):.0f} rollouts/s)"]
+             f"  wall time           {m['wall_time']:.2f} s "
+             f"({m['rollouts'] / max(m['wall_time'], 1e-9):.0f} rollouts/s)"]
     if result.validation is not None:
         s = result.validation.summary()
         st = s["settling_time"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,8 +59,10 @@ def load_runs(runs, system: System | None = None, labels: Sequence[str] | None =
 
     Args:
         runs: Result folders and/or :class:`~coopid.SimulationResult` objects (or one).
-        system: The system of every run; None: each run's ``meta["system"]`` preset, loaded
-            once per (name, base).
+        system: The system of every run; None: each run's own, rebuilt from its
+            ``run.json`` by :func:`coopid.models.system_from_meta` (the spec it records, so a
+            run of a system file replays without the file; a preset's name for older runs),
+            once per system and base.
         labels: A label per run (default: folder names, or ``run N``).
 
     Returns:
@@ -70,7 +73,7 @@ def load_runs(runs, system: System | None = None, labels: Sequence[str] | None =
         ReplayError: Nothing to replay, a run whose system cannot be loaded or whose
             configurations do not fit its system, or labels that do not match the runs.
     """
-    from ...models import load_system
+    from ...models import system_from_meta
 
     items = [runs] if isinstance(runs, (str, os.PathLike, SimulationResult)) else list(runs)
     if not items:
@@ -78,7 +81,7 @@ def load_runs(runs, system: System | None = None, labels: Sequence[str] | None =
     if labels is not None and len(labels) != len(items):
         raise ReplayError(f"{len(labels)} labels for {len(items)} runs")
     loaded: list[LoadedRun] = []
-    systems: dict[tuple[str, str], System] = {}
+    systems: dict[tuple[str, str, str], System] = {}
     for i, item in enumerate(items):
         if isinstance(item, SimulationResult):
             result, source = item, None
@@ -94,17 +97,19 @@ def load_runs(runs, system: System | None = None, labels: Sequence[str] | None =
             raise ReplayError(f"cannot replay {where}: its run.json names no system and base "
                               "(meta['system']['name'] / ['base'])")
         name, base = meta["name"], meta["base"]
+        # runs of two system files may share a name: the recorded spec is part of the key
+        key = (name, base, json.dumps(meta.get("spec"), sort_keys=True, default=repr))
         sys_ = system
         if sys_ is None:
-            if (name, base) not in systems:
+            if key not in systems:
                 try:
-                    systems[name, base] = load_system(name, base=base)
+                    systems[key] = system_from_meta(result.meta)
                 except CoopidError as exc:
                     raise ReplayError(
                         f"cannot replay {where}: its system {name!r} ({base} base) cannot be loaded: "
                         f"{exc}. A run of your own SystemSpec replays from Python with "
                         "replay(..., system=coopid.load_system(spec, base=...))") from exc
-            sys_ = systems[name, base]
+            sys_ = systems[key]
         nq = sys_.model.nq
         if result.q.ndim != 2 or result.q.shape[1] != nq:
             raise ReplayError(
