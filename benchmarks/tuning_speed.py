@@ -40,8 +40,10 @@ def main() -> None:
     system = coopid.load_system("paper", base=args.base)
     if "native" in args.backends:
         t0 = time.perf_counter()
-        if not native.available():
-            print(f"native kernel unavailable: {native.unavailable_reason()}")
+        try:
+            native.build(log=print)  # compiles only when the cached kernel is missing or stale
+        except coopid.KernelBuildError as exc:
+            print(f"native kernel unavailable: {exc}")
             args.backends = [b for b in args.backends if b != "native"]
         else:
             print(f"native kernel ready in {time.perf_counter() - t0:.1f} s ({native.library_path().name})")

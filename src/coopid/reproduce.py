@@ -92,7 +92,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         from .tuning.tune import tune_gains
         from .viz.plots import fitness_history, gain_history, write_figures
 
-        # The compiled rollout kernel builds (about a minute, once per machine) on the other
+        # The compiled rollout kernel builds (about 1.5 minutes, once per machine) on the other
         # core while the runs that do not need it are simulated and drawn.
         kernel = threading.Thread(target=native.use_kernel, daemon=True)
         kernel.start()

@@ -41,7 +41,7 @@ def write_tuning_figures(tuning: Any, out_dir: Path, formats: tuple[str, ...], d
     Returns:
         The paths written.
     """
-    from ..viz.plots.files import _save_atomic
+    from ..viz.plots.files import save_atomic
     from ..viz.plots.style import PYPLOT
     from ..viz.plots.tuning_figures import fitness_history, gain_history
 
@@ -58,7 +58,7 @@ def write_tuning_figures(tuning: Any, out_dir: Path, formats: tuple[str, ...], d
     for name, fig in figs.items():
         for fmt in formats:
             paths.append(out_dir / f"{name}.{fmt}")
-            _save_atomic(fig, paths[-1], fmt, dpi)
+            save_atomic(fig, paths[-1], fmt, dpi)
     if tuning.validation is not None:
         paths += write_figures(as_result(tuning.validation), out_dir, formats, prefix=_VALIDATION, dpi=dpi)
     return paths

@@ -206,11 +206,11 @@ class _Model:
         self._lib = lib
         self.handle = lib.coopid_model_load(text, len(text), err, len(err))
         if not self.handle:
-            raise RuntimeError(f"loading the model in C++ failed: {err.value.decode()}")
+            raise KernelBuildError(f"loading the model in C++ failed: {err.value.decode()}")
         dims = np.zeros(4, np.intc)
         lib.coopid_model_dims(self.handle, dims.ctypes.data)
         if (dims[0], dims[1]) != (model.nq, model.nv):
-            raise RuntimeError("the C++ model does not match the Python one")
+            raise KernelBuildError("the C++ model does not match the Python one")
 
     def __del__(self) -> None:
         h, self.handle = getattr(self, "handle", None), None
@@ -312,7 +312,7 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
         ptr(fitness), ptr(status), ptr(fail), ptr(proj), ptr(ptime),
         None if errors is None else ptr(errors), err, len(err))
     if rc != 0:
-        raise RuntimeError(f"native rollout failed: {err.value.decode()}")
+        raise KernelBuildError(f"native rollout failed: {err.value.decode()}")
     # per individual, as in BatchRollout.run: a singular matrix costs only its own rollout
     reasons = [""] * P
     diverged = status != 0

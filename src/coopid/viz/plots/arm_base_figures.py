@@ -1,5 +1,7 @@
-"""Figures of the arms and the base (paper, figures 6-7 and 13-18): input torques, internal forces,
-base motion and the arms' wrenches on the base."""
+"""Figures of the arms and the base (paper, figures 6-7 and 13-18).
+
+Input torques, internal forces, base motion and the arms' wrenches on the base.
+"""
 
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ from .style import PYPLOT
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURES", "FORMATS", "check_formats", "figures", "write_figures"]
+__all__ = ["FIGURES", "FORMATS", "check_formats", "figures", "save_atomic", "write_figures"]
 
 #: File formats :func:`write_figures` and ``coopid plot`` write.
 FORMATS = ("png", "svg", "pdf", "eps", "ps")
@@ -81,7 +81,7 @@ def check_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _save_atomic(fig: Figure, path: Path, fmt: str, dpi: float) -> None:
+def save_atomic(fig: Figure, path: Path, fmt: str, dpi: float) -> None:
     """Save through a temporary file in the same folder and ``os.replace`` it into place."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -141,7 +141,7 @@ def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | o
     for name, fig in figs.items():
         for fmt in fmts:
             path = out / f"{prefix}{name}.{fmt}"
-            _save_atomic(fig, path, fmt, dpi)
+            save_atomic(fig, path, fmt, dpi)
             paths.append(path)
     return paths
 
