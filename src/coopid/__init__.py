@@ -30,7 +30,7 @@ from .exceptions import (
                          UnknownName,
 )
 from .models import load_system
-from .presets import PRESETS
+from .presets import PRESETS, SPATIAL_PRESETS
 from .results import SimulationResult
 from .simulator import SimulationConfig, State, simulate
 from .spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
@@ -43,6 +43,7 @@ from .trajectories import (
                          Trajectory,
                          TrajectoryPoint,
 )
+from .trajectories_spatial import SpatialCircleTrajectory
 
 __all__ = [
     "ArmSpec",
@@ -65,8 +66,10 @@ __all__ = [
     "QuinticTrajectory",
     "ReplayError",
     "ResultFormatError",
+    "SPATIAL_PRESETS",
     "SimulationConfig",
     "SimulationResult",
+    "SpatialCircleTrajectory",
     "SpecError",
     "State",
     "System",

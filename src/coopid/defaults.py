@@ -22,8 +22,13 @@ __all__ = [
     "HEA_REPAIR_VALUE",
     "PAPER_TUNED_KD",
     "PAPER_TUNED_KP",
+    "POSTURE_KD",
+    "POSTURE_KP",
     "SIM_DT",
     "SIM_T_FINAL",
+    "SPATIAL_BASE_WRENCH_LIMIT",
+    "SPATIAL_KD",
+    "SPATIAL_KP",
     "TORQUE_LIMIT",
 ]
 
@@ -54,3 +59,11 @@ HEA_GENERATIONS: int = 30
 HEA_INIT_HIGH: float = 50.0
 #: A negative gain is set to 0.001 (section 5.1).
 HEA_REPAIR_VALUE: float = 0.001
+#: Limits of a spatial free-flying base's wrench (fx, fy, fz, mx, my, mz) in its own frame.
+SPATIAL_BASE_WRENCH_LIMIT: tuple[float, ...] = (500.0, 500.0, 500.0, 500.0, 500.0, 500.0)  # [N, N m]
+#: Gains the spatial presets' default tasks are checked at (within the URDF torque limits).
+SPATIAL_KP: float = 25.0  # [1/s^2]
+SPATIAL_KD: float = 10.0  # [1/s]
+#: Gains of the secondary joint-posture task of redundant arms (in the null space of the task).
+POSTURE_KP: float = 4.0  # [1/s^2]
+POSTURE_KD: float = 4.0  # [1/s]

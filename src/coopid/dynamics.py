@@ -3,13 +3,14 @@
 The equations of motion of base, arms and object with the rigid grasps as constraints are
 
     M(q) v' + h(q, v) = S^T u + Jc(q)^T lam          (nv rows)
-    Jc(q) v' + Jc'(q, v) v = 0                       (nc rows, 3 per grasp)
+    Jc(q) v' + Jc'(q, v) v = 0                       (nc rows, d per grasp)
 
 with ``M`` the joint-space inertia matrix and ``h`` the bias forces (Coriolis, centrifugal,
 gravity) from :func:`pinocchio.computeAllTerms`, ``S`` the actuation matrix and ``lam`` the
 grasp constraint wrenches. Grasp ``k`` welds end-effector frame ``e`` to object frame ``g``;
-its constraint is the planar part (vx, vy, wz) of the spatial velocity of ``e`` relative to
-``g``, expressed in ``e``:
+its constraint is the spatial velocity of ``e`` relative to ``g``, expressed in ``e``: all six
+components for a spatial system, the planar part (vx, vy, wz) for a planar one
+(``system.axes``, ``d = system.d`` rows per grasp):
 
     v_rel = v_e - X v_g,   X = Ad(eMg),   Jc = J_e - X J_g,
     Jc' v = a_e - X a_g + v_rel x (X v_g),
@@ -30,12 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .system import PLANAR_AXES, System, planar_pose
+from .system import System
 
 __all__ = ["Terms", "compute_terms", "kkt_matrix", "kkt_solve", "forward_dynamics",
            "total_momentum", "kinetic_energy"]
 
-_AX = list(PLANAR_AXES)
 _LOCAL = pin.ReferenceFrame.LOCAL
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -52,12 +52,16 @@ class Terms:
         Jc: Grasp constraint Jacobian (nc, nv).
         drift: Constraint drift acceleration ``Jc' v`` (nc,).
         vrel: Constraint velocity ``Jc v`` (nc,): zero on the constraint manifold.
-        perr: Grasp pose errors, planar part of ``log(gMe)`` (nc,).
-        rot: Rotation (2 x 2) of each end-effector frame in the world, (n_grasps, 2, 2).
-        grasp_points: World (x, y) of each object grasp frame, (n_grasps, 2).
-        G: Grasp map (3, nc): sums world-aligned end-effector wrenches at the grasp points
+        perr: Grasp pose errors, the ``system.axes`` part of ``log6(gMe)`` (nc,).
+        rot: Rotation of each end-effector frame in the world, (n_grasps, 2, 2) planar (its
+            x-y block), (n_grasps, 3, 3) spatial.
+        grasp_points: World position of each object grasp frame, (n_grasps, 2) planar (x, y),
+            (n_grasps, 3) spatial.
+        G: Grasp map (d, nc): sums world-aligned end-effector wrenches at the grasp points
             into the object wrench about the object frame.
-        object_pose, object_velocity: (x, y, gamma) of the object frame and its rate.
+        object_pose, object_velocity: Pose vector of the object frame (3 or 7,
+            :mod:`coopid.poses`) and its twist (d,): world linear velocity of its origin and
+            world angular velocity (``LOCAL_WORLD_ALIGNED``).
         J_object, drift_object: ``object_velocity = J_object v``; the object acceleration is
             ``J_object v' + drift_object`` (world frame, classical acceleration).
         base_pose, base_velocity, J_base, drift_base: the same for the base frame.
@@ -85,27 +89,35 @@ class Terms:
     drift_base: np.ndarray
 
     def wrench_on_object(self, lam: np.ndarray) -> np.ndarray:
-        """World-aligned wrench (fx, fy, mz) each end-effector exerts on the object.
+        """World-aligned wrench each end-effector exerts on the object at its grasp point.
 
         Args:
             lam: The constraint multipliers of :func:`forward_dynamics`.
 
         Returns:
-            (n_grasps, 3): each wrench at its grasp point, world axes.
+            (n_grasps, d): (fx, fy, mz) planar, (fx, fy, fz, mx, my, mz) spatial, world axes.
         """
-        lam = lam.reshape(-1, 3)
-        f = np.empty_like(lam)
-        f[:, :2] = -np.einsum("kij,kj->ki", self.rot, lam[:, :2])
-        f[:, 2] = -lam[:, 2]
-        return f
+        d = self.system.d
+        lam = lam.reshape(-1, d)
+        if d == 3:
+            f = np.empty_like(lam)
+            f[:, :2] = -np.einsum("kij,kj->ki", self.rot, lam[:, :2])
+            f[:, 2] = -lam[:, 2]
+            return f
+        return -np.concatenate((np.einsum("kij,kj->ki", self.rot, lam[:, :3]),
+                                np.einsum("kij,kj->ki", self.rot, lam[:, 3:])), axis=1)
 
     def wrench_map(self) -> np.ndarray:
         """Matrix W (nc, nc) with ``wrench_on_object(lam).ravel() == W @ lam``."""
-        n = len(self.rot)
-        W = np.zeros((3 * n, 3 * n))
+        n, d = len(self.rot), self.system.d
+        W = np.zeros((d * n, d * n))
         for k in range(n):
-            W[3 * k : 3 * k + 2, 3 * k : 3 * k + 2] = -self.rot[k]
-            W[3 * k + 2, 3 * k + 2] = -1.0
+            if d == 3:
+                W[3 * k : 3 * k + 2, 3 * k : 3 * k + 2] = -self.rot[k]
+                W[3 * k + 2, 3 * k + 2] = -1.0
+            else:
+                W[6 * k : 6 * k + 3, 6 * k : 6 * k + 3] = -self.rot[k]
+                W[6 * k + 3 : 6 * k + 6, 6 * k + 3 : 6 * k + 6] = -self.rot[k]
         return W
 
 
@@ -115,12 +127,13 @@ def compute_terms(system: System, q: np.ndarray, v: np.ndarray) -> Terms:
     pin.computeAllTerms(model, data, q, v)  # M, h, joint Jacobians, drift accelerations
     pin.updateFramePlacements(model, data)
 
-    n = len(system.grasps)
-    Jc = np.empty((3 * n, model.nv))
-    drift, vrel, perr = np.empty(3 * n), np.empty(3 * n), np.empty(3 * n)
-    rot = np.empty((n, 2, 2))
-    points = np.empty((n, 2))
-    G = np.empty((3, 3 * n))
+    n, d, ax = len(system.grasps), system.d, list(system.axes)
+    m = 3 if system.spatial else 2  # dimension of the rotations and points kept
+    Jc = np.empty((d * n, model.nv))
+    drift, vrel, perr = np.empty(d * n), np.empty(d * n), np.empty(d * n)
+    rot = np.empty((n, m, m))
+    points = np.empty((n, m))
+    G = np.empty((d, d * n))
     oMo = data.oMf[system.object_frame]
     for k, grasp in enumerate(system.grasps):
         oMe, oMg = data.oMf[grasp.ee_frame], data.oMf[grasp.object_frame]
@@ -134,19 +147,23 @@ def compute_terms(system: System, q: np.ndarray, v: np.ndarray) -> Terms:
         ae = pin.getFrameAcceleration(model, data, grasp.ee_frame, _LOCAL).vector
         ag = pin.getFrameAcceleration(model, data, grasp.object_frame, _LOCAL).vector
         dr = ae - X @ ag + pin.Motion(rel).cross(pin.Motion(Xvg)).vector
-        rows = slice(3 * k, 3 * k + 3)
-        Jc[rows] = (Je - X @ Jg)[_AX]
-        drift[rows], vrel[rows] = dr[_AX], rel[_AX]
-        perr[rows] = pin.log6(gMe).vector[_AX]
-        rot[k] = oMe.rotation[:2, :2]
-        points[k] = oMg.translation[:2]
+        rows = slice(d * k, d * k + d)
+        Jc[rows] = (Je - X @ Jg)[ax]
+        drift[rows], vrel[rows] = dr[ax], rel[ax]
+        perr[rows] = pin.log6(gMe).vector[ax]
+        rot[k] = oMe.rotation[:m, :m]
+        points[k] = oMg.translation[:m]
         r = oMg.translation - oMo.translation
-        G[:, rows] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-r[1], r[0], 1.0]]
+        if d == 3:
+            G[:, rows] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-r[1], r[0], 1.0]]
+        else:  # f_o = f, tau_o = tau + r x f
+            G[:, rows] = np.eye(6)
+            G[3:, rows.start : rows.start + 3] = pin.skew(r)
 
     def task(fid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        J = pin.getFrameJacobian(model, data, fid, _LWA)[_AX]
-        a = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector[_AX]
-        return planar_pose(data.oMf[fid]), J @ v, J, a
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[ax]
+        a = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).vector[ax]
+        return system.pose_vector(data.oMf[fid]), J @ v, J, a
 
     po, vo, Jo, ao = task(system.object_frame)
     pb, vb, Jb, ab = task(system.base_frame)
@@ -203,14 +220,16 @@ def forward_dynamics(terms: Terms, u: np.ndarray,
 
 
 def total_momentum(system: System, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Planar momentum of the whole system.
+    """Momentum of the whole system: linear, and angular about the world origin.
 
     Returns:
-        (px, py) [kg m/s] and the angular momentum about the world origin Lz [kg m^2/s].
+        Planar: (px, py) [kg m/s] and Lz [kg m^2/s]; spatial: (px, py, pz, Lx, Ly, Lz).
     """
     hg = pin.computeCentroidalMomentum(system.model, system.data, q, v)
     c = system.data.com[0]
     lin = hg.linear
+    if system.spatial:
+        return np.concatenate((lin, hg.angular + np.cross(c, lin)))
     return np.array([lin[0], lin[1], hg.angular[2] + c[0] * lin[1] - c[1] * lin[0]])
 
 

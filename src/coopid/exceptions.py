@@ -196,3 +196,29 @@ class SingularConfiguration(IKError):
             f"singular initial configuration: the smallest singular value of the end-effector "
             f"Jacobian is {sigma_min:.3e} < {threshold:.0e}; move the object or change the seed",
         )
+
+
+class RankDeficientTask(ModelError):
+    """The controller's task rows (or the grasp constraints) have lost rank.
+
+    Raised when the object task, the internal-wrench rows and the station keeping cannot all
+    be met by the inputs: for example two 6-D grasps on arms that cannot leave a plane.
+
+    Attributes:
+        what: Which matrix lost rank (``"task"`` or ``"grasp constraints"``).
+        rank: Its numerical rank.
+        rows: Its number of rows.
+        singular_values: Its singular values, largest first.
+    """
+
+    def __init__(self, what: str, rank: int, rows: int, singular_values: Iterable[float], hint: str = "") -> None:
+        self.what = what
+        self.rank = rank
+        self.rows = rows
+        self.singular_values = tuple(float(s) for s in singular_values)
+        smallest = ", ".join(f"{s:.2e}" for s in self.singular_values[-3:])
+        super().__init__(
+            f"the {what} matrix has rank {rank} of {rows} rows (smallest singular values {smallest}); "
+            + (hint or "the inputs cannot meet every task row: check that the arms can move the object "
+                       "in every direction, or use rank_fallback='damped'")
+        )

@@ -1,7 +1,8 @@
 """Grasp wrenches: the motion-inducing / internal split and the forces on the base.
 
-Each end-effector ``k`` exerts a planar wrench ``f_k = (fx, fy, mz)`` on the object at its
-grasp point, in world-aligned axes. The grasp map ``G`` (3 x 3n) sums them into the object
+Each end-effector ``k`` exerts a wrench ``f_k`` on the object at its grasp point, in
+world-aligned axes: ``(fx, fy, mz)`` in the plane, ``(fx, fy, fz, mx, my, mz)`` in space
+(``d = 3`` or 6 components). The grasp map ``G`` (d x dn) sums them into the object
 wrench about the object's centre, ``F_o = G f``. Following docs/paper.md (paper, section
 2.2), the motion-inducing part is the minimum-norm split ``f_m = G^+ G f`` and the internal
 part ``f_i = (I - G^+ G) f`` lies in the null space of ``G``: the internal wrenches of the
@@ -21,7 +22,6 @@ import pinocchio as pin
 
 from .dynamics import Terms
 from .exceptions import UnknownName
-from .system import PLANAR_AXES
 
 __all__ = ["WRENCH_SPLITS", "split_wrench", "equal_share_map", "internal_basis", "internal_rows",
            "squeeze_wrench", "base_wrenches"]
@@ -37,18 +37,19 @@ def _check_split(split: str) -> None:
 
 
 def _blocks(G: np.ndarray) -> list[np.ndarray]:
-    """The 3 x 3 blocks G_k of the grasp map (one per end-effector)."""
-    return [G[:, 3 * k : 3 * k + 3] for k in range(G.shape[1] // 3)]
+    """The d x d blocks G_k of the grasp map (one per end-effector)."""
+    d = G.shape[0]
+    return [G[:, d * k : d * k + d] for k in range(G.shape[1] // d)]
 
 
 def equal_share_map(G: np.ndarray) -> np.ndarray:
-    """E (3n, 3): each end-effector's share ``F_o / n`` of an object wrench at its grasp point.
+    """E (dn, d): each end-effector's share ``F_o / n`` of an object wrench at its grasp point.
 
     Block k is ``G_k^{-1} / n`` (the wrench ``F_o / n`` acting at the object centre, moved to
     grasp point k), so ``G E = I``.
 
     Args:
-        G: Grasp map (3, 3n) about the object centre, world axes.
+        G: Grasp map (d, dn) about the object centre, world axes.
 
     Returns:
         The equal-share right inverse of ``G``.
@@ -58,11 +59,11 @@ def equal_share_map(G: np.ndarray) -> np.ndarray:
 
 
 def split_wrench(G: np.ndarray, f: np.ndarray, split: str = "min-norm") -> tuple[np.ndarray, np.ndarray]:
-    """Split stacked end-effector wrenches ``f`` (3n,) into motion-inducing and internal parts.
+    """Split stacked end-effector wrenches ``f`` (dn,) into motion-inducing and internal parts.
 
     Args:
-        G: Grasp map (3, 3n).
-        f: Stacked end-effector wrenches (3n,).
+        G: Grasp map (d, dn).
+        f: Stacked end-effector wrenches (dn,).
         split: ``"min-norm"`` (``f_m = G^+ G f``) or ``"equal"`` (``f_m = E G f``, see
             :func:`equal_share_map`).
 
@@ -79,13 +80,13 @@ def split_wrench(G: np.ndarray, f: np.ndarray, split: str = "min-norm") -> tuple
 
 
 def internal_basis(G: np.ndarray) -> np.ndarray:
-    """Orthonormal basis N (3n, 3n - 3) of the null space of G, so ``f_i = N N^T f``."""
+    """Orthonormal basis N (dn, dn - d) of the null space of G, so ``f_i = N N^T f``."""
     _, _, Vt = np.linalg.svd(G)
     return Vt[G.shape[0]:].T
 
 
 def internal_rows(G: np.ndarray, split: str = "min-norm") -> np.ndarray:
-    """Rows L^T (3n - 3, 3n) with ``L^T f = L^T g`` exactly when f and g have the same
+    """Rows L^T (dn - d, dn) with ``L^T f = L^T g`` exactly when f and g have the same
     internal part under ``split``.
 
     The internal part ``(I - R G) f`` of a split with right inverse R vanishes exactly on the
@@ -95,7 +96,7 @@ def internal_rows(G: np.ndarray, split: str = "min-norm") -> np.ndarray:
     centre is the same.
 
     Args:
-        G: Grasp map (3, 3n).
+        G: Grasp map (d, dn).
         split: One of :data:`WRENCH_SPLITS`.
 
     Returns:
@@ -108,16 +109,16 @@ def internal_rows(G: np.ndarray, split: str = "min-norm") -> np.ndarray:
     if split == "min-norm":
         return internal_basis(G).T
     blocks = _blocks(G)
-    n = len(blocks)
-    L = np.zeros((3 * n - 3, 3 * n))
+    n, d = len(blocks), G.shape[0]
+    L = np.zeros((d * n - d, d * n))
     for k in range(n - 1):
-        L[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = blocks[k]
-        L[3 * k : 3 * k + 3, 3 * n - 3 :] = -blocks[-1]
+        L[d * k : d * k + d, d * k : d * k + d] = blocks[k]
+        L[d * k : d * k + d, d * n - d :] = -blocks[-1]
     return L
 
 
 def squeeze_wrench(terms: Terms, magnitude: float) -> np.ndarray:
-    """Internal wrench (3n,) of a squeeze along the line between two grasp points.
+    """Internal wrench (2d,) of a squeeze along the line between two grasp points.
 
     Positive ``magnitude`` [N] compresses the object: each end-effector pushes towards the
     other. Only defined for two grasps.
@@ -126,15 +127,18 @@ def squeeze_wrench(terms: Terms, magnitude: float) -> np.ndarray:
     if n != 2:
         raise ValueError("a scalar squeeze needs exactly two grasps; pass a full internal wrench")
     p = terms.grasp_points
-    d = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
-    f = np.zeros(6)
-    f[0:2], f[3:5] = magnitude * d, -magnitude * d
+    m = p.shape[1]  # 2 planar, 3 spatial: the force components come first
+    dim = terms.G.shape[0]
+    u = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
+    f = np.zeros(2 * dim)
+    f[0:m], f[dim : dim + m] = magnitude * u, -magnitude * u
     return f
 
 
 def base_wrenches(terms: Terms, vdot: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """Wrench each arm exerts on the base at its mount, (n_arms, 3), as (fx, fy, mz) in the
-    base frame about the base centre: the paper's base interaction forces.
+    """Wrench each arm exerts on the base at its mount, (n_arms, d), in the base frame about
+    the base centre: (fx, fy, mz) planar, (fx, fy, fz, mx, my, mz) spatial; the paper's base
+    interaction forces.
 
     Computed by Pinocchio's RNEA with the grasp wrenches applied as external forces: the
     force transmitted through each arm's first joint is what the base feels.
@@ -144,16 +148,17 @@ def base_wrenches(terms: Terms, vdot: np.ndarray, lam: np.ndarray) -> np.ndarray
     pin.framesForwardKinematics(model, data, terms.q)
     fext = [pin.Force.Zero() for _ in range(model.njoints)]
     lam6 = np.zeros(6)
+    ax, d = list(sys_.axes), sys_.d
     for k, grasp in enumerate(sys_.grasps):
-        lam6[list(PLANAR_AXES)] = lam[3 * k : 3 * k + 3]
+        lam6[ax] = lam[d * k : d * k + d]
         fe, fg = model.frames[grasp.ee_frame], model.frames[grasp.object_frame]
         fext[fe.parentJoint] += fe.placement.act(pin.Force(lam6))
         jMe = data.oMi[fg.parentJoint].actInv(data.oMf[grasp.ee_frame])
         fext[fg.parentJoint] += jMe.act(pin.Force(-lam6))
     pin.rnea(model, data, terms.q, terms.v, vdot, fext)
     oMb = data.oMf[sys_.base_frame]
-    out = np.empty((len(sys_.arm_root_joints), 3))
+    out = np.empty((len(sys_.arm_root_joints), d))
     for a, jid in enumerate(sys_.arm_root_joints):
         f = oMb.actInv(data.oMi[jid]).act(-data.f[jid]).vector
-        out[a] = f[list(PLANAR_AXES)]
+        out[a] = f[ax]
     return out

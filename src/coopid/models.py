@@ -12,6 +12,12 @@
 The paper's system is the preset ``"paper"``; it is loaded through the same code path as a
 user's own spec, or a system file (``.toml``, see :mod:`coopid.system_file`).
 
+A **spatial** spec (``spec.robot``, a :class:`coopid.robots.RobotAssembly`; the presets
+``"panda-pair"`` and ``"baxter"``) is assembled by :mod:`coopid.robots` (arm URDFs, locked
+joints), the base welded at ``initial_base_pose`` or freed by a ``JointModelFreeFlyer``, the
+object on a free-flyer joint; with ``initial_from_ik`` the initial joints are solved by
+:func:`coopid.ik.solve_grasps` from the seed ``initial_joints``. See docs/spatial.md.
+
 Before anything is simulated the spec is checked (:meth:`SystemSpec.check` and
 :func:`check_against_model`): at least one grasp, every arm and joint listed once, an initial
 angle for every joint, every robot joint in an arm, each end-effector frame on its arm's
@@ -31,9 +37,9 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidArgument, ModelError, ResultFormatError, SpecError, UnknownName
-from .presets import PAPER, PRESETS
+from .presets import PAPER, PRESETS, SPATIAL_PRESETS, preset_names
 from .spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
-from .system import PLANAR_AXES, System
+from .system import System
 from .system_file import is_system_file
 
 # ArmSpec, GraspSpec, SystemSpec, models_dir, PAPER and PRESETS moved to coopid.spec and
@@ -46,6 +52,7 @@ MOBILITY_MODES = ("error", "warn", "ignore")
 #: Singular values below this (relative to the largest) count as zero in the mobility rank.
 MOBILITY_TOLERANCE = 1e-9
 _DIRECTIONS = ("x", "y", "gamma")
+_SPATIAL_DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
 
 
 def _planar_placement(pose: tuple[float, float, float]) -> pin.SE3:
@@ -59,39 +66,56 @@ def _planar_q(pose: tuple[float, float, float]) -> np.ndarray:
 
 
 def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fixed",
-                mobility: str = "error") -> System:
+                mobility: str = "error", *, gravity: tuple[float, float, float] | None = None,
+                visual: bool = True) -> System:
     """Load a cooperative system into one Pinocchio model.
 
     Args:
-        spec: A preset name (see :data:`PRESETS`), the path of a system file (a str or
+        spec: A preset name (see :data:`PRESETS` and :data:`~coopid.presets.SPATIAL_PRESETS`), the path of a system file (a str or
             Path ending in ``.toml``) or a :class:`SystemSpec`.
         base: ``"fixed"``, ``"floating"`` or ``"flying"``.
-        mobility: When the arms cannot move the object in x, y and gamma at the initial
-            state: ``"error"`` (raise), ``"warn"`` (a :class:`UserWarning`) or ``"ignore"``.
+        mobility: When the arms cannot move the object in every direction the controller
+            tracks (x, y, gamma; or x, y, z, rx, ry, rz) at the initial state: ``"error"``
+            (raise), ``"warn"`` (a :class:`UserWarning`) or ``"ignore"``.
+        gravity: Gravity in the world [m/s^2], overriding the spec's (the loaded system's
+            spec carries it, so a run records it).
+        visual: Load the visual geometry (a spatial robot's meshes take about a second per
+            arm); False leaves an empty visual model.
 
     Returns:
         The :class:`~coopid.system.System`, with its initial state checked against the grasps.
 
     Raises:
-        UnknownName: Unknown preset, base mode, frame or joint.
+        UnknownName: Unknown preset, base mode, frame or joint (an arm URDF without the named
+            end-effector frame lists that URDF's frames).
         SpecError: A spec or system file that is inconsistent (see the module docstring),
             naming what is wrong.
-        ModelError: A URDF that cannot be read or describes motion outside the plane.
+        ModelError: A URDF that cannot be read or describes motion outside the plane; for a
+            spatial spec also :class:`~coopid.exceptions.UnassignedJoint` (a joint neither in
+            an arm nor locked), :class:`~coopid.exceptions.IKError` (an unreachable grasp,
+            with the residual) and :class:`~coopid.exceptions.SingularConfiguration`.
         GraspViolation: The initial configuration does not satisfy a grasp (residual > 1e-9).
     """
     if is_system_file(spec):
         spec = SystemSpec.from_toml(spec)  # type: ignore[arg-type]
     elif isinstance(spec, str):
-        if spec not in PRESETS:
-            raise UnknownName("system preset", spec, sorted(PRESETS))
-        spec = PRESETS[spec]
+        if spec not in PRESETS and spec not in SPATIAL_PRESETS:
+            raise UnknownName("system preset", spec, sorted(preset_names()))
+        spec = PRESETS[spec] if spec in PRESETS else SPATIAL_PRESETS[spec]
     elif not isinstance(spec, SystemSpec):
         raise InvalidArgument("spec", spec, "a preset name, the path of a .toml system file or a coopid.SystemSpec")
     if base not in BASE_MODES:
         raise UnknownName("base mode", base, BASE_MODES)
     if mobility not in MOBILITY_MODES:
         raise UnknownName("mobility mode", mobility, MOBILITY_MODES)
+    if gravity is not None:
+        import dataclasses
+
+        spec = dataclasses.replace(spec, gravity=tuple(gravity))
     spec.check()
+    if spec.spatial:
+        model, geom, q0 = _load_spatial(spec, base, visual)
+        return _finish(System(spec=spec, base=base, model=model, visual_model=geom, q0=q0), mobility)
 
     robot_path, object_path = spec.resolve(spec.robot_urdf), spec.resolve(spec.object_urdf)
     for label, path in (("robot_urdf", robot_path), ("object_urdf", object_path)):
@@ -102,9 +126,11 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
             robot = pin.buildModelFromUrdf(str(robot_path))
         else:
             robot = pin.buildModelFromUrdf(str(robot_path), pin.JointModelPlanar(), "base_root_joint")
-        robot_geom = pin.buildGeomFromUrdf(robot, str(robot_path), pin.GeometryType.VISUAL)
+        robot_geom = pin.buildGeomFromUrdf(robot, str(robot_path), pin.GeometryType.VISUAL) if visual \
+            else pin.GeometryModel()
         obj = pin.buildModelFromUrdf(str(object_path), pin.JointModelPlanar(), "object_root_joint")
-        obj_geom = pin.buildGeomFromUrdf(obj, str(object_path), pin.GeometryType.VISUAL)
+        obj_geom = pin.buildGeomFromUrdf(obj, str(object_path), pin.GeometryType.VISUAL) if visual \
+            else pin.GeometryModel()
     except (RuntimeError, ValueError) as exc:  # Pinocchio's URDF parser errors
         raise ModelError(f"cannot read the URDFs of system {spec.name!r}: {exc}") from exc
 
@@ -129,18 +155,57 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
     jid = model.getJointId("object_root_joint")
     q0[model.idx_qs[jid] : model.idx_qs[jid] + 4] = _planar_q(spec.initial_object_pose)
 
-    system = System(spec=spec, base=base, model=model, visual_model=geom, q0=q0)
+    return _finish(System(spec=spec, base=base, model=model, visual_model=geom, q0=q0), mobility)
+
+
+def _finish(system: System, mobility: str) -> System:
+    """Check that the arms can move the object in every direction (``mobility``)."""
+    spec = system.spec
     if mobility != "ignore":
         missing = object_mobility(system)[1]
         if missing:
             message = (f"system {spec.name!r}: the arms cannot move the object along {' and '.join(missing)} "
                        f"at the initial state (the grasp constraints leave it "
-                       f"{3 - len(missing)} of the 3 degrees of freedom the controller tracks); "
+                       f"{system.d - len(missing)} of the {system.d} degrees of freedom the controller tracks); "
                        "give the arms more joints or change the grasps, or pass mobility='warn'")
             if mobility == "error":
                 raise SpecError(message)
-            warnings.warn(message, UserWarning, stacklevel=2)
+            warnings.warn(message, UserWarning, stacklevel=3)
     return system
+
+
+def _load_spatial(spec: SystemSpec, base: str, visual: bool) -> tuple[pin.Model, pin.GeometryModel, np.ndarray]:
+    """Assemble a spatial spec's model (coopid.robots) and its initial configuration."""
+    from .ik import ArmGrasp, solve_grasps
+    from .robots.assembly import attach_object, build_robot
+
+    root = None if base == "fixed" else pin.JointModelFreeFlyer()
+    robot = build_robot(spec.robot, root, visual=visual)
+    arms = {a.name: a for a in robot.arms}
+    for arm in spec.arms:
+        built = arms.get(arm.name)
+        if built is None:
+            raise UnknownName(f"arm of the robot assembly of {spec.name!r}", arm.name, list(arms))
+        if tuple(built.joints) != tuple(arm.joints) or built.ee_frame != arm.ee_frame:
+            raise SpecError(f"system {spec.name!r}: arm {arm.name!r} has joints {list(arm.joints)} and end-effector "
+                            f"{arm.ee_frame!r}, its assembly {list(built.joints)} and {built.ee_frame!r}")
+    model, geom, q0 = attach_object(robot, spec.resolve(spec.object_urdf), base_xyz_rpy=spec.initial_base_pose,
+                                    object_xyz_rpy=spec.initial_object_pose, visual=visual)
+    model.name = spec.name
+    model.gravity = pin.Motion(np.asarray(spec.gravity, dtype=float), np.zeros(3))
+    check_against_model(spec, model)
+    for name, angle in spec.initial_joints.items():
+        q0[model.idx_qs[_joint_id(model, name)]] = angle
+    if spec.initial_from_ik:
+        by_ee = {a.ee_frame: a for a in spec.arms}
+        grasps = []
+        for g in spec.grasps:
+            arm = by_ee.get(g.ee_frame)
+            if arm is None:
+                raise SpecError(f"grasp {g.label}: no arm has the end-effector frame {g.ee_frame!r}")
+            grasps.append(ArmGrasp(arm.name, arm.joints, arm.ee_frame, g.object_frame))
+        q0 = solve_grasps(model, q0, grasps).q
+    return model, (geom if geom is not None else pin.GeometryModel()), q0
 
 
 def check_against_model(spec: SystemSpec, model: pin.Model) -> None:
@@ -200,15 +265,16 @@ def object_mobility(system: System) -> tuple[int, list[str]]:
     The velocities consistent with the grasps are the null space of the grasp constraint
     Jacobian restricted to the arm joints and the object (the base's velocity is left out:
     a passive base cannot be steered and a flying one holds station). The object's twists
-    (vx, vy, wz in world axes) reachable with them span the object's mobility; its rank is
-    the number of degrees of freedom.
+    (vx, vy, wz, or all six components, world axes) reachable with them span the object's
+    mobility; its rank is the number of degrees of freedom.
 
     Args:
         system: A loaded system.
 
     Returns:
-        The rank (0..3) and the directions the arms cannot move the object in: ``"x"``,
-        ``"y"``, ``"gamma"``, or a combination such as ``"0.707 x + 0.707 gamma"``.
+        The rank (0..d) and the directions the arms cannot move the object in: ``"x"``,
+        ``"y"``, ``"gamma"`` (spatial: ``"x"`` ... ``"z"``, ``"rx"`` ... ``"rz"``), or a
+        combination such as ``"0.707 x + 0.707 gamma"``.
     """
     from .dynamics import compute_terms
 
@@ -217,28 +283,29 @@ def object_mobility(system: System) -> tuple[int, list[str]]:
     model, data = system.model, system.data
     pin.computeJointJacobians(model, data, system.q0)
     pin.updateFramePlacements(model, data)
-    Jo = pin.getFrameJacobian(model, data, system.object_frame, pin.LOCAL_WORLD_ALIGNED)[list(PLANAR_AXES)][:, cols]
+    Jo = pin.getFrameJacobian(model, data, system.object_frame, pin.LOCAL_WORLD_ALIGNED)[list(system.axes)][:, cols]
+    directions = _SPATIAL_DIRECTIONS if system.spatial else _DIRECTIONS
     _, sv, vt = np.linalg.svd(Jc)
     rank_c = int(np.sum(sv > MOBILITY_TOLERANCE * max(sv.max(initial=0.0), 1.0)))
     null = vt[rank_c:].T  # consistent velocities
     reach = Jo @ null
     if reach.size == 0:
-        return 0, list(_DIRECTIONS)
+        return 0, list(directions)
     u, s, _ = np.linalg.svd(reach)
     rank = int(np.sum(s > MOBILITY_TOLERANCE * max(np.abs(Jo).max(), 1.0)))
     missing = []
     for d in u[:, rank:].T:  # the directions no consistent velocity reaches
         d = d / d[np.argmax(np.abs(d))]
         d = d / np.linalg.norm(d)
-        axes = [i for i in range(3) if abs(d[i]) > 1e-6]
+        axes = [i for i in range(len(directions)) if abs(d[i]) > 1e-6]
         if len(axes) == 1:
-            missing.append(_DIRECTIONS[axes[0]])
+            missing.append(directions[axes[0]])
         else:
-            missing.append(" ".join(f"{d[i]:+.3f} {_DIRECTIONS[i]}" for i in axes))
+            missing.append(" ".join(f"{d[i]:+.3f} {directions[i]}" for i in axes))
     return rank, missing
 
 
-def system_from_meta(meta: Mapping[str, Any], mobility: str = "ignore") -> System:
+def system_from_meta(meta: Mapping[str, Any], mobility: str = "ignore", visual: bool = True) -> System:
     """Rebuild the system of a saved run from its ``run.json`` (``result.meta``).
 
     A run records its full spec, with absolute URDF paths, in ``meta["system"]["spec"]``, so
@@ -247,6 +314,7 @@ def system_from_meta(meta: Mapping[str, Any], mobility: str = "ignore") -> Syste
     Args:
         meta: A result's metadata (or its ``"system"`` entry).
         mobility: Passed to :func:`load_system` (a recorded run is not refused again).
+        visual: Passed to :func:`load_system`.
 
     Returns:
         The :class:`System` the run was simulated on.
@@ -265,10 +333,10 @@ def system_from_meta(meta: Mapping[str, Any], mobility: str = "ignore") -> Syste
             spec = SystemSpec.from_dict(recorded, where="the run's recorded system spec")
         except SpecError as exc:
             raise ResultFormatError(str(exc)) from None
-        return load_system(spec, base=base, mobility=mobility)
+        return load_system(spec, base=base, mobility=mobility, visual=visual)
     if not isinstance(sys_meta.get("name"), str):
         raise ResultFormatError("the run's metadata records neither a system spec nor a preset name")
-    return load_system(sys_meta["name"], base=base, mobility=mobility)
+    return load_system(sys_meta["name"], base=base, mobility=mobility, visual=visual)
 
 
 def _joint_id(model: pin.Model, name: str) -> int:

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import math
 
+from .robots.presets import BAXTER as _BAXTER_ROBOT
+from .robots.presets import PANDA_PAIR as _PANDA_ROBOT
+from .robots.presets import RobotPreset
 from .spec import PACKAGED, ArmSpec, GraspSpec, SystemSpec
 
-__all__ = ["PAPER", "PRESETS"]
+__all__ = ["BAXTER", "PANDA_PAIR", "PAPER", "PRESETS", "SPATIAL_PRESETS", "preset_names", "spatial_spec"]
 
 _PI = math.pi
 PAPER = SystemSpec(
@@ -38,5 +41,55 @@ PAPER = SystemSpec(
     urdf_dir=PACKAGED,
 )
 
-#: Named systems that :func:`load_system` accepts by name.
+
+
+def spatial_spec(preset: RobotPreset, task: dict | None = None) -> SystemSpec:
+    """The :class:`SystemSpec` of a spatial robot preset (:mod:`coopid.robots.presets`).
+
+    The arms and grasps are those of the preset's assembly (assembled, prefixed names); the
+    initial joints are its seed posture and ``initial_from_ik`` makes :func:`coopid.load_system`
+    solve the initial grasp from it.
+
+    Args:
+        preset: The robot preset.
+        task: The default task (a trajectory description).
+
+    Returns:
+        The spec.
+    """
+    arms, prefixes = [], {}
+    for mount in preset.assembly.arms:
+        prefix = getattr(mount, "prefix", "")
+        name = mount.arm_name if hasattr(mount, "arm_name") else mount.name
+        arms.append(ArmSpec(name, tuple(prefix + j for j in mount.joints), prefix + mount.ee_frame))
+        prefixes[name] = arms[-1]
+    grasps = tuple(GraspSpec(prefixes[arm].ee_frame, frame) for arm, frame in preset.grasps)
+    return SystemSpec(
+        name=preset.name, description=preset.description, robot_urdf=str(preset.assembly.base_urdf),
+        object_urdf=preset.object_urdf, arms=tuple(arms), grasps=grasps,
+        base_frame=preset.assembly.base_frame, object_frame=preset.object_frame,
+        initial_joints=dict(preset.seed), initial_object_pose=preset.object_xyz_rpy,
+        initial_base_pose=preset.base_xyz_rpy, gravity=preset.gravity, task=task, urdf_dir=PACKAGED,
+        robot=preset.assembly, initial_from_ik=True)
+
+
+# The default tasks: a circle of 5 cm radius in a plane tilted 30 degrees about x, one turn in
+# 4 s, with an orientation oscillation of 0.15 rad about a fixed axis; within the URDF torque
+# limits at kp 25, kd 10 (tests/test_spatial_presets.py checks the peak torques).
+_TILT = math.radians(30.0)
+PANDA_PAIR = spatial_spec(_PANDA_ROBOT, {
+    "kind": "spatial-circle", "radius": 0.05, "period": 4.0,
+    "normal": (0.0, -math.sin(_TILT), math.cos(_TILT)), "axis": (0.0, 0.0, 1.0), "angle_amplitude": 0.15})
+BAXTER = spatial_spec(_BAXTER_ROBOT, {
+    "kind": "spatial-circle", "radius": 0.05, "period": 4.0,
+    "normal": (-math.sin(_TILT), 0.0, math.cos(_TILT)), "axis": (0.0, 0.0, 1.0), "angle_amplitude": 0.15})
+
+#: Named planar systems that :func:`load_system` accepts by name.
 PRESETS: dict[str, SystemSpec] = {"paper": PAPER}
+#: Named spatial systems that :func:`load_system` accepts by name (docs/spatial.md).
+SPATIAL_PRESETS: dict[str, SystemSpec] = {"panda-pair": PANDA_PAIR, "baxter": BAXTER}
+
+
+def preset_names() -> list[str]:
+    """Every preset name, planar then spatial."""
+    return [*PRESETS, *SPATIAL_PRESETS]

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .exceptions import ResultFormatError
+from .poses import pose_errors
 from .outputs import (
     FIGURE_NAMES,
     FIGURES_FORMAT,
@@ -49,15 +50,17 @@ FORMAT_VERSION = 1
 #: Errors under this bound (1 mm, 1 mrad) from some time on count as settled.
 SETTLING_TOLERANCE = 1e-3
 
-#: Array fields and their shape after the row dimension (symbols resolved in ``allocate``).
+#: Array fields and their shape after the row dimension (symbols resolved in ``allocate``):
+#: ``pose`` is the size of a pose vector (3 planar, 7 spatial), ``d`` of a twist, pose error,
+#: wrench or momentum (3 planar, 6 spatial).
 _ARRAYS: dict[str, tuple[str, ...]] = {
     "t": (), "q": ("nq",), "v": ("nv",),
-    "object_pose": ("3",), "object_velocity": ("3",), "desired_pose": ("3",), "object_error": ("3",),
-    "base_pose": ("3",), "base_velocity": ("3",),
+    "object_pose": ("pose",), "object_velocity": ("d",), "desired_pose": ("pose",), "object_error": ("d",),
+    "base_pose": ("pose",), "base_velocity": ("d",),
     "joint_torque": ("nu",), "commanded_torque": ("nu",),
-    "grasp_wrench": ("ng", "3"), "motion_wrench": ("ng", "3"), "internal_wrench": ("ng", "3"),
-    "base_wrench": ("na", "3"),
-    "constraint_residual": (), "velocity_residual": (), "momentum": ("3",), "kinetic_energy": (),
+    "grasp_wrench": ("ng", "d"), "motion_wrench": ("ng", "d"), "internal_wrench": ("ng", "d"),
+    "base_wrench": ("na", "d"),
+    "constraint_residual": (), "velocity_residual": (), "momentum": ("d",), "kinetic_energy": (),
 }
 
 
@@ -75,9 +78,14 @@ def versions() -> dict[str, str]:
 class SimulationResult:
     """Samples of a simulation, one row per sample time ``t``.
 
-    Poses are (x, y, angle) in the world [m, m, rad] with the angle unwrapped over time;
-    wrenches are (fx, fy, mz) [N, N, N m]. ``object_error`` is desired minus actual with
-    the angle difference wrapped to [-pi, pi). ``grasp_wrench[:, k]`` is the wrench
+    The trailing sizes come from the system (``meta["system"]["dimension"]``: absent or 2 for
+    a planar system, 3 for a spatial one). Planar: poses are (x, y, angle) in the world [m, m,
+    rad] with the angle unwrapped over time; twists (vx, vy, wz), wrenches (fx, fy, mz) [N, N,
+    N m]; ``object_error`` is desired minus actual with the angle difference wrapped to
+    [-pi, pi). Spatial: poses are (x, y, z, qx, qy, qz, qw) (:func:`pinocchio.SE3ToXYZQUAT`),
+    twists (v, w) in world axes, wrenches (fx, fy, fz, mx, my, mz), errors
+    ``(p_d - p, log3(R_d R^T))`` [m, rad] (:mod:`coopid.poses`), momentum (p, L about the
+    world origin). ``grasp_wrench[:, k]`` is the wrench
     end-effector ``k`` exerts on the object at its grasp point (world axes), split into
     ``motion_wrench`` and ``internal_wrench`` (null space of the grasp map).
     ``base_wrench[:, a]`` is the wrench arm ``a`` exerts on the base (base frame, about the
@@ -85,7 +93,8 @@ class SimulationResult:
     ``commanded_torque`` the controller's inputs before saturation, both in the order of
     ``meta["system"]["inputs"]``. ``constraint_residual`` is the largest grasp pose error
     and ``velocity_residual`` the largest grasp velocity error. ``momentum`` is the whole
-    system's (px, py, Lz about the world origin), ``kinetic_energy`` its kinetic energy.
+    system's (px, py, Lz about the world origin; spatial: px, py, pz, Lx, Ly, Lz),
+    ``kinetic_energy`` its kinetic energy.
     """
 
     t: np.ndarray
@@ -113,8 +122,8 @@ class SimulationResult:
     @classmethod
     def allocate(cls, system: System, n: int, dt: float) -> SimulationResult:
         """An empty result of ``n`` samples ``dt`` apart for ``system`` (arrays of NaN)."""
-        sizes = {"nq": system.model.nq, "nv": system.model.nv, "nu": system.nu, "3": 3,
-                 "ng": len(system.grasps), "na": len(system.arm_v)}
+        sizes = {"nq": system.model.nq, "nv": system.model.nv, "nu": system.nu, "pose": system.pose_size,
+                 "d": system.d, "ng": len(system.grasps), "na": len(system.arm_v)}
         arrays = {k: np.full((n, *(sizes[s] for s in shape)), np.nan) for k, shape in _ARRAYS.items()}
         arrays["t"] = np.arange(n) * dt
         return cls(**arrays, meta={"system": system.describe()})
@@ -124,11 +133,10 @@ class SimulationResult:
         for f in fields(self):
             if f.name != "meta":
                 setattr(self, f.name, getattr(self, f.name)[:n_rows].copy())
-        self.object_pose[:, 2] = np.unwrap(self.object_pose[:, 2])
-        self.base_pose[:, 2] = np.unwrap(self.base_pose[:, 2])
-        err = self.desired_pose - self.object_pose
-        err[:, 2] = (err[:, 2] + math.pi) % (2 * math.pi) - math.pi
-        self.object_error = err
+        if self.object_pose.shape[1] == 3:  # planar: unwrap the angles
+            self.object_pose[:, 2] = np.unwrap(self.object_pose[:, 2])
+            self.base_pose[:, 2] = np.unwrap(self.base_pose[:, 2])
+        self.object_error = pose_errors(self.desired_pose, self.object_pose)
         self.meta.update(meta)
         self.meta.update(format=FORMAT, format_version=FORMAT_VERSION, versions=versions())
         self.meta["summary"] = self.summary()
@@ -243,8 +251,10 @@ class SimulationResult:
                 raise ResultFormatError(f"{npz} is corrupt: array {k!r} has {a.shape[:1] or 'no'} rows, "
                                         f"'t' has {n}")
         system = meta["system"]
+        spatial = system.get("dimension", 2) == 3
         expected = {"q": system.get("nq"), "v": system.get("nv"), "joint_torque": len(system["inputs"]),
-                    "commanded_torque": len(system["inputs"]), "grasp_wrench": len(system["grasps"])}
+                    "commanded_torque": len(system["inputs"]), "grasp_wrench": len(system["grasps"]),
+                    "object_pose": 7 if spatial else 3, "object_error": 6 if spatial else 3}
         for k, cols in expected.items():
             if isinstance(cols, int) and (arrays[k].ndim < 2 or arrays[k].shape[1] != cols):
                 raise ResultFormatError(f"{npz} does not match {js.name}: {k!r} has shape "
@@ -306,6 +316,8 @@ def _check_meta(meta: dict, js: Path) -> None:
             raise ResultFormatError(f"{js} is not a valid coopid run record: key 'system.{key}' is missing")
         if not ok(system[key]):
             raise bad(f"'system.{key}'", f"{expected}, got {system[key]!r}"[:200])
+    if "dimension" in system and system["dimension"] not in (2, 3):
+        raise bad("'system.dimension'", f"2 or 3, got {system['dimension']!r}"[:200])
     for key in ("nq", "nv"):
         if key in system and not isinstance(system[key], int):
             raise bad(f"'system.{key}'", f"an integer, got {system[key]!r}")

@@ -1,7 +1,8 @@
 """Integrate the closed-chain dynamics with a Runge-Kutta-Munthe-Kaas method of order four.
 
 The state is (q, v): q on the configuration manifold (planar joints are SE(2), nq = 4,
-nv = 3, velocities in the body frame) and v in its tangent space. A plain RK4 that adds the
+nv = 3; free-flyer joints SE(3), nq = 7, nv = 6; velocities in the body frame) and v in its
+tangent space. A plain RK4 that adds the
 stage velocities in the tangent space at the start of the step is only second order for such
 joints. coopid writes each stage as ``q_i = q_n (+) theta_i`` (``pinocchio.integrate``) and
 integrates ``theta' = dexp^{-1}_theta v`` instead, with the inverse right Jacobian of the
@@ -266,7 +267,7 @@ def _record(rec: SimulationResult, k: int, system: System, terms: Terms, traject
     rec.joint_torque[k], rec.commanded_torque[k] = u, u_cmd
     f = terms.wrench_on_object(lam).ravel()
     f_m, f_i = split_wrench(terms.G, f)
-    shape = (len(system.grasps), 3)
+    shape = (len(system.grasps), system.d)
     rec.grasp_wrench[k], rec.motion_wrench[k], rec.internal_wrench[k] = (
         f.reshape(shape), f_m.reshape(shape), f_i.reshape(shape))
     rec.base_wrench[k] = base_wrenches(terms, vdot, lam)

@@ -23,7 +23,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .defaults import BASE_WRENCH_LIMIT
+from .defaults import BASE_WRENCH_LIMIT, SPATIAL_BASE_WRENCH_LIMIT
 from .exceptions import ModelError, SpecError
 
 __all__ = ["ArmSpec", "BASE_MODES", "PACKAGED", "GraspSpec", "SystemSpec", "models_dir"]
@@ -33,8 +33,8 @@ __all__ = ["ArmSpec", "BASE_MODES", "PACKAGED", "GraspSpec", "SystemSpec", "mode
 #: - ``"fixed"``: the base is welded to the world.
 #: - ``"floating"``: the base is free in the plane and not actuated (a space manipulator:
 #:   total momentum is conserved).
-#: - ``"flying"``: the base is free and actuated by a planar wrench (fx, fy, mz) in its own
-#:   frame, so that it can hold station while the arms work.
+#: - ``"flying"``: the base is free and actuated by a wrench in its own frame (fx, fy, mz in
+#:   the plane, fx fy fz mx my mz in space), so that it can hold station while the arms work.
 BASE_MODES = ("fixed", "floating", "flying")
 
 #: Value of :attr:`SystemSpec.urdf_dir` meaning "coopid's own URDF folder" (:func:`models_dir`),
@@ -125,16 +125,29 @@ class SystemSpec:
         base_frame: Frame at the base centre (its pose is the base pose).
         object_frame: Frame at the object centre (its pose is the controlled object pose).
         initial_joints: Initial angle of every arm joint [rad].
-        initial_object_pose: Initial (x, y, gamma) of the object frame in the world [m, rad].
-        initial_base_pose: Initial (x, y, theta) of the base frame in the world [m, rad].
+        initial_object_pose: Initial (x, y, gamma) of the object frame in the world [m, rad];
+            for a spatial system (``robot`` given) the pose of the object's root link,
+            (x, y, z, roll, pitch, yaw) [m, rad] (URDF convention).
+        initial_base_pose: Initial (x, y, theta) of the base frame in the world [m, rad];
+            (x, y, z, roll, pitch, yaw) for a spatial system.
         gravity: Gravity in the world [m/s^2] (zero for the paper's space manipulator).
-        base_wrench_limit: Limits (fx, fy, mz) of the free-flying base's actuation [N, N m].
+        base_wrench_limit: Limits (fx, fy, mz) of the free-flying base's actuation [N, N m];
+            (fx, fy, fz, mx, my, mz) for a spatial system.
         task: The system's default task, a trajectory description such as
             ``{"kind": "circle", "center": (0.0, -1.5), "radius": 0.2}`` (see
             :func:`coopid.trajectories.trajectory_from_dict`); None: hold the initial pose.
         urdf_dir: Folder of relative URDF paths (None: the current directory; :data:`PACKAGED`:
             coopid's own).
         description: Free text.
+        robot: None for a planar system (``robot_urdf`` is the whole robot, on planar root
+            joints); a :class:`coopid.robots.RobotAssembly` (or its dictionary,
+            :func:`coopid.robots.assembly.assembly_to_dict`) for a **spatial** system: the robot
+            is assembled from arm URDFs (example-robot-data's, mounted copies, locked joints;
+            see docs/robots.md) and the object is on a free-flyer joint. ``robot_urdf`` is
+            then the assembly's base URDF (informative).
+        initial_from_ik: Spatial systems only: ``initial_joints`` is the seed posture of the
+            inverse kinematics that :func:`coopid.load_system` runs to put every end-effector
+            on its grasp frame (:func:`coopid.ik.solve_grasps`), instead of the initial angles.
     """
 
     name: str
@@ -152,10 +165,32 @@ class SystemSpec:
     task: Mapping[str, Any] | None = None
     urdf_dir: str | Path | None = None
     description: str = field(default="", compare=False)
+    robot: Any = None
+    initial_from_ik: bool = False
+
+    @property
+    def spatial(self) -> bool:
+        """Whether the system is spatial (an assembled robot, 6-D grasps) rather than planar."""
+        return self.robot is not None
 
     def __post_init__(self) -> None:
         def put(name: str, value: Any) -> None:
             object.__setattr__(self, name, value)
+
+        if self.robot is not None:
+            from .robot_description import RobotAssembly, assembly_from_dict
+
+            if isinstance(self.robot, Mapping):
+                put("robot", assembly_from_dict(self.robot))
+            elif not isinstance(self.robot, RobotAssembly):
+                raise SpecError(f"robot must be a coopid.robots.RobotAssembly or None, got {self.robot!r}")
+            if self.base_wrench_limit == BASE_WRENCH_LIMIT:
+                put("base_wrench_limit", SPATIAL_BASE_WRENCH_LIMIT)
+            if tuple(self.initial_base_pose) == (0.0, 0.0, 0.0):
+                put("initial_base_pose", (0.0,) * 6)
+        if not isinstance(self.initial_from_ik, bool) or (self.initial_from_ik and self.robot is None):
+            raise SpecError(f"initial_from_ik must be True or False, and True only with a robot assembly, "
+                            f"got {self.initial_from_ik!r}")
 
         for name in ("robot_urdf", "object_urdf"):
             value = getattr(self, name)
@@ -176,8 +211,10 @@ class SystemSpec:
             raise SpecError(f"initial_joints must map joint names to angles, got {self.initial_joints!r}")
         put("initial_joints", {str(k): _numbers([v], 1, f"initial_joints[{k!r}]")[0]
                                for k, v in self.initial_joints.items()})
+        size = 6 if self.robot is not None else 3
         for name in ("initial_object_pose", "initial_base_pose", "gravity", "base_wrench_limit"):
-            put(name, _numbers(getattr(self, name), 3, name, limits=name == "base_wrench_limit"))
+            put(name, _numbers(getattr(self, name), 3 if name == "gravity" else size, name,
+                               limits=name == "base_wrench_limit"))
         if self.task is not None:
             if not isinstance(self.task, Mapping) or not isinstance(self.task.get("kind"), str):
                 raise SpecError(f"task must be a trajectory description with a 'kind', got {self.task!r}")
@@ -203,6 +240,8 @@ class SystemSpec:
         it is None, :func:`models_dir` when it is :data:`PACKAGED`.
         """
         p = Path(path)
+        if str(path).startswith("example-robot-data:"):  # resolved by coopid.robots
+            return p
         if p.is_absolute():
             return p
         if self.urdf_dir == PACKAGED:
@@ -269,6 +308,11 @@ class SystemSpec:
         out["initial_joints"] = dict(self.initial_joints)
         if self.task is not None:
             out["trajectory"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.task.items()}
+        if self.robot is not None:
+            from .robot_description import assembly_to_dict
+
+            out["robot"] = assembly_to_dict(self.robot)
+            out["initial_from_ik"] = self.initial_from_ik
         return out
 
     @classmethod

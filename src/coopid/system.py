@@ -5,14 +5,21 @@ base, to each arm and to the object, which frames are grasped together, which in
 actuated and their limits, and the initial state. It is built by
 :func:`coopid.load_system`; its fields are read-only by convention.
 
-coopid simulates planar systems: all motion is in the world x-y plane, so a pose is
-(x, y, angle) and a wrench is (fx, fy, mz). The spatial (6D) quantities that Pinocchio
-returns are reduced to these three components with :data:`PLANAR_AXES`.
+A system is **planar** or **spatial**, and only this class (with :mod:`coopid.poses`) knows
+the difference; the other modules read the dimensions from it:
+
+- planar (the object on a ``JointModelPlanar``): all motion is in the world x-y plane, a pose
+  is (x, y, angle), a twist (vx, vy, wz) and a wrench (fx, fy, mz): the components
+  :data:`PLANAR_AXES` of Pinocchio's spatial vectors, ``d = 3``;
+- spatial (the object on a ``JointModelFreeFlyer``): a pose is (x, y, z, qx, qy, qz, qw), a
+  twist (v, w) and a wrench (f, tau), all six components, ``d = 6``.
+
+``nc = d * n_grasps`` constraint rows; :attr:`System.axes` are the rows of Pinocchio's 6-D
+quantities that the system uses.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -20,15 +27,14 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import GraspViolation, ModelError, UnknownName
+from .poses import PLANAR_AXES, SPATIAL_AXES, planar_pose, pose_error, pose_vector
 from .spec import BASE_MODES
 
 if TYPE_CHECKING:
     from .spec import SystemSpec
 
-__all__ = ["BASE_MODES", "PLANAR_AXES", "GRASP_TOLERANCE", "Grasp", "System"]
+__all__ = ["BASE_MODES", "PLANAR_AXES", "SPATIAL_AXES", "GRASP_TOLERANCE", "Grasp", "System", "planar_pose"]
 
-#: Components (vx, vy, wz) of a Pinocchio spatial vector (linear first) that planar motion uses.
-PLANAR_AXES = (0, 1, 5)
 #: Largest grasp pose residual accepted in an initial configuration.
 GRASP_TOLERANCE = 1e-9
 
@@ -40,12 +46,6 @@ class Grasp:
     label: str
     ee_frame: int
     object_frame: int
-
-
-def planar_pose(M: pin.SE3) -> np.ndarray:
-    """(x, y, angle about z) of a placement."""
-    R = M.rotation
-    return np.array([M.translation[0], M.translation[1], math.atan2(R[1, 0], R[0, 0])])
 
 
 @dataclass(eq=False)
@@ -64,7 +64,11 @@ class System:
         base_q, object_q: Their configuration indices.
         S: Actuation matrix (nu x nv): the generalised force of inputs ``u`` is ``S.T @ u``.
         input_names, input_limit: Name and symmetric limit of every input.
-        nu, nc: Number of inputs and of grasp constraint rows (3 per grasp).
+        nu, nc: Number of inputs and of grasp constraint rows (d per grasp).
+        spatial: Whether the system is spatial (object on a free-flyer joint).
+        axes: Rows of Pinocchio's 6-D vectors the system uses (:data:`PLANAR_AXES` or all six).
+        d: Twist and wrench dimension, ``len(axes)`` (3 or 6).
+        pose_size: Size of a pose vector (3 or 7).
     """
 
     spec: SystemSpec
@@ -102,7 +106,12 @@ class System:
             iq, iv = model.idx_qs[jid], model.idx_vs[jid]
             return np.arange(iq, iq + model.nqs[jid]), np.arange(iv, iv + model.nvs[jid])
 
-        self.object_q, self.object_v = joint_slices(model.getJointId("object_root_joint"))
+        object_root = model.getJointId("object_root_joint")
+        self.spatial = model.joints[object_root].shortname() == "JointModelFreeFlyer"
+        self.axes = SPATIAL_AXES if self.spatial else PLANAR_AXES
+        self.d = len(self.axes)
+        self.pose_size = 7 if self.spatial else 3
+        self.object_q, self.object_v = joint_slices(object_root)
         if self.base == "fixed":
             self.base_q = self.base_v = np.zeros(0, dtype=int)
         else:
@@ -110,7 +119,7 @@ class System:
 
         arm_q, arm_v, roots, names, limits = [], [], [], [], []
         if self.base == "flying":
-            names += ["base_fx", "base_fy", "base_mz"]
+            names += list(self._base_inputs())
             limits += list(spec.base_wrench_limit)
         for arm in spec.arms:
             ids, qids = [], []
@@ -133,23 +142,64 @@ class System:
         actuated = np.concatenate(([self.base_v] if self.base == "flying" else []) + list(arm_v))
         self.S = np.zeros((len(actuated), model.nv))
         self.S[np.arange(len(actuated)), actuated.astype(int)] = 1.0
-        self._check_planar()
+        if not self.spatial:
+            self._check_planar()
         self.check_grasps(self.q0)
 
     # -- sizes and lookups ------------------------------------------------------------------
     @property
     def nu(self) -> int:
+        """Number of inputs."""
         return self.S.shape[0]
 
     @property
     def nc(self) -> int:
-        return 3 * len(self.grasps)
+        """Number of grasp constraint rows, ``d`` per grasp."""
+        return self.d * len(self.grasps)
+
+    @property
+    def error_names(self) -> tuple[str, ...]:
+        """Names of the components of a pose error (and of a twist): 3 planar, 6 spatial."""
+        return ("x", "y", "z", "rx", "ry", "rz") if self.spatial else ("x", "y", "gamma")
+
+    def _base_inputs(self) -> tuple[str, ...]:
+        comps = ("fx", "fy", "fz", "mx", "my", "mz") if self.spatial else ("fx", "fy", "mz")
+        return tuple(f"base_{c}" for c in comps)
 
     @property
     def controlled_variables(self) -> tuple[str, ...]:
         """Names of the pose variables the controller tracks (object, then base if flying)."""
+        if self.spatial:
+            names = tuple(f"object_{c}" for c in self.error_names)
+            return names + (tuple(f"base_{c}" for c in self.error_names) if self.base == "flying" else ())
         names = ("object_x", "object_y", "object_gamma")
         return names + (("base_x", "base_y", "base_theta") if self.base == "flying" else ())
+
+    def default_trajectory(self):
+        """The system's default task (:attr:`SystemSpec.task`; holding the initial pose without one).
+
+        Returns:
+            A :class:`~coopid.trajectories.Trajectory`: the paper's circle for ``"paper"``, a
+            circle in a tilted plane with an orientation oscillation for the spatial presets.
+        """
+        from .trajectories import trajectory_from_dict
+
+        task = self.spec.task
+        return trajectory_from_dict(task if task is not None else {"kind": "hold"}, self)
+
+    def default_posture_gains(self) -> tuple[float, float] | None:
+        """Gains (kp, kd) of the joint-posture task of redundant arms, or None (planar: none).
+
+        A planar system keeps the minimum-norm inputs of its redundant arms (the behaviour of
+        coopid's planar controller); a spatial one adds the posture task (docs/spatial.md).
+        """
+        from .defaults import POSTURE_KD, POSTURE_KP
+
+        return (POSTURE_KP, POSTURE_KD) if self.spatial else None
+
+    def pose_error(self, desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
+        """Desired minus actual pose vector, (d,): see :func:`coopid.poses.pose_error`."""
+        return pose_error(desired, actual)
 
     def frame_id(self, name: str) -> int:
         """Pinocchio id of a named frame; lists the frames that exist when it is unknown."""
@@ -162,13 +212,17 @@ class System:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data
 
+    def pose_vector(self, M: pin.SE3) -> np.ndarray:
+        """The pose vector (3 or 7) of a placement (:func:`coopid.poses.pose_vector`)."""
+        return pose_vector(M, self.spatial)
+
     def object_pose(self, q: np.ndarray) -> np.ndarray:
-        """(x, y, gamma) of the object frame in the world, gamma in (-pi, pi]."""
-        return planar_pose(self.placements(q).oMf[self.object_frame])
+        """Pose of the object frame: (x, y, gamma), gamma in (-pi, pi], or (x, y, z, qx, qy, qz, qw)."""
+        return self.pose_vector(self.placements(q).oMf[self.object_frame])
 
     def base_pose(self, q: np.ndarray) -> np.ndarray:
-        """(x, y, theta) of the base frame in the world."""
-        return planar_pose(self.placements(q).oMf[self.base_frame])
+        """Pose of the base frame: (x, y, theta) or (x, y, z, qx, qy, qz, qw)."""
+        return self.pose_vector(self.placements(q).oMf[self.base_frame])
 
     def grasp_errors(self, q: np.ndarray) -> np.ndarray:
         """Pose error of each grasp, (n_grasps, 6): log of the end-effector in the grasp frame."""
@@ -200,7 +254,7 @@ class System:
 
     def input_groups(self) -> dict[str, list[int]]:
         """Indices of the inputs of each arm (and of the base wrench when flying)."""
-        groups: dict[str, list[int]] = {"base": [0, 1, 2]} if self.base == "flying" else {}
+        groups: dict[str, list[int]] = {"base": list(range(self.d))} if self.base == "flying" else {}
         i = len(groups.get("base", []))
         for arm in self.spec.arms:
             groups[arm.name] = list(range(i, i + len(arm.joints)))
@@ -219,6 +273,7 @@ class System:
             "base": self.base,
             "nq": self.model.nq,
             "nv": self.model.nv,
+            **({"dimension": 3, "pose_size": 7, "twist_size": 6} if self.spatial else {}),
             "inputs": list(self.input_names),
             "input_limit": self.input_limit.tolist(),
             "input_groups": self.input_groups(),

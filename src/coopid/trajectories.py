@@ -1,8 +1,14 @@
 """Desired object trajectories: pose, velocity and acceleration at time t.
 
 A trajectory is any object with a method ``sample(t) -> TrajectoryPoint`` giving the desired
-planar pose (x, y, gamma) [m, m, rad] of the object frame in the world and its first and
-second time derivatives. :class:`Trajectory` is the small base class coopid's own follow;
+pose of the object frame in the world and its first and second time derivatives. For a
+planar system the pose is (x, y, gamma) [m, m, rad] and the derivatives (3,). For a spatial
+system the pose is the 7-vector (x, y, z, qx, qy, qz, qw) of :func:`pinocchio.SE3ToXYZQUAT`
+(a ``pin.SE3`` is accepted wherever a trajectory takes a pose) and velocity and
+acceleration are 6-vectors: the world linear velocity and acceleration of the frame's
+origin, then the world angular velocity and its derivative (:mod:`coopid.poses`). The
+spatial trajectories turn the orientation about one fixed world axis, so that the
+controller's error dynamics are exactly linear (docs/spatial.md). :class:`Trajectory` is the small base class coopid's own follow;
 ``describe()`` gives a JSON-friendly record stored with results.
 
 :func:`trajectory_from_dict` builds one from a description (the ``[trajectory]`` table of a
@@ -16,50 +22,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
 from .exceptions import InvalidArgument, UnknownName
+from .trajectory_base import (
+    Trajectory,
+    TrajectoryLike,
+    TrajectoryPoint,
+    _finite,
+    _pose_tuple,
+    spatial_pose,
+    split_pose,
+)
 
 __all__ = ["TrajectoryPoint", "Trajectory", "TrajectoryLike", "CircleTrajectory",
            "QuinticTrajectory", "FigureEightTrajectory", "ConstantPose", "TRAJECTORY_KINDS",
            "parse_trajectory", "trajectory_from_dict"]
-
-
-class TrajectoryPoint(NamedTuple):
-    """Desired pose (x, y, gamma), velocity and acceleration, each of shape (3,)."""
-
-    pose: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-
-
-@runtime_checkable
-class TrajectoryLike(Protocol):
-    def sample(self, t: float) -> TrajectoryPoint: ...
-
-
-def _finite(name: str, value: float, positive: bool = False) -> float:
-    value = float(value)
-    if not math.isfinite(value) or (positive and value <= 0):
-        raise InvalidArgument(name, value, "a positive finite number" if positive else "finite")
-    return value
-
-
-class Trajectory:
-    """Base class: subclasses are frozen dataclasses implementing :meth:`sample`."""
-
-    def sample(self, t: float) -> TrajectoryPoint:  # pragma: no cover - interface
-        raise NotImplementedError
-
-    def __call__(self, t: float) -> TrajectoryPoint:
-        return self.sample(t)
-
-    def describe(self) -> dict:
-        """Class name and parameters, for the JSON record of a run."""
-        return {"type": type(self).__name__, **asdict(self)}  # type: ignore[call-overload]
 
 
 @dataclass(frozen=True)
@@ -105,19 +86,24 @@ class QuinticTrajectory(Trajectory):
     ``x(t) = start + (goal - start) s(t / duration)``, ``s(u) = 10u^3 - 15u^4 + 6u^5``:
     zero velocity and acceleration at both ends; the pose is held at ``goal`` afterwards
     (and at ``start`` before ``t0``).
+
+    Spatial poses (``pin.SE3`` or 7-vectors): the position moves on the straight line and the
+    orientation along the geodesic, ``R(t) = exp3(s(t) phi) R_start`` with
+    ``phi = log3(R_goal R_start^T)``: a rotation about the fixed world axis ``phi / |phi|``,
+    so ``w = s' phi`` and ``w' = s'' phi``.
     """
 
-    start: tuple[float, float, float]
-    goal: tuple[float, float, float]
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
     duration: float  # [s]
     t0: float = 0.0  # [s]
 
     def __post_init__(self) -> None:
         _finite("duration", self.duration, positive=True)
         for name in ("start", "goal"):
-            value = getattr(self, name)
-            if len(value) != 3 or not all(math.isfinite(x) for x in value):
-                raise InvalidArgument(name, value, "three finite numbers (x, y, gamma)")
+            object.__setattr__(self, name, _pose_tuple(name, getattr(self, name)))
+        if len(self.start) != len(self.goal):
+            raise InvalidArgument("goal", self.goal, f"a pose of the size of start ({len(self.start)})")
 
     def sample(self, t: float) -> TrajectoryPoint:
         T = self.duration
@@ -125,6 +111,14 @@ class QuinticTrajectory(Trajectory):
         s = u**3 * (10 - 15 * u + 6 * u * u)
         ds = 30 * u * u * (1 - u) ** 2 / T
         dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
+        if len(self.start) == 7:
+            import pinocchio as pin
+
+            (pa, Ra), (pb, Rb) = split_pose(self.start), split_pose(self.goal)
+            phi = pin.log3(Rb @ Ra.T)
+            pose = spatial_pose(pa + (pb - pa) * s, pin.exp3(s * phi) @ Ra)
+            return TrajectoryPoint(pose, np.concatenate(((pb - pa) * ds, phi * ds)),
+                                   np.concatenate(((pb - pa) * dds, phi * dds)))
         a, b = np.asarray(self.start, float), np.asarray(self.goal, float)
         return TrajectoryPoint(a + (b - a) * s, (b - a) * ds, (b - a) * dds)
 
@@ -132,7 +126,8 @@ class QuinticTrajectory(Trajectory):
 @dataclass(frozen=True)
 class FigureEightTrajectory(Trajectory):
     """A figure-eight (Gerono lemniscate): ``x = d + a sin(w t)``, ``y = h + b sin(2 w t) / 2``,
-    ``gamma = r1 sin(w t)``, ``w = 2 pi / period``."""
+    ``gamma = r1 sin(w t)``, ``w = 2 pi / period``.
+    """
 
     center: tuple[float, float] = (0.0, -1.5)
     width: float = 0.3  # a [m]
@@ -156,12 +151,15 @@ class FigureEightTrajectory(Trajectory):
 
 @dataclass(frozen=True)
 class ConstantPose(Trajectory):
-    """Hold one pose (regulation, station keeping)."""
+    """Hold one pose (regulation, station keeping): (x, y, gamma), or a ``pin.SE3`` / 7-vector."""
 
-    pose: tuple[float, float, float]
+    pose: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pose", _pose_tuple("pose", self.pose))
 
     def sample(self, t: float) -> TrajectoryPoint:
-        z = np.zeros(3)
+        z = np.zeros(6 if len(self.pose) == 7 else 3)
         return TrajectoryPoint(np.asarray(self.pose, dtype=float), z, z.copy())
 
 
@@ -170,22 +168,34 @@ TRAJECTORY_KINDS: dict[str, type[Trajectory]] = {
     "circle": CircleTrajectory, "quintic": QuinticTrajectory, "figure8": FigureEightTrajectory,
     "hold": ConstantPose,
 }
-# Parameters each kind takes and how many numbers each is (1: a scalar).
-_SIZES = {"center": 2, "start": 3, "goal": 3, "pose": 3}
+
+
+def _kinds() -> dict[str, type[Trajectory]]:
+    """Every kind: :data:`TRAJECTORY_KINDS` and the spatial ones (:data:`SPATIAL_TRAJECTORY_KINDS`)."""
+    from .trajectories_spatial import SPATIAL_TRAJECTORY_KINDS
+
+    return {**TRAJECTORY_KINDS, **SPATIAL_TRAJECTORY_KINDS}
+
+
+def _listed(system: Any) -> tuple[str, ...]:
+    """The kinds an error message lists: the spatial ones only for a spatial system."""
+    return tuple(_kinds()) if getattr(system, "spatial", False) else tuple(TRAJECTORY_KINDS)
+# Parameters each kind takes and how many numbers each is (1: a scalar; a tuple: either size).
+_SIZES: dict[str, Any] = {"center": 2, "start": (3, 7), "goal": (3, 7), "pose": (3, 7), "normal": 3, "axis": 3}
 #: Parameters a kind cannot do without (the others have defaults or come from the system).
 _REQUIRED = {"quintic": ("goal",)}
 #: Defaults coopid adds to the dataclass's own.
 _DEFAULTS = {"quintic": {"duration": 2.0}}
 
 
-def _initial_pose(system: Any) -> tuple[float, float, float]:
+def _initial_pose(system: Any) -> tuple[float, ...]:
     if system is None:
         raise InvalidArgument("system", None, "a loaded system (to read the initial object pose from)")
     return tuple(float(v) for v in system.object_pose(system.q0))  # type: ignore[return-value]
 
 
 def _parameters(kind: str) -> list[str]:
-    return [f.name for f in fields(TRAJECTORY_KINDS[kind])]
+    return [f.name for f in fields(_kinds()[kind])]
 
 
 def trajectory_from_dict(description: Mapping[str, Any], system: Any = None) -> Trajectory:
@@ -196,7 +206,11 @@ def trajectory_from_dict(description: Mapping[str, Any], system: Any = None) -> 
     - ``circle``: center (d, h), radius, angle_amplitude, k (the paper's circle by default);
     - ``quintic``: goal (x, y, gamma) (required), duration (2 s), start (the initial pose), t0;
     - ``figure8``: center, width, height, angle_amplitude, period;
-    - ``hold``: pose (the initial pose).
+    - ``hold``: pose (the initial pose);
+    - ``spatial-circle``: start (the initial pose), radius, normal, period, axis,
+      angle_amplitude (:class:`~coopid.trajectories_spatial.SpatialCircleTrajectory`).
+
+    Poses are (x, y, gamma) for a planar system and (x, y, z, qx, qy, qz, qw) for a spatial one.
 
     Args:
         description: The kind and parameters; lists for the vector parameters.
@@ -212,8 +226,8 @@ def trajectory_from_dict(description: Mapping[str, Any], system: Any = None) -> 
     if not isinstance(description, Mapping) or "kind" not in description:
         raise InvalidArgument("trajectory", description, "a table with a 'kind' and its parameters")
     kind = description["kind"]
-    if kind not in TRAJECTORY_KINDS:
-        raise UnknownName("trajectory kind", str(kind), TRAJECTORY_KINDS)
+    if kind not in _kinds():
+        raise UnknownName("trajectory kind", str(kind), _listed(system))
     valid = _parameters(kind)
     params: dict[str, Any] = dict(_DEFAULTS.get(kind, {}))
     for key, value in description.items():
@@ -230,20 +244,24 @@ def trajectory_from_dict(description: Mapping[str, Any], system: Any = None) -> 
         params["start"] = _initial_pose(system)
     if kind == "hold" and "pose" not in params:
         params["pose"] = _initial_pose(system)
-    return TRAJECTORY_KINDS[kind](**params)
+    if kind == "spatial-circle" and "start" not in params:
+        params["start"] = _initial_pose(system)
+    return _kinds()[kind](**params)
 
 
 def _value(kind: str, name: str, value: Any) -> Any:
-    n = _SIZES.get(name, 1)
+    sizes = _SIZES.get(name, 1)
+    sizes = sizes if isinstance(sizes, tuple) else (sizes,)
     items = list(value) if isinstance(value, (list, tuple)) else [value]
     try:
         numbers = tuple(float(v) for v in items if not isinstance(v, bool))
     except (TypeError, ValueError):
         numbers = ()
-    if len(numbers) != n or len(items) != n or not all(math.isfinite(v) for v in numbers):
-        what = "a finite number" if n == 1 else f"{n} finite numbers separated by commas"
+    if len(numbers) not in sizes or len(items) != len(numbers) or not all(math.isfinite(v) for v in numbers):
+        what = "a finite number" if sizes == (1,) else \
+            f"{' or '.join(map(str, sizes))} finite numbers separated by commas"
         raise InvalidArgument(f"{kind}:{name}", value, what)
-    return numbers[0] if n == 1 else numbers
+    return numbers[0] if sizes == (1,) else numbers
 
 
 def parse_trajectory(text: str, system: Any = None) -> Trajectory:
@@ -273,8 +291,8 @@ def parse_trajectory(text: str, system: Any = None) -> Trajectory:
             raise InvalidArgument("trajectory", text, "'default' without parameters")
         task = getattr(getattr(system, "spec", None), "task", None)
         return trajectory_from_dict(task if task is not None else {"kind": "hold"}, system)
-    if kind not in TRAJECTORY_KINDS:
-        raise UnknownName("trajectory kind", kind, (*TRAJECTORY_KINDS, "default"))
+    if kind not in _kinds():
+        raise UnknownName("trajectory kind", kind, (*_listed(system), "default"))
     description: dict[str, Any] = {"kind": kind}
     for item in items:
         key, sep, value = item.partition("=")

@@ -16,6 +16,10 @@ __all__ = ["TRAJECTORIES", "add_parser", "format_summary", "run"]
 TRAJECTORIES = (*TRAJECTORY_KINDS, "default")
 
 
+class _DefaultLimit(float):
+    """The ``--torque-limit`` default: 50 N m for a planar system, the URDF limits for a spatial one."""
+
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``coopid simulate``."""
     sim = subparsers.add_parser(
@@ -27,8 +31,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     sim.add_argument("--kd", type=nonnegative, default=HAND_KD, help=f"derivative gain [1/s] ({HAND_KD:g})")
     sim.add_argument("--base-kp", type=nonnegative, default=BASE_KP, help="station-keeping kp, flying base")
     sim.add_argument("--base-kd", type=nonnegative, default=BASE_KD, help="station-keeping kd, flying base")
-    sim.add_argument("--torque-limit", type=positive, default=TORQUE_LIMIT,
-                     help=f"|T| limit [N m] ({TORQUE_LIMIT:g}; inf: none)")
+    sim.add_argument("--torque-limit", type=positive, default=_DefaultLimit(TORQUE_LIMIT),
+                     help=f"|T| limit [N m] ({TORQUE_LIMIT:g} for a planar system, each joint's URDF "
+                          "effort limit for a spatial one; inf: none)")
     sim.add_argument("--internal-force", type=finite, default=0.0,
                      help="squeeze set point [N] between the two grasps (0)")
     # Parsed by coopid.trajectories.parse_trajectory once the system is loaded, so that errors
@@ -59,9 +64,10 @@ def run(args: argparse.Namespace) -> int:
     refuse_existing(out, args.force)  # before spending the run's time
     system = load_system(args.system, base=args.base)
     trajectory = parse_trajectory(args.trajectory, system)
+    limit = None if isinstance(args.torque_limit, _DefaultLimit) else args.torque_limit
     controller = CooperativeController(
         system, trajectory, kp=args.kp, kd=args.kd,
-        torque_limit=args.torque_limit, internal_force=args.internal_force,
+        torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
                       control_period=args.control_period)
@@ -79,7 +85,12 @@ def format_summary(result, out) -> str:
              + (f", kp {g['kp'][0]:g}, kd {g['kd'][0]:g}" if g else "")]
     lines.append(f"  saved to            {out}")
     lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
-    if s["final_error"] is not None:
+    if s["final_error"] is not None and len(s["final_error"]) == 6:  # spatial: (p_d - p, log3(R_d R^T))
+        fe, me = s["final_error"], s["max_error"]
+        for label, e in (("final object error ", fe), ("max object error   ", me)):
+            lines.append(f"  {label} x {e[0]:.3e} m, y {e[1]:.3e} m, z {e[2]:.3e} m, "
+                         f"rx {e[3]:.3e} rad, ry {e[4]:.3e} rad, rz {e[5]:.3e} rad")
+    elif s["final_error"] is not None:
         fe, me = s["final_error"], s["max_error"]
         lines.append(f"  final object error  x {fe[0]:.3e} m, y {fe[1]:.3e} m, gamma {fe[2]:.3e} rad")
         lines.append(f"  max object error    x {me[0]:.3e} m, y {me[1]:.3e} m, gamma {me[2]:.3e} rad")

@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidArgument, ModelError, UnassignedJoint, UnknownName
+from ..robot_description import XYZRPY, Arm, ArmMount, RobotAssembly, assembly_from_dict, assembly_to_dict
 from ..spec import models_dir
 from .erd import package_dirs, robot_urdf
 
@@ -38,6 +39,8 @@ __all__ = [
     "ArmMount",
     "AssembledRobot",
     "RobotAssembly",
+    "assembly_from_dict",
+    "assembly_to_dict",
     "attach_object",
     "build_robot",
     "placement",
@@ -46,70 +49,7 @@ __all__ = [
 
 #: Prefix of a URDF reference into example-robot-data (``"example-robot-data:panda"``).
 ERD_SCHEME = "example-robot-data:"
-XYZRPY = tuple[float, float, float, float, float, float]
 _IDENTITY: XYZRPY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class Arm:
-    """An arm: its joints, base to tip, and its end-effector frame.
-
-    In a :class:`RobotAssembly` it names joints of the base URDF (Baxter's own arms); in an
-    :class:`AssembledRobot` it is any arm, with the names of the assembled model.
-    """
-
-    name: str
-    joints: tuple[str, ...]
-    ee_frame: str
-
-
-@dataclass(frozen=True)
-class ArmMount:
-    """A copy of an arm URDF mounted on the base.
-
-    Attributes:
-        urdf: The arm's URDF (see :func:`resolve_urdf`); its root link is the arm's base link.
-        prefix: Prepended to every link and joint name of this copy (``"left_"``).
-        placement_xyz_rpy: Pose of the arm's root link in ``parent_frame``: x, y, z [m], then
-            roll, pitch, yaw [rad] (URDF convention, R = Rz(yaw) Ry(pitch) Rx(roll)).
-        joints: The arm joints, base to tip, as named in the arm's URDF (without prefix).
-        ee_frame: The end-effector frame, as named in the arm's URDF (without prefix).
-        locked: Joints of the arm's URDF to lock, and their values [rad or m] (fingers).
-        parent_frame: The frame of the base URDF the arm is fixed to.
-        name: The arm's name; by default the prefix without a trailing ``_``.
-    """
-
-    urdf: str | Path
-    prefix: str
-    placement_xyz_rpy: XYZRPY
-    joints: tuple[str, ...]
-    ee_frame: str
-    locked: Mapping[str, float] = field(default_factory=dict)
-    parent_frame: str = "base_center"
-    name: str = ""
-
-    @property
-    def arm_name(self) -> str:
-        """The arm's name (``name``, or the prefix without its trailing ``_``)."""
-        return self.name or self.prefix.rstrip("_") or "arm"
-
-
-@dataclass(frozen=True)
-class RobotAssembly:
-    """A robot made of a base URDF and arms.
-
-    Attributes:
-        base_urdf: The base (see :func:`resolve_urdf`); its root link is the base body.
-        arms: The arms, in the order of the robot's inputs: :class:`ArmMount` (a mounted copy
-            of an arm URDF) or :class:`Arm` (an arm of the base URDF itself).
-        locked: Joints of the base URDF to lock, and their values [rad or m] (head, grippers).
-        base_frame: The frame whose pose is the base pose.
-    """
-
-    base_urdf: str | Path
-    arms: tuple[Arm | ArmMount, ...]
-    locked: Mapping[str, float] = field(default_factory=dict)
-    base_frame: str = "base_center"
 
 
 @dataclass(eq=False)
@@ -329,3 +269,4 @@ def attach_object(robot: AssembledRobot, object_urdf: str | Path, *, base_xyz_rp
         i = model.idx_qs[model.getJointId(jname)]
         q[i : i + 7] = pin.SE3ToXYZQUAT(placement(pose))
     return model, (geom if visual else None), q
+

@@ -79,6 +79,8 @@ class BatchRollout:
         backend: ``"auto"``: the compiled kernel (:mod:`coopid.tuning.native`) when it is
             available and ``$COOPID_NATIVE`` is not ``0``, else NumPy; ``"native"``;
             ``"python"`` (NumPy). Both compute the same rollouts (tested to 1e-9).
+            ``"reference"``: through coopid.simulate (:mod:`coopid.tuning.rollout_reference`),
+            the backend of spatial systems, also selectable for planar ones.
     """
 
     system: System
@@ -107,13 +109,17 @@ class BatchRollout:
         if not self.torque_limit > 0:
             raise InvalidArgument("torque_limit", self.torque_limit, "positive (math.inf for none)")
         if self.trajectory is None:
-            self.trajectory = CircleTrajectory()
+            self.trajectory = self.system.default_trajectory() if self.system.spatial else CircleTrajectory()
         s = self.system
         self.flying = s.base == "flying"
         if self.station_keeping is None:
             self.station_keeping = self.flying
-        if self.backend not in ("auto", "native", "python"):
-            raise InvalidArgument("backend", self.backend, "'auto', 'native' or 'python'")
+        if self.backend not in ("auto", "native", "python", "reference"):
+            raise InvalidArgument("backend", self.backend, "'auto', 'native', 'python' or 'reference'")
+        if s.spatial and self.backend != "reference":  # the batch and the kernel are planar-only
+            if self.backend != "auto":
+                raise InvalidArgument("backend", self.backend, "'auto' or 'reference' for a spatial system")
+            self.backend = "reference"
         if self.error_sample not in ERROR_SAMPLES:
             raise UnknownName("error sample", self.error_sample, ERROR_SAMPLES)
         if self.wrench_split not in WRENCH_SPLITS:
@@ -121,6 +127,11 @@ class BatchRollout:
         if self.station_keeping and s.base == "fixed":
             raise InvalidArgument("station_keeping", True, "False for a fixed base")
         self.n_steps = int(round(self.t_final / self.dt))
+        if self.backend == "reference":
+            from .rollout_reference import prepare_reference
+
+            prepare_reference(self)
+            return
         self._prepare()
 
     # -- precomputation ------------------------------------------------------------------
@@ -180,7 +191,7 @@ class BatchRollout:
     # -- the rollout ------------------------------------------------------------------------
     def uses_native(self, record: bool = False) -> bool:
         """Whether :meth:`run` goes to the compiled kernel."""
-        if self.backend == "python" or record:
+        if self.backend in ("python", "reference") or record:
             return False
         from . import native
 
@@ -197,6 +208,10 @@ class BatchRollout:
         ``record=True`` keeps every sample's errors (NumPy path only; see
         :meth:`run_recorded` for the kernel).
         """
+        if self.backend == "reference":
+            from .rollout_reference import run_reference
+
+            return run_reference(self, kp, kd, base_kp, base_kd, record)
         if self.uses_native(record):
             from .native import native_run
 
@@ -210,11 +225,11 @@ class BatchRollout:
         On the compiled kernel when :meth:`uses_native` (else NumPy): a validation run of many
         gain sets.
         """
-        if self.uses_native():
+        if self.backend != "reference" and self.uses_native():
             from .native import native_run
 
             return native_run(self, kp, kd, base_kp, base_kd, record=True)
-        return self.run_python(kp, kd, base_kp, base_kd, record=True)
+        return self.run(kp, kd, base_kp, base_kd, record=True)
 
     def run_python(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
                    base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:

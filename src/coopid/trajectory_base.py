@@ -1,0 +1,86 @@
+"""The trajectory interface and the pose helpers the trajectories share.
+
+:class:`TrajectoryPoint` (pose, velocity, acceleration), the :class:`TrajectoryLike` protocol
+and the :class:`Trajectory` base class; see :mod:`coopid.trajectories` for the conventions
+(planar (3,) poses; spatial 7-vector poses with 6-vector world twists).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from .exceptions import InvalidArgument
+
+__all__ = ["Trajectory", "TrajectoryLike", "TrajectoryPoint", "spatial_pose", "split_pose"]
+
+
+def _pose_tuple(name: str, value: Any) -> tuple[float, ...]:
+    """A pose parameter as a tuple: 3 numbers (planar) or 7 (x y z qx qy qz qw; from a pin.SE3)."""
+    if hasattr(value, "rotation") and hasattr(value, "translation"):  # a pin.SE3
+        import pinocchio as pin
+
+        value = pin.SE3ToXYZQUAT(value)
+    out = tuple(float(x) for x in np.asarray(value, dtype=float).ravel())
+    if len(out) not in (3, 7) or not all(math.isfinite(x) for x in out):
+        raise InvalidArgument(name, value, "a pin.SE3, 7 finite numbers (x y z qx qy qz qw) or 3 (x y gamma)")
+    if len(out) == 7:
+        n = math.sqrt(sum(x * x for x in out[3:]))
+        if not n > 0:
+            raise InvalidArgument(name, value, "a non-zero quaternion")
+        out = out[:3] + tuple(x / n for x in out[3:])
+    return out
+
+
+def spatial_pose(position: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The 7-vector (x y z qx qy qz qw) of a position and a rotation matrix."""
+    import pinocchio as pin
+
+    return np.asarray(pin.SE3ToXYZQUAT(pin.SE3(R, np.asarray(position, float))), dtype=float)
+
+
+def split_pose(pose7: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Position and rotation matrix of a 7-vector pose."""
+    import pinocchio as pin
+
+    M = pin.XYZQUATToSE3(np.asarray(pose7, float))
+    return M.translation.copy(), M.rotation.copy()
+
+
+class TrajectoryPoint(NamedTuple):
+    """Desired pose, velocity and acceleration: (3,) each planar; (7,), (6,), (6,) spatial."""
+
+    pose: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+@runtime_checkable
+class TrajectoryLike(Protocol):
+    def sample(self, t: float) -> TrajectoryPoint: ...
+
+
+def _finite(name: str, value: float, positive: bool = False) -> float:
+    value = float(value)
+    if not math.isfinite(value) or (positive and value <= 0):
+        raise InvalidArgument(name, value, "a positive finite number" if positive else "finite")
+    return value
+
+
+class Trajectory:
+    """Base class: subclasses are frozen dataclasses implementing :meth:`sample`."""
+
+    def sample(self, t: float) -> TrajectoryPoint:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def __call__(self, t: float) -> TrajectoryPoint:
+        return self.sample(t)
+
+    def describe(self) -> dict:
+        """Class name and parameters, for the JSON record of a run."""
+        return {"type": type(self).__name__, **asdict(self)}  # type: ignore[call-overload]
+
+
