@@ -134,8 +134,9 @@ def solve_task(T: np.ndarray, r: np.ndarray, posture: tuple[np.ndarray, np.ndarr
     if rank < min(m, nu) or (m > nu):
         if m > nu and rank == nu:  # over-determined, full column rank: least squares
             return np.linalg.lstsq(T, r, rcond=None)[0], False
-        lam2 = (damping * sv[0]) ** 2
-        return T.T @ np.linalg.solve(T @ T.T + lam2 * np.eye(m), r), True
+        lam2 = (damping * sv[0]) ** 2  # u = V diag(s / (s^2 + lambda^2)) U^T r
+        k = len(sv)
+        return Vt[:k].T @ ((sv / (sv * sv + lam2)) * (U[:, :k].T @ r)), True
     if posture is None:
         return np.linalg.lstsq(T, r, rcond=None)[0], False
     u0 = Vt[:rank].T @ ((U[:, :rank].T @ r) / sv[:rank])

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidArgument
-from .trajectory_base import Trajectory, TrajectoryPoint, _finite, _pose_tuple
+from .trajectory_base import Trajectory, TrajectoryPoint, _finite, _pose_tuple, spatial_pose, split_pose
 
 __all__ = ["SPATIAL_TRAJECTORY_KINDS", "SpatialCircleTrajectory"]
 
@@ -75,7 +75,7 @@ class SpatialCircleTrajectory(Trajectory):
         return e1, np.cross(n, e1)
 
     def sample(self, t: float) -> TrajectoryPoint:
-        p0, R0 = _split(self.start)
+        p0, R0 = split_pose(self.start)
         e1, e2 = self.basis()
         w, r, A = 2 * math.pi / self.period, self.radius, self.angle_amplitude
         a = np.asarray(self.axis)
@@ -84,7 +84,7 @@ class SpatialCircleTrajectory(Trajectory):
         vel = r * w * (-s * e1 + c * e2)
         acc = -r * w * w * (c * e1 + s * e2)
         theta, dtheta, ddtheta = A * s, A * w * c, -A * w * w * s
-        pose = _spatial_pose(pos, pin.exp3(theta * a) @ R0)
+        pose = spatial_pose(pos, pin.exp3(theta * a) @ R0)
         return TrajectoryPoint(pose, np.concatenate((vel, dtheta * a)), np.concatenate((acc, ddtheta * a)))
 
 
