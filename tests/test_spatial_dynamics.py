@@ -82,8 +82,9 @@ def test_fourth_order_on_the_free_flyer(pair_floating):
     """Smooth open-loop torques on the free-floating pair: halving dt divides the error of
     the base's free-flyer pose (and of the whole state) by about 16."""
     s = pair_floating
-    u_of_t = lambda t, state: np.array([3 * math.sin(3 * t), -2 * math.cos(2 * t), 1.0, 2 * math.cos(t),
-                                        0.5 * math.sin(4 * t), 0.3, -0.2] * 2)  # noqa: E731
+    def u_of_t(t, state):
+        return np.array([3 * math.sin(3 * t), -2 * math.cos(2 * t), 1.0, 2 * math.cos(t),
+                         0.5 * math.sin(4 * t), 0.3, -0.2] * 2)
 
     def final(dt):
         r = coopid.simulate(s, u_of_t, t_final=0.4, dt=dt, control_period=None, projection_tolerance=1e-6)

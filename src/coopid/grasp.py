@@ -86,8 +86,9 @@ def internal_basis(G: np.ndarray) -> np.ndarray:
 
 
 def internal_rows(G: np.ndarray, split: str = "min-norm") -> np.ndarray:
-    """Rows L^T (dn - d, dn) with ``L^T f = L^T g`` exactly when f and g have the same
-    internal part under ``split``.
+    """Rows L^T (dn - d, dn) with ``L^T f = L^T g`` exactly when f, g share their internal part.
+
+    "Internal part" under ``split``.
 
     The internal part ``(I - R G) f`` of a split with right inverse R vanishes exactly on the
     range of R, so L spans the left null space of R: for the minimum-norm split that is the
@@ -136,9 +137,10 @@ def squeeze_wrench(terms: Terms, magnitude: float) -> np.ndarray:
 
 
 def base_wrenches(terms: Terms, vdot: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """Wrench each arm exerts on the base at its mount, (n_arms, d), in the base frame about
-    the base centre: (fx, fy, mz) planar, (fx, fy, fz, mx, my, mz) spatial; the paper's base
-    interaction forces.
+    """Wrench each arm exerts on the base at its mount, (n_arms, d): the base interaction forces.
+
+    In the base frame about the base centre: (fx, fy, mz) planar, (fx, fy, fz, mx, my, mz)
+    spatial; the paper's base interaction forces.
 
     Computed by Pinocchio's RNEA with the grasp wrenches applied as external forces: the
     force transmitted through each arm's first joint is what the base feels.

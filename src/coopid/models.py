@@ -71,7 +71,8 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
     """Load a cooperative system into one Pinocchio model.
 
     Args:
-        spec: A preset name (see :data:`PRESETS` and :data:`~coopid.presets.SPATIAL_PRESETS`), the path of a system file (a str or
+        spec: A preset name (see :data:`PRESETS` and :data:`~coopid.presets.SPATIAL_PRESETS`),
+            the path of a system file (a str or
             Path ending in ``.toml``) or a :class:`SystemSpec`.
         base: ``"fixed"``, ``"floating"`` or ``"flying"``.
         mobility: When the arms cannot move the object in every direction the controller

@@ -25,7 +25,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .exceptions import ResultFormatError
-from .poses import pose_errors
 from .outputs import (
     FIGURE_NAMES,
     FIGURES_FORMAT,
@@ -36,6 +35,7 @@ from .outputs import (
     check_replaceable,
     coopid_output_kind,
 )
+from .poses import pose_errors
 from .spec import BASE_MODES
 
 if TYPE_CHECKING:

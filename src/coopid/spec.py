@@ -113,7 +113,8 @@ class SystemSpec:
     The fields are normalised on construction (paths to :class:`~pathlib.Path`, lists to
     tuples, numbers to floats). Two specs are equal when they describe the same system:
     the same fields with the URDF paths resolved (``description`` is not compared), so a
-    spec read back from a file or a run compares equal to the one written. :meth:`check` finds structural mistakes; :func:`coopid.load_system`
+    spec read back from a file or a run compares equal to the one written. :meth:`check` finds
+    structural mistakes; :func:`coopid.load_system`
     also checks the spec against the URDFs (see ``docs/own-robot.md``).
 
     Attributes:

@@ -209,6 +209,7 @@ class System:
 
     # -- kinematics ---------------------------------------------------------------------------
     def placements(self, q: np.ndarray) -> pin.Data:
+        """The system's data with the frame placements at ``q`` (``data.oMf``)."""
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data
 
@@ -232,7 +233,7 @@ class System:
 
     def check_grasps(self, q: np.ndarray, tolerance: float = GRASP_TOLERANCE) -> None:
         """Raise :class:`GraspViolation` naming the first grasp whose residual exceeds tolerance."""
-        for grasp, err in zip(self.grasps, self.grasp_errors(q)):
+        for grasp, err in zip(self.grasps, self.grasp_errors(q), strict=True):
             residual = float(np.linalg.norm(err))
             if not residual <= tolerance:
                 raise GraspViolation(grasp.label, residual, tolerance)

@@ -8,7 +8,8 @@ system the pose is the 7-vector (x, y, z, qx, qy, qz, qw) of :func:`pinocchio.SE
 acceleration are 6-vectors: the world linear velocity and acceleration of the frame's
 origin, then the world angular velocity and its derivative (:mod:`coopid.poses`). The
 spatial trajectories turn the orientation about one fixed world axis, so that the
-controller's error dynamics are exactly linear (docs/spatial.md). :class:`Trajectory` is the small base class coopid's own follow;
+controller's error dynamics are exactly linear (docs/spatial.md).
+:class:`Trajectory` is the small base class coopid's own follow;
 ``describe()`` gives a JSON-friendly record stored with results.
 
 :func:`trajectory_from_dict` builds one from a description (the ``[trajectory]`` table of a
@@ -70,6 +71,7 @@ class CircleTrajectory(Trajectory):
         _finite("k", self.k)
 
     def sample(self, t: float) -> TrajectoryPoint:
+        """Desired pose, velocity and acceleration at time ``t`` [s]."""
         (d, h), r, r1, w = self.center, self.radius, self.angle_amplitude, self.k * math.pi
         c, s = math.cos(w * t), math.sin(w * t)
         return TrajectoryPoint(
@@ -106,6 +108,7 @@ class QuinticTrajectory(Trajectory):
             raise InvalidArgument("goal", self.goal, f"a pose of the size of start ({len(self.start)})")
 
     def sample(self, t: float) -> TrajectoryPoint:
+        """Desired pose, velocity and acceleration at time ``t`` [s]."""
         T = self.duration
         u = min(max((t - self.t0) / T, 0.0), 1.0)
         s = u**3 * (10 - 15 * u + 6 * u * u)
@@ -125,8 +128,10 @@ class QuinticTrajectory(Trajectory):
 
 @dataclass(frozen=True)
 class FigureEightTrajectory(Trajectory):
-    """A figure-eight (Gerono lemniscate): ``x = d + a sin(w t)``, ``y = h + b sin(2 w t) / 2``,
-    ``gamma = r1 sin(w t)``, ``w = 2 pi / period``.
+    """A figure-eight (Gerono lemniscate).
+
+    ``x = d + a sin(w t)``, ``y = h + b sin(2 w t) / 2``, ``gamma = r1 sin(w t)``,
+    ``w = 2 pi / period``.
     """
 
     center: tuple[float, float] = (0.0, -1.5)
@@ -139,6 +144,7 @@ class FigureEightTrajectory(Trajectory):
         _finite("period", self.period, positive=True)
 
     def sample(self, t: float) -> TrajectoryPoint:
+        """Desired pose, velocity and acceleration at time ``t`` [s]."""
         (d, h), a, b, r1 = self.center, self.width, self.height, self.angle_amplitude
         w = 2 * math.pi / self.period
         s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2 * w * t), math.cos(2 * w * t)
@@ -159,6 +165,7 @@ class ConstantPose(Trajectory):
         object.__setattr__(self, "pose", _pose_tuple("pose", self.pose))
 
     def sample(self, t: float) -> TrajectoryPoint:
+        """Desired pose, velocity and acceleration at time ``t`` [s]."""
         z = np.zeros(6 if len(self.pose) == 7 else 3)
         return TrajectoryPoint(np.asarray(self.pose, dtype=float), z, z.copy())
 

@@ -75,6 +75,7 @@ class SpatialCircleTrajectory(Trajectory):
         return e1, np.cross(n, e1)
 
     def sample(self, t: float) -> TrajectoryPoint:
+        """Desired pose, velocity and acceleration at time ``t`` [s]."""
         p0, R0 = split_pose(self.start)
         e1, e2 = self.basis()
         w, r, A = 2 * math.pi / self.period, self.radius, self.angle_amplitude

@@ -60,7 +60,11 @@ class TrajectoryPoint(NamedTuple):
 
 @runtime_checkable
 class TrajectoryLike(Protocol):
-    def sample(self, t: float) -> TrajectoryPoint: ...
+    """Anything with ``sample(t) -> TrajectoryPoint``."""
+
+    def sample(self, t: float) -> TrajectoryPoint:
+        """Desired pose, velocity and acceleration at time ``t`` [s]."""
+        ...
 
 
 def _finite(name: str, value: float, positive: bool = False) -> float:
@@ -74,9 +78,11 @@ class Trajectory:
     """Base class: subclasses are frozen dataclasses implementing :meth:`sample`."""
 
     def sample(self, t: float) -> TrajectoryPoint:  # pragma: no cover - interface
+        """Desired pose, velocity and acceleration at time ``t`` [s]."""
         raise NotImplementedError
 
     def __call__(self, t: float) -> TrajectoryPoint:
+        """Same as :meth:`sample`."""
         return self.sample(t)
 
     def describe(self) -> dict:
