@@ -36,7 +36,7 @@ def default_trajectory(system: System) -> Trajectory:
     Returns:
         The trajectory ``coopid simulate --trajectory default`` follows on ``system``.
     """
-    return parse_trajectory("default", system)
+    return system.default_trajectory()
 
 
 def resolve_trajectory(trajectory: Any, system: System) -> Any:
