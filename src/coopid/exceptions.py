@@ -18,6 +18,7 @@ __all__ = [
     "MissingDependency",
     "MissingReplayDependency",
     "ModelError",
+    "RankDeficientTask",
     "OutputExists",
     "ReplayError",
     "ResultFormatError",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..defaults import CONTROL_PERIOD
 from ..exceptions import OutputExists
-from ..presets import PRESETS
+from ..presets import preset_names
 from ..results import check_replaceable
 from ..spec import BASE_MODES
 from .argtypes import integer, real
@@ -37,7 +37,7 @@ def add_system_options(parser: argparse.ArgumentParser) -> None:
     # Checked by load_system (not argparse choices), so an unknown name gets coopid's own
     # one-line error listing the presets, and a bad system file a one-line SpecError.
     parser.add_argument("--system", default="paper", metavar="PRESET|FILE.toml",
-                        help=f"system preset ({', '.join(sorted(PRESETS))}) or the path of a system "
+                        help=f"system preset ({', '.join(preset_names())}) or the path of a system "
                              "file (.toml, see docs/own-robot.md) (default: paper)")
     parser.add_argument("--base", default="fixed", choices=BASE_MODES, help="base mode (default: fixed)")
 
