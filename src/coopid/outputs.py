@@ -22,14 +22,14 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from .exceptions import OutputExists
 
 __all__ = ["FIGURES_FORMAT", "FIGURES_MARKER", "FIGURE_NAMES", "OUTPUT_KINDS", "RUN_FORMAT", "TUNING_FORMAT",
-           "atomic_directory", "check_replaceable", "coopid_output_kind", "mark_figures"]
+           "atomic_directory", "atomic_file", "check_replaceable", "coopid_output_kind", "mark_figures"]
 
 
 #: Marker file of a figure set (written by ``write_figures``) and its ``"format"`` value.
@@ -151,14 +151,31 @@ def mark_figures(folder: str | os.PathLike, files: Sequence[str]) -> Path:
     Returns:
         The marker's path.
     """
-    path = Path(folder) / FIGURES_MARKER
+    text = json.dumps({"format": FIGURES_FORMAT, "format_version": 1, "files": list(files)}, indent=1)
+    return atomic_file(Path(folder) / FIGURES_MARKER, lambda fh: fh.write(text.encode()))
+
+
+def atomic_file(path: str | os.PathLike, write: Callable[[IO[bytes]], object]) -> Path:
+    """Write file ``path`` by calling ``write(binary_file)`` on a temporary file renamed into place.
+
+    A reader never sees half a file, and an interrupted write leaves the old file (if any)
+    as it was. The new file gets a normal file's mode (``mkstemp`` makes it private).
+
+    Args:
+        path: The file to write (replaced if it exists).
+        write: Writes the content into the open binary file it is given.
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump({"format": FIGURES_FORMAT, "format_version": 1, "files": list(files)}, fh, indent=1)
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
