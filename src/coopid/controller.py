@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .defaults import TORQUE_LIMIT
+from .defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, TORQUE_LIMIT
 from .dynamics import Terms, compute_terms, kkt_solve
 from .exceptions import InvalidArgument, RankDeficientTask, UnknownName
 from .grasp import WRENCH_SPLITS, internal_rows, squeeze_wrench
@@ -194,12 +194,12 @@ class CooperativeController:
         self,
         system: System,
         trajectory: TrajectoryLike | None = None,
-        kp: float | np.ndarray = 16.0,
-        kd: float | np.ndarray = 10.0,
+        kp: float | np.ndarray = HAND_KP,
+        kd: float | np.ndarray = HAND_KD,
         torque_limit: float | None = None,  # [N m]
         internal_force: float | np.ndarray = 0.0,
-        base_kp: float | np.ndarray = 16.0,
-        base_kd: float | np.ndarray = 10.0,
+        base_kp: float | np.ndarray = BASE_KP,
+        base_kd: float | np.ndarray = BASE_KD,
         base_pose: np.ndarray | None = None,
         base_wrench_limit: np.ndarray | None = None,
         wrench_split: str = "min-norm",

@@ -25,6 +25,16 @@ from typing import Any
 
 import numpy as np
 
+from .defaults import (
+    HAND_KD,
+    HAND_KP,
+    HEA_GENERATIONS,
+    HEA_POPSIZE,
+    PAPER_TUNED_KD,
+    PAPER_TUNED_KP,
+    SIM_DT,
+    SIM_T_FINAL,
+)
 from .results import SimulationResult, atomic_directory, versions
 
 __all__ = ["ReproduceConfig", "reproduce", "report_numbers", "render_report", "PAPER_CLAIMS"]
@@ -32,8 +42,8 @@ __all__ = ["ReproduceConfig", "reproduce", "report_numbers", "render_report", "P
 #: The paper's reported values (docs/paper.md, "What the paper reports and what coopid measures").
 PAPER_CLAIMS = {
     "hand_settling_time": 2.0,  # [s], "about 2 s"
-    "tuned_kp": 42950.816466,
-    "tuned_kd": 312.897062,
+    "tuned_kp": PAPER_TUNED_KP,
+    "tuned_kd": PAPER_TUNED_KD,
     "tuned_settling_time": 0.02,  # [s]
     "flat_after_generation": 20,
     "tuning_hours": 72.0,
@@ -54,11 +64,11 @@ class ReproduceConfig:
         landscape_points: Grid points per axis of the fitness landscape.
     """
 
-    popsize: int = 20
-    generations: int = 30
+    popsize: int = HEA_POPSIZE
+    generations: int = HEA_GENERATIONS
     seed: int = 0
-    t_final: float = 4.0  # [s]
-    dt: float = 0.001  # [s]
+    t_final: float = SIM_T_FINAL  # [s]
+    dt: float = SIM_DT  # [s]
     workers: int = 1
     formats: tuple[str, ...] = ("png", "svg")
     ablation_seeds: tuple[int, ...] = (0, 1, 2)
@@ -99,7 +109,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         systems = {base: load_system("paper", base=base) for base in BASES}
         kp, kd = PAPER_CLAIMS["tuned_kp"], PAPER_CLAIMS["tuned_kd"]
         for base, system in systems.items():
-            for name, gains in (("hand", (16.0, 10.0)), ("paper-gains", (kp, kd))):
+            for name, gains in (("hand", (HAND_KP, HAND_KD)), ("paper-gains", (kp, kd))):
                 _log(progress, t0, f"{name} run, {base} base (kp {gains[0]:g}, kd {gains[1]:g}, "
                                    f"{cfg.t_final} s at {cfg.dt} s)")
                 run = simulate(system, CooperativeController(system, kp=gains[0], kd=gains[1]),
