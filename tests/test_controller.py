@@ -4,10 +4,10 @@ wrenches, saturation, gains and a system other than the paper's."""
 from __future__ import annotations
 
 import math
-import textwrap
 
 import numpy as np
 import pytest
+from conftest import three_arm_spec
 
 import coopid
 from coopid.controller import wrap_angle
@@ -140,70 +140,11 @@ def test_wrap_angle():
                                [0.1, -math.pi + 0.1, math.pi - 0.1, 7.0 - 2 * math.pi])
 
 
-# -- a system that is not the paper's: three 3-link arms holding a triangle -------------------
-def _three_arm_system(tmp_path):
-    """Three arms of different lengths on a round base hold a triangular plate; the object
-    URDF's grasp frames are placed where the arms' end-effectors are initially."""
-    import pinocchio as pin
-
-    mounts = [(1.2 * math.cos(a), 1.2 * math.sin(a), a) for a in (-math.pi / 2, math.pi / 6, 5 * math.pi / 6)]
-    lengths = [(0.8, 0.7, 0.3), (0.7, 0.7, 0.4), (0.9, 0.6, 0.3)]
-    links = []
-    for i, ((x, y, a), ls) in enumerate(zip(mounts, lengths), start=1):
-        parent = "base"
-        for k, length in enumerate(ls, start=1):
-            off = "0 0 0" if k == 1 else f"{ls[k - 2]} 0 0"
-            origin = f'xyz="{x} {y} 0" rpy="0 0 {a}"' if k == 1 else f'xyz="{off}" rpy="0 0 0"'
-            links.append(f"""
-              <joint name="a{i}_j{k}" type="revolute"><parent link="{parent}"/><child link="a{i}_l{k}"/>
-                <origin {origin}/><axis xyz="0 0 1"/><limit effort="80" velocity="50" lower="-10" upper="10"/></joint>
-              <link name="a{i}_l{k}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{1.5 * length}"/>
-                <inertia ixx="0.001" ixy="0" ixz="0" iyy="{0.1 * length}" iyz="0" izz="{0.1 * length}"/></inertial></link>""")
-            parent = f"a{i}_l{k}"
-        links.append(f"""
-              <joint name="a{i}_tip" type="fixed"><parent link="{parent}"/><child link="a{i}_ee"/>
-                <origin xyz="{ls[-1]} 0 0"/></joint><link name="a{i}_ee"/>""")
-    robot = tmp_path / "three.urdf"
-    robot.write_text(textwrap.dedent(f"""<?xml version="1.0"?><robot name="three">
-      <link name="base"><inertial><origin xyz="0 0 0"/><mass value="80"/>
-        <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="20"/></inertial></link>
-      <joint name="bc" type="fixed"><parent link="base"/><child link="base_c"/></joint><link name="base_c"/>
-      {''.join(links)}</robot>"""))
-    joints = {f"a{i}_j{k}": ang for i, angs in enumerate([(0.6, 0.9, 0.4), (0.5, 1.0, 0.3), (0.7, 0.8, 0.5)], 1)
-              for k, ang in enumerate(angs, 1)}
-    model = pin.buildModelFromUrdf(str(robot))
-    data = model.createData()
-    q = pin.neutral(model)
-    for name, ang in joints.items():
-        q[model.idx_qs[model.getJointId(name)]] = ang
-    pin.framesForwardKinematics(model, data, q)
-    ees = [data.oMf[model.getFrameId(f"a{i}_ee")] for i in (1, 2, 3)]
-    c = sum(e.translation for e in ees) / 3  # the plate's centre: centroid of the grasps
-    grasps = "".join(
-        f"""<joint name="g{i}_j" type="fixed"><parent link="plate"/><child link="g{i}"/>
-        <origin xyz="{e.translation[0] - c[0]} {e.translation[1] - c[1]} 0"
-                rpy="0 0 {math.atan2(e.rotation[1, 0], e.rotation[0, 0])}"/></joint><link name="g{i}"/>"""
-        for i, e in enumerate(ees, 1))
-    obj = tmp_path / "plate.urdf"
-    obj.write_text(f"""<?xml version="1.0"?><robot name="plate">
-      <link name="plate"><inertial><origin xyz="0 0 0"/><mass value="3"/>
-        <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.4"/></inertial></link>
-      <joint name="pc" type="fixed"><parent link="plate"/><child link="plate_c"/></joint><link name="plate_c"/>
-      {grasps}</robot>""")
-    spec = coopid.SystemSpec(
-        name="three-arm", robot_urdf=robot, object_urdf=obj,
-        arms=tuple(coopid.ArmSpec(f"arm{i}", tuple(f"a{i}_j{k}" for k in (1, 2, 3)), f"a{i}_ee") for i in (1, 2, 3)),
-        grasps=tuple(coopid.GraspSpec(f"a{i}_ee", f"g{i}") for i in (1, 2, 3)),
-        base_frame="base_c", object_frame="plate_c", initial_joints=joints,
-        initial_object_pose=(float(c[0]), float(c[1]), 0.0))
-    return spec, c
-
-
 @pytest.mark.parametrize("base", ["fixed", "floating"])
 def test_three_arms_same_code_path(tmp_path, base):
     """The controller has nothing specific to the paper's arms: three arms of other lengths
     hold a plate (9 inputs, 9 constraint rows) and the error dynamics are still exact."""
-    spec, c = _three_arm_system(tmp_path)
+    spec, c = three_arm_spec(tmp_path)
     system = coopid.load_system(spec, base=base)
     assert system.nu == 9 and system.nc == 9
     goal = (c[0] - 0.05, c[1] + 0.05, 0.03)

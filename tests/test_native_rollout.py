@@ -92,3 +92,18 @@ def test_every_ablation_switch(system, switch):
     assert rec.errors.shape == (3, r.n_steps + 1, r.n_vars)
     np.testing.assert_allclose(rec.errors, rec_py.errors, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(rec.fitness[~rec.diverged], out.fitness[~rec.diverged], rtol=1e-12)
+
+
+@pytest.mark.parametrize("base", coopid.BASE_MODES)
+def test_a_system_other_than_the_papers(tmp_path, base):
+    """The kernel's dynamic-size path: three arms (9 joints, 9 constraint rows) holding a plate,
+    on every base mode, against the NumPy specification."""
+    from conftest import three_arm_spec
+
+    spec, c = three_arm_spec(tmp_path)
+    system = coopid.load_system(spec, base=base)
+    traj = coopid.QuinticTrajectory(start=(c[0] + 0.02, c[1], 0.0), goal=(c[0] - 0.05, c[1] + 0.05, 0.03),
+                                    duration=0.5)
+    kp, kd = np.array([16.0, 60.0, 400.0]), np.array([10.0, 15.0, 40.0])
+    compare(BatchRollout(system, trajectory=traj), kp, kd)
+    compare(BatchRollout(system, trajectory=traj, torque_limit=5.0), kp, kd)  # saturating

@@ -7,13 +7,12 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import textwrap
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from conftest import three_arm_urdfs
 
 import coopid
 from coopid.cli import main
@@ -22,51 +21,6 @@ from coopid.system_file import toml_value
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "two_arm_system.toml"
-
-
-def three_arm_urdfs(folder: Path) -> dict:
-    """URDFs of a base with three 3-link arms holding a triangular plate, and the spec fields
-    (joint angles chosen, the plate built where the end-effectors are)."""
-    mounts = [(1.2 * math.cos(a), 1.2 * math.sin(a), a) for a in (-math.pi / 2, math.pi / 6, 5 * math.pi / 6)]
-    lengths = [(0.8, 0.7, 0.3), (0.7, 0.7, 0.4), (0.9, 0.6, 0.3)]
-    parts = []
-    for i, ((x, y, a), ls) in enumerate(zip(mounts, lengths), start=1):
-        parent = "base"
-        for k, length in enumerate(ls, start=1):
-            origin = f'xyz="{x} {y} 0" rpy="0 0 {a}"' if k == 1 else f'xyz="{ls[k - 2]} 0 0" rpy="0 0 0"'
-            parts.append(f"""
-              <joint name="a{i}_j{k}" type="revolute"><parent link="{parent}"/><child link="a{i}_l{k}"/>
-                <origin {origin}/><axis xyz="0 0 1"/><limit effort="80" velocity="50" lower="-10" upper="10"/></joint>
-              <link name="a{i}_l{k}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{1.5 * length}"/>
-                <inertia ixx="0.001" ixy="0" ixz="0" iyy="{0.1 * length}" iyz="0" izz="{0.1 * length}"/></inertial></link>""")
-            parent = f"a{i}_l{k}"
-        parts.append(f"""<joint name="a{i}_tip" type="fixed"><parent link="{parent}"/><child link="a{i}_ee"/>
-                <origin xyz="{ls[-1]} 0 0"/></joint><link name="a{i}_ee"/>""")
-    (folder / "three.urdf").write_text(textwrap.dedent(f"""<?xml version="1.0"?><robot name="three">
-      <link name="base"><inertial><origin xyz="0 0 0"/><mass value="80"/>
-        <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="20"/></inertial></link>
-      <joint name="bc" type="fixed"><parent link="base"/><child link="base_c"/></joint><link name="base_c"/>
-      {''.join(parts)}</robot>"""))
-    joints = {f"a{i}_j{k}": ang for i, angs in enumerate([(0.6, 0.9, 0.4), (0.5, 1.0, 0.3), (0.7, 0.8, 0.5)], 1)
-              for k, ang in enumerate(angs, 1)}
-    model = pin.buildModelFromUrdf(str(folder / "three.urdf"))
-    data, q = model.createData(), pin.neutral(model)
-    for name, ang in joints.items():
-        q[model.idx_qs[model.getJointId(name)]] = ang
-    pin.framesForwardKinematics(model, data, q)
-    ees = [data.oMf[model.getFrameId(f"a{i}_ee")] for i in (1, 2, 3)]
-    c = sum(e.translation for e in ees) / 3
-    grasps = "".join(
-        f"""<joint name="g{i}_j" type="fixed"><parent link="plate"/><child link="g{i}"/>
-        <origin xyz="{float(e.translation[0] - c[0])!r} {float(e.translation[1] - c[1])!r} 0"
-                rpy="0 0 {float(math.atan2(e.rotation[1, 0], e.rotation[0, 0]))!r}"/></joint><link name="g{i}"/>"""
-        for i, e in enumerate(ees, 1))
-    (folder / "plate.urdf").write_text(f"""<?xml version="1.0"?><robot name="plate">
-      <link name="plate"><inertial><origin xyz="0 0 0"/><mass value="3"/>
-        <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.4"/></inertial></link>
-      <joint name="pc" type="fixed"><parent link="plate"/><child link="plate_c"/></joint><link name="plate_c"/>
-      {grasps}</robot>""")
-    return {"joints": joints, "center": (float(c[0]), float(c[1]))}
 
 
 def test_a_three_arm_system_file_simulates_like_the_same_system_built_in_python(tmp_path):
