@@ -61,8 +61,9 @@ def default(fn, name):
 def test_simulation_fitness_and_tuning_defaults():
     assert (default(coopid.simulate, "dt"), default(coopid.simulate, "t_final")) == (D.SIM_DT, D.SIM_T_FINAL)
     assert default(coopid.simulate, "control_period") == D.CONTROL_PERIOD
-    c = FitnessConfig()
-    assert (c.t_max, c.dt, c.torque_limit) == (D.FITNESS_T_MAX, D.FITNESS_DT, D.TORQUE_LIMIT)
+    c = FitnessConfig()  # torque_limit None: the system's limits, the paper's 50 N m for a planar system
+    assert (c.t_max, c.dt, c.torque_limit) == (D.FITNESS_T_MAX, D.FITNESS_DT, None)
+    assert c.torque_limit_record(coopid.load_system("paper")) == D.TORQUE_LIMIT
     assert SearchDomain().init_high == D.HEA_INIT_HIGH and SearchDomain().init_low == 0.0
     assert (default(tune_gains, "popsize"), default(tune_gains, "generations")) == (D.HEA_POPSIZE,
                                                                                     D.HEA_GENERATIONS)

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, TORQUE_LIMIT
+from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
 from ..exceptions import CoopidError, InvalidArgument, OutputExists
 from ..results import coopid_output_kind
 from ..trajectories import TRAJECTORY_KINDS
@@ -22,16 +22,25 @@ from .options import add_system_options, int_at_least, positive, refuse_existing
 __all__ = ["add_parser", "format_tuning", "partial_folder", "run"]
 
 
+class _DefaultLimit(float):
+    """The ``--torque-limit`` default: the system's limits (50 N m planar, the URDF limits spatial)."""
+
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``coopid tune``."""
     tune = subparsers.add_parser(
         "tune", help="tune kp and kd with the paper's HEA (or another optimiser)",
         description="Tune the controller's gains on the fitness of eq. 14 (0.5 s "
-                    "rollouts at 5 ms), checkpointing every generation.")
+                    "rollouts at 5 ms), checkpointing every generation. The fitness sums the "
+                    "absolute pose errors at every step: position errors in m and orientation "
+                    "errors in rad (x, y, gamma in the plane; x, y, z and the rotation error "
+                    "about the world x, y, z axes for a spatial system such as panda-pair).")
     add_system_options(tune)
     tune.add_argument("--optimizer", default="hea", choices=tuple(OPTIMIZERS))
     tune.add_argument("--space", default="paper", choices=tuple(GAIN_SPACES),
-                      help="gain parametrisation (paper: one kp, one kd)")
+                      help="gain parametrisation: paper (shared: one kp, one kd), per-variable (per axis: "
+                           "one kp, one kd per error component, 3 planar, 6 spatial); "
+                           "+base adds a flying base's station-keeping gains (default: paper)")
     tune.add_argument("--popsize", type=int_at_least(2), default=HEA_POPSIZE, help=f"individuals ({HEA_POPSIZE})")
     tune.add_argument("--generations", type=int_at_least(1), default=HEA_GENERATIONS,
                       help=f"generations ({HEA_GENERATIONS})")
@@ -45,8 +54,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                            "circle:center=0,-1.5:radius=0.2, quintic:goal=0.1,-1.6,0.2:duration=2, hold "
                            "(default: the system's own task, the paper's circle for 'paper'; with "
                            "--resume: the trajectory of the tuning being continued)")
-    tune.add_argument("--torque-limit", type=positive, default=TORQUE_LIMIT, help=f"|T| limit [N m] ({TORQUE_LIMIT:g})")
-    tune.add_argument("--no-validation", action="store_true", help="skip the 4 s run with the tuned gains")
+    tune.add_argument("--torque-limit", type=positive, default=_DefaultLimit(TORQUE_LIMIT),
+                      help=f"|T| limit of every arm joint [N m] (default: the system's, {TORQUE_LIMIT:g} for a "
+                           "planar system, each joint's URDF effort limit for a spatial one; inf: none)")
+    tune.add_argument("--no-validation", action="store_true", help="skip the run with the tuned gains")
+    tune.add_argument("--validation-t-final", type=positive, default=SIM_T_FINAL,
+                      help=f"duration of the validation run at {SIM_DT:g} s steps [s] ({SIM_T_FINAL:g})")
     tune.add_argument("--no-progress", action="store_true", help="no progress bar")
     tune.add_argument("--out", required=True, help="tuning folder to create")
     tune.add_argument("--resume", action="store_true",
@@ -98,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     finished = args.resume and coopid_output_kind(out) == "tuning"  # extended in place
     if not finished:
         refuse_existing(out, args.force)
-    system = load_system(args.system, base=args.base)
+    system = load_system(args.system, base=args.base, visual=False)  # a tuning draws nothing
     trajectory = _trajectory(args, system, out, partial)  # a bad one is refused before any work
     wrote_checkpoint = False
     if args.resume and not partial.is_dir():
@@ -117,12 +130,14 @@ def run(args: argparse.Namespace) -> int:
             raise OutputExists(f"an interrupted run of {out} is in {partial}; pass --resume to continue it "
                                "or --force to start again")
         shutil.rmtree(partial)
+    limit = None if isinstance(args.torque_limit, _DefaultLimit) else args.torque_limit
+    options = {"torque_limit": limit}
     try:
         result = tune_gains(system, args.optimizer, popsize=args.popsize, generations=args.generations,
                             seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
-                            fitness_options={"torque_limit": args.torque_limit}, trajectory=trajectory,
-                            checkpoint_dir=partial, resume=args.resume, progress=not args.no_progress,
-                            validate=not args.no_validation)
+                            fitness_options=options, trajectory=trajectory, checkpoint_dir=partial,
+                            resume=args.resume, progress=not args.no_progress,
+                            validate=not args.no_validation, validation_t_final=args.validation_t_final)
     except CoopidError:
         if wrote_checkpoint:  # e.g. other settings than the tuning's: leave no checkpoint behind
             shutil.rmtree(partial, ignore_errors=True)
@@ -165,7 +180,7 @@ def format_tuning(result, out) -> str:
     if result.validation is not None:
         s = result.validation.summary()
         st = s["settling_time"]
-        lines.append(f"  validation (4 s)    settling {st:.3f} s" if st is not None else
-                     "  validation (4 s)    not settled")
+        head = f"  validation ({result.validation.t[-1]:g} s)".ljust(22)
+        lines.append(f"{head}settling {st:.3f} s" if st is not None else f"{head}not settled")
         lines.append(f"                      saturated samples {100 * s['saturated_fraction']:.1f} %")
     return "\n".join(lines)

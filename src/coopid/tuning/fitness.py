@@ -1,14 +1,18 @@
 """The fitness of a gain set: eq. 14 of the paper with its Table 1 procedure.
 
 From the paper's initial state, the controller is run for ``t_max = 0.5 s`` with an RK4 step
-of 0.005 s, the controller computed once per step and held, torques saturated at 50 N m.
+of 0.005 s, the controller computed once per step and held, torques saturated at the
+system's limits (the paper's 50 N m; each joint's URDF effort limit for a spatial system).
 The fitness is the sum over the steps of the absolute errors of the controlled variables:
 
     Fit = sum_{k=0}^{N-1} sum_j |e_j(t_k)|,   N = t_max / dt = 100,
 
 where ``e_j(t_k)`` is the error of the object's x, y, gamma (and, for a free-flying base
-that holds station, of the base's x, y, theta) at the start of step k, when the controller
-reads it (Table 1: Path, Controller, add the errors, then RungeKutta). A rollout that
+that holds station, of the base's x, y, theta) at the start of step k; for a spatial system
+the six components of ``(p_d - p, log3(R_d R^T))`` of the object (and of the base): the sum
+adds **position errors in m and orientation errors in rad**, as the planar one adds x, y in
+m and gamma in rad. The errors are sampled when the controller reads them (Table 1: Path,
+Controller, add the errors, then RungeKutta). A rollout that
 diverges gets +inf, and its reason is kept.
 
 Three parts of this reading are ambiguous in the paper, and :class:`FitnessConfig` has a
@@ -28,8 +32,9 @@ for the paper's system, holding the initial object pose for a system file withou
 :func:`~coopid.tuning.tune.tune_gains`) choose others.
 
 Gains are searched in one of the :data:`GAIN_SPACES`: the paper's two gains (one kp, one kd
-for every controlled variable), one kp and one kd per variable, each optionally with the
-station-keeping gains of a free-flying base.
+shared by every controlled variable), one kp and one kd per error component (3 in the plane:
+x, y, gamma; 6 in space: x, y, z, rx, ry, rz), each optionally with the station-keeping gains
+of a free-flying base (likewise 3 or 6 per gain).
 """
 
 from __future__ import annotations
@@ -42,64 +47,114 @@ from typing import Any
 
 import numpy as np
 
+from ..defaults import TORQUE_LIMIT
 from ..exceptions import InvalidArgument, UnknownName
 from ..grasp import WRENCH_SPLITS
 from ..system import System
 from .rollout import ERROR_SAMPLES, BatchRollout
 from .task import describe_trajectory, resolve_trajectory
 
-__all__ = ["GAIN_SPACES", "GainSpace", "FitnessConfig", "FitnessBatch", "FitnessProblem", "fitness",
+__all__ = ["GAIN_SPACES", "GainSpace", "gain_space", "FitnessConfig", "FitnessBatch", "FitnessProblem", "fitness",
            "batch_fitness", "describe_trajectory", "fitness_config"]
+
+
+#: Error components of the gains in the plane: the object's x, y, gamma and the base's x, y, theta.
+PLANAR_AXES = ("x", "y", "gamma")
+PLANAR_BASE_AXES = ("x", "y", "theta")
 
 
 @dataclass(frozen=True)
 class GainSpace:
     """How a vector of genes maps to controller gains.
 
+    A space has one gain per controlled error component (``per_variable``) or one shared
+    gain for all of them. Its size follows the system (:meth:`for_system`): 3 components in
+    the plane (x, y, gamma), 6 in space (position x y z [m] and orientation about the world
+    x y z axes [rad], named ``rx ry rz``). The spaces of :data:`GAIN_SPACES` are the planar
+    ones (the paper's).
+
     Attributes:
         name: Name of the parametrisation.
         genes: Name of each gene.
-        per_variable: One kp and one kd per controlled variable (x, y, gamma) instead of one.
+        per_variable: One kp and one kd per controlled error component instead of one.
         base: The genes include the free-flying base's station-keeping gains.
+        axes: Names of the object's error components (the columns of the decoded gains).
+        base_axes: Names of the base's error components.
     """
 
     name: str
     genes: tuple[str, ...]
     per_variable: bool
     base: bool
+    axes: tuple[str, ...] = PLANAR_AXES
+    base_axes: tuple[str, ...] = PLANAR_BASE_AXES
 
     @property
     def dim(self) -> int:
         """Number of genes."""
         return len(self.genes)
 
+    @property
+    def d(self) -> int:
+        """Number of error components each decoded gain has (3 planar, 6 spatial)."""
+        return len(self.axes)
+
+    def for_system(self, system: System) -> GainSpace:
+        """This parametrisation sized for ``system`` (itself for a planar system).
+
+        Args:
+            system: The loaded system; a spatial one has 6 error components per gain.
+
+        Returns:
+            The space with the system's error components (genes ``kp_x`` .. ``kp_rz`` per
+            axis; ``kp``, ``kd`` shared).
+        """
+        if not system.spatial:
+            return self if self.axes == PLANAR_AXES else _space(self.name, self.per_variable, self.base)
+        names = tuple(system.error_names)
+        return _space(self.name, self.per_variable, self.base, names, names)
+
     def decode(self, X: np.ndarray) -> dict[str, np.ndarray]:
-        """Gains (P, 3) each: kp, kd and, when the space has them, base_kp and base_kd."""
+        """Gains (P, d) each: kp, kd and, when the space has them, base_kp and base_kd.
+
+        Args:
+            X: Gene vectors (P, dim) (or one, (dim,)).
+
+        Returns:
+            The gains by name, one column per error component (a shared gene repeated).
+
+        Raises:
+            InvalidArgument: ``X`` does not have ``dim`` columns.
+        """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         if X.shape[1] != self.dim:
             raise InvalidArgument("genes", X.shape, f"(P, {self.dim}) for gain space {self.name!r} "
                                   f"({', '.join(self.genes)})")
-        w = 3 if self.per_variable else 1
-        parts = [np.repeat(X[:, i * w : (i + 1) * w], 3 // w, axis=1) for i in range(self.dim // w)]
+        d = self.d
+        w = d if self.per_variable else 1
+        parts = [np.repeat(X[:, i * w : (i + 1) * w], d // w, axis=1) for i in range(self.dim // w)]
         out = {"kp": parts[0], "kd": parts[1]}
         if self.base:
             out["base_kp"], out["base_kd"] = parts[2], parts[3]
         return out
 
 
-def _space(name: str, per_variable: bool, base: bool) -> GainSpace:
-    axes = ("x", "y", "gamma")
+def _space(name: str, per_variable: bool, base: bool, axes: tuple[str, ...] = PLANAR_AXES,
+           base_axes: tuple[str, ...] = PLANAR_BASE_AXES) -> GainSpace:
     genes: list[str] = []
     for g in ("kp", "kd"):
         genes += [f"{g}_{a}" for a in axes] if per_variable else [g]
     if base:
         for g in ("base_kp", "base_kd"):
-            genes += [f"{g}_{a}" for a in ("x", "y", "theta")] if per_variable else [g]
-    return GainSpace(name, tuple(genes), per_variable, base)
+            genes += [f"{g}_{a}" for a in base_axes] if per_variable else [g]
+    return GainSpace(name, tuple(genes), per_variable, base, tuple(axes), tuple(base_axes))
 
 
-#: The gain parametrisations: "paper" (kp, kd), "per-variable" (6 genes), and the same with
-#: the free-flying base's station-keeping gains ("paper+base", "per-variable+base").
+#: The gain parametrisations: "paper" (one kp, one kd shared by every controlled variable),
+#: "per-variable" (one kp and one kd per error component: 6 genes in the plane, 12 in space),
+#: and the same with the free-flying base's station-keeping gains ("paper+base",
+#: "per-variable+base"). Listed with their planar genes; :meth:`GainSpace.for_system` sizes
+#: them for a spatial system.
 GAIN_SPACES: dict[str, GainSpace] = {
     s.name: s for s in (
         _space("paper", False, False), _space("per-variable", True, False),
@@ -107,12 +162,24 @@ GAIN_SPACES: dict[str, GainSpace] = {
 }
 
 
-def gain_space(name: str | GainSpace) -> GainSpace:
-    if isinstance(name, GainSpace):
-        return name
-    if name not in GAIN_SPACES:
-        raise UnknownName("gain space", name, GAIN_SPACES)
-    return GAIN_SPACES[name]
+def gain_space(name: str | GainSpace, system: System | None = None) -> GainSpace:
+    """A gain space by name, sized for ``system`` when given.
+
+    Args:
+        name: A key of :data:`GAIN_SPACES` or a :class:`GainSpace`.
+        system: The system the gains are for (its error components); None: as listed.
+
+    Returns:
+        The :class:`GainSpace`.
+
+    Raises:
+        UnknownName: An unknown name.
+    """
+    if not isinstance(name, GainSpace):
+        if name not in GAIN_SPACES:
+            raise UnknownName("gain space", name, GAIN_SPACES)
+        name = GAIN_SPACES[name]
+    return name if system is None else name.for_system(system)
 
 
 @dataclass(frozen=True)
@@ -122,7 +189,12 @@ class FitnessConfig:
     Attributes:
         t_max: Rollout duration [s] (0.5).
         dt: RK4 step [s] (0.005); the controller is sampled once per step and held.
-        torque_limit: Arm joint torque limit [N m] (50).
+        torque_limit: Arm joint torque limit [N m]: None (the default) for the system's
+            own limits, as :class:`coopid.CooperativeController` applies them: 50 N m on every
+            joint of a planar system (the paper's, :data:`coopid.defaults.TORQUE_LIMIT`), each
+            joint's URDF effort limit for a spatial one (Panda: 87 N m on joints 1-4, 12 N m
+            on 5-7); a number sets that limit for every arm joint of any system
+            (``math.inf``: none). A free-flying base keeps its wrench limits either way.
         internal_force: Squeeze set point [N] (0).
         station_keeping: Count the base's pose errors (default: for a free-flying base).
         apply_torque_limit: Ablation switch: False leaves the torque limit out of the
@@ -145,7 +217,7 @@ class FitnessConfig:
 
     t_max: float = 0.5  # [s]
     dt: float = 0.005  # [s]
-    torque_limit: float = 50.0  # [N m]
+    torque_limit: float | None = None  # [N m]; None: the system's limits
     internal_force: float = 0.0  # [N]
     station_keeping: bool | None = None  # count base errors (default: for a flying base)
     apply_torque_limit: bool = True
@@ -169,6 +241,10 @@ class FitnessConfig:
                 if arr is None or arr.ndim != 1 or not np.all(np.isfinite(arr)):
                     raise InvalidArgument(name, value, "a 1-D array of finite numbers")
                 object.__setattr__(self, name, tuple(float(x) for x in arr))
+        tl = self.torque_limit
+        if tl is not None and not (isinstance(tl, (int, float)) and not isinstance(tl, bool) and tl > 0):
+            raise InvalidArgument("torque_limit", tl, "None (the system's limits) or a positive number of "
+                                  "N m (math.inf for none)")
         for name in ("t_max", "dt"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -184,9 +260,24 @@ class FitnessConfig:
             raise UnknownName("wrench split", self.wrench_split, WRENCH_SPLITS)
 
     @property
-    def rollout_torque_limit(self) -> float:
-        """The torque limit the rollouts apply [N m] (``math.inf`` when left out)."""
+    def rollout_torque_limit(self) -> float | None:
+        """The torque limit the rollouts apply [N m]: ``math.inf`` when left out, None: the system's."""
         return self.torque_limit if self.apply_torque_limit else math.inf
+
+    def torque_limit_record(self, system: System) -> float | str:
+        """What :attr:`torque_limit` means on ``system``, as the tuning record stores it.
+
+        Args:
+            system: The system the rollouts run on.
+
+        Returns:
+            The limit [N m] (50.0 for a planar system by default, so that the records of
+            tunings made before None was the default stay comparable), or
+            ``"urdf effort limits"`` for a spatial system's own limits.
+        """
+        if self.torque_limit is not None:
+            return float(self.torque_limit)
+        return "urdf effort limits" if system.spatial else TORQUE_LIMIT
 
     def ablations(self) -> dict[str, Any]:
         """The ablation switches that differ from their defaults, by name."""
@@ -263,7 +354,7 @@ class FitnessProblem:
     config: FitnessConfig = field(default_factory=FitnessConfig)
 
     def __post_init__(self) -> None:
-        self.space = gain_space(self.space)
+        self.space = gain_space(self.space, self.system)
         if self.space.base and self.system.base != "flying":
             raise InvalidArgument("space", self.space.name, "a space without base gains unless the base is flying")
         self._rollout: BatchRollout | None = None
@@ -285,8 +376,9 @@ class FitnessProblem:
         """The problem's settings for the tuning record, with its trajectory's description."""
         c = self.config
         return {"system": self.system.describe()["name"], "base": self.system.base, "space": self.space.name,
-                "genes": list(self.space.genes), "t_max": c.t_max, "dt": c.dt, "torque_limit": c.torque_limit,
-                "internal_force": c.internal_force, "station_keeping": self.rollout.station_keeping,
+                "genes": list(self.space.genes), "t_max": c.t_max, "dt": c.dt,
+                "torque_limit": c.torque_limit_record(self.system), "internal_force": c.internal_force,
+                "station_keeping": self.rollout.station_keeping,
                 **c.ablations(), "trajectory": describe_trajectory(self.rollout.trajectory),
                 **{k: list(getattr(c, k)) for k in ("q0", "v0") if getattr(c, k) is not None}}
 
@@ -307,8 +399,8 @@ _ROLLOUTS: dict[tuple, BatchRollout] = {}  # reused by fitness() calls
 
 def _cached_system(spec, base, load):
     key = (hash(repr(spec)), base)
-    if key not in _SYSTEMS:
-        _SYSTEMS[key] = load(spec, base=base)
+    if key not in _SYSTEMS:  # no meshes: a rollout does not draw (about a second per spatial arm)
+        _SYSTEMS[key] = load(spec, base=base, visual=False)
     return _SYSTEMS[key]
 
 
@@ -324,11 +416,12 @@ def _rollout_key(system: System, c: FitnessConfig) -> tuple:
 
 def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory: Any = None,
                   **options: Any) -> FitnessBatch:
-    """Fitness of P gain sets at once; gains are (P,) or (P, 3) arrays.
+    """Fitness of P gain sets at once; gains are (P,) or (P, d) arrays (d = 3 planar, 6 spatial).
 
     Args:
         system: The system.
-        kp: Proportional gains, one per individual (P,) or per individual and variable (P, 3).
+        kp: Proportional gains, one per individual (P,) or per individual and error
+            component (P, d): x, y, gamma; or x, y, z, rx, ry, rz.
         kd: Derivative gains, like ``kp``.
         base_kp: Station-keeping proportional gains of a free-flying base (16 by default).
         base_kd: Station-keeping derivative gains of a free-flying base (10 by default).
@@ -365,11 +458,11 @@ def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory
 
 def fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory: Any = None,
             **options: Any) -> float:
-    """Eq. 14 for one gain set: scalars (the paper's one kp, one kd) or 3 values each.
+    """Eq. 14 for one gain set: scalars (the paper's one kp, one kd) or d values each.
 
     Args:
         system: The system.
-        kp: Proportional gain, a scalar or one per variable (3,).
+        kp: Proportional gain, a scalar or one per error component (d,): 3 planar, 6 spatial.
         kd: Derivative gain, like ``kp``.
         base_kp: Station-keeping proportional gain of a free-flying base.
         base_kd: Station-keeping derivative gain of a free-flying base.

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..defaults import TORQUE_LIMIT
 from ..exceptions import InvalidArgument, ModelError, UnknownName
 from ..grasp import WRENCH_SPLITS
 from ..system import PLANAR_AXES, System
@@ -62,8 +63,10 @@ class BatchRollout:
             initial object pose for a system without one).
         t_final: Rollout duration [s] (the paper's t_max = 0.5 s).
         dt: RK4 step [s] (0.005 s); the controller is sampled once per step and held.
-        torque_limit: Arm joint torque limit [N m] (50); ``math.inf``: the controller's
-            torques are applied as computed.
+        torque_limit: Arm joint torque limit [N m]; None (the default): the system's own
+            limits (50 N m on every joint of a planar system, the paper's; each joint's URDF
+            effort limit for a spatial one); a number: that limit on every arm joint;
+            ``math.inf``: the controller's torques are applied as computed.
         internal_force: Squeeze set point [N] between two grasps (0).
         error_sample: Which samples eq. 14 sums: ``"start"`` (the errors at the start of
             each step, t_0 .. t_{N-1}, Table 1) or ``"after"`` (after each step,
@@ -97,7 +100,7 @@ class BatchRollout:
     trajectory: TrajectoryLike | None = None
     t_final: float = 0.5  # [s]
     dt: float = 0.005  # [s]
-    torque_limit: float = 50.0  # [N m]
+    torque_limit: float | None = None  # [N m]; None: the system's limits
     internal_force: float = 0.0  # [N]
     station_keeping: bool | None = None
     base_pose: np.ndarray | None = None
@@ -118,8 +121,9 @@ class BatchRollout:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidArgument(name, value, "a positive finite number of seconds")
-        if not self.torque_limit > 0:
-            raise InvalidArgument("torque_limit", self.torque_limit, "positive (math.inf for none)")
+        if self.torque_limit is not None and not self.torque_limit > 0:
+            raise InvalidArgument("torque_limit", self.torque_limit, "None (the system's limits) or positive "
+                                  "(math.inf for none)")
         s = self.system
         if self.trajectory is None:
             self.trajectory = default_trajectory(s)
@@ -186,7 +190,7 @@ class BatchRollout:
         self._base = self._root_frame(s.base_frame, base_root)
         self._ee = [(model.frames[g.ee_frame].parentJoint, *planar(model.frames[g.ee_frame].placement))
                     for g in s.grasps]
-        limit = np.full(s.nu, float(self.torque_limit))
+        limit = np.full(s.nu, float(TORQUE_LIMIT if self.torque_limit is None else self.torque_limit))
         if self.flying:
             bw = s.spec.base_wrench_limit if self.base_wrench_limit is None else self.base_wrench_limit
             limit[:3] = np.asarray(bw, float)

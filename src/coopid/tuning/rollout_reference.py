@@ -1,61 +1,113 @@
-"""Fitness rollouts of any system through the reference path (coopid.simulate).
+"""Fitness rollouts of any system through the reference closed loop (coopid.simulate's).
 
 The NumPy batch (:mod:`coopid.tuning.rollout_numpy`) and the compiled kernel are planar-only.
 This module computes the same fitness rollouts for **any** system, planar or spatial, one
-individual at a time: :func:`coopid.simulate` with a :class:`coopid.CooperativeController`,
-the controller sampled once per step and held, with the settings and ablation switches of
+individual at a time, with the closed loop of :func:`coopid.simulate` and a
+:class:`coopid.CooperativeController` (the controller sampled once per step and held, the
+RKMK4 step on ``pinocchio.integrate`` / ``dIntegrate``, projection onto the grasps when the
+residual exceeds ``projection_tolerance``), and the settings and ablation switches of
 :class:`~coopid.tuning.rollout.BatchRollout` (``backend="reference"``; spatial systems always
 take it):
 
-- **torque limit**: planar systems saturate the arm torques at ``torque_limit`` (the
-  paper's 50 N m); a spatial system saturates each joint at its URDF effort limit whenever
-  ``torque_limit`` is finite, and not at all when it is ``math.inf`` (the ablation switch);
+- **torque limit**: ``torque_limit=None`` (the default) saturates at the system's own limits
+  (50 N m on every joint of a planar system, the paper's; each joint's URDF effort limit for
+  a spatial one); a number saturates every arm joint at it; ``math.inf`` not at all;
+- **gains**: (P,) shared, or (P, d) per error component (d = 3 planar: x, y, gamma; 6
+  spatial: x, y, z, rx, ry, rz), for the object and for a flying base's station keeping;
 - **error_sample**: ``"start"`` sums the errors at t_0 .. t_{N-1}, ``"after"`` at t_1 .. t_N;
 - **wrench_split**, **internal_force**, **station keeping** (the base pose error counted for
   a flying base), ``base_pose`` and ``base_wrench_limit`` as in the batch;
-- **divergence**: a run that :func:`coopid.simulate` stops, a grasp residual above
-  ``divergence_residual`` or a velocity above ``max_state``: fitness +inf, with the reason.
+- **divergence**: a grasp residual above ``divergence_residual`` after projection, a state
+  that is not finite or above ``max_state``, a non-finite controller output or singular
+  dynamics: fitness +inf, with the reason (the words of :func:`coopid.simulate`).
 
 The fitness sums the absolute error components at every sample: position errors in m and
 orientation errors in rad (for a spatial system the components of ``(p_d - p, log3(R_d
 R^T))``, :mod:`coopid.poses`), as the planar fitness sums x, y in m and gamma in rad. For a
 planar system it agrees with the NumPy batch to about 1e-9 (tests/test_spatial_tuning.py).
+
+The loop is :func:`coopid.simulate`'s without its recording (wrench splits, momentum, energy:
+about a fifth of its cost), with the trajectory sampled once per rollout configuration
+rather than twice per step per individual, and one controller built per configuration whose
+gains are set per individual; tests/test_spatial_gain_spaces.py checks that it gives
+:func:`coopid.simulate`'s errors. A population runs in parallel through the tuning's
+``workers`` (:class:`~coopid.tuning.evaluate.ProcessEvaluator`).
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from ..exceptions import InvalidArgument
-from ..poses import pose_errors
 from .outcome import RolloutOutcome
 
-__all__ = ["prepare_reference", "reference_gains", "run_reference"]
+__all__ = ["SampledTrajectory", "prepare_reference", "reference_gains", "run_reference"]
+
+_ARG1 = pin.ArgumentPosition.ARG1
+_LOCAL = pin.ReferenceFrame.LOCAL
+
+
+class SampledTrajectory:
+    """A trajectory whose samples are kept: every rollout of a tuning asks for the same times.
+
+    Args:
+        trajectory: The trajectory (``sample(t)``).
+    """
+
+    def __init__(self, trajectory: Any) -> None:
+        self.trajectory = trajectory
+        self._samples: dict[float, Any] = {}
+
+    def sample(self, t: float) -> Any:
+        """The trajectory's sample at ``t`` [s], computed once."""
+        point = self._samples.get(t)
+        if point is None:
+            point = self._samples[t] = self.trajectory.sample(t)
+        return point
+
+    def describe(self) -> Any:
+        """The wrapped trajectory's description."""
+        describe = getattr(self.trajectory, "describe", None)
+        return describe() if callable(describe) else repr(self.trajectory)
 
 
 def prepare_reference(rollout: Any) -> None:
     """Set what the other backends precompute: the input limits, base pose and variables.
 
+    Also builds the controller the rollouts share (:func:`run_reference` sets its gains).
+
     Args:
         rollout: The :class:`~coopid.tuning.rollout.BatchRollout`.
     """
     s = rollout.system
-    ctrl = _controller(rollout, 1.0, 1.0, 1.0, 1.0)
-    rollout.input_limit = ctrl.input_limit
     if rollout.base_pose is None:
-        rollout.base_pose = s.base_pose(s.q0)
+        rollout.base_pose = s.base_pose(rollout.q0)
+    ctrl = _controller(rollout)
+    rollout.input_limit = ctrl.input_limit
     rollout.n_vars = 2 * s.d if rollout.station_keeping else s.d
+    rollout._reference_controller = ctrl
 
 
 def reference_gains(rollout: Any, name: str, value: Any, P: int | None = None) -> np.ndarray:
-    """Gains as (P, d): from (P,), (P, d), or (P, 3) with equal columns (a shared gain).
+    """Gains as (P, d) arrays from (P,) shared gains or (P, d) gains per error component.
+
+    Args:
+        rollout: The :class:`~coopid.tuning.rollout.BatchRollout` (its system's d).
+        name: The gain's name, for the error.
+        value: A scalar (with ``P``), (P,) or (P, d).
+        P: The number of gain sets, when known.
+
+    Returns:
+        The gains, (P, d).
 
     Raises:
-        InvalidArgument: Another shape, or per-variable planar gains for a spatial system.
+        InvalidArgument: Another shape (e.g. 3 planar gains for a spatial system).
     """
     d = rollout.system.d
     arr = np.asarray(value, dtype=float)
@@ -63,44 +115,41 @@ def reference_gains(rollout: Any, name: str, value: Any, P: int | None = None) -
         arr = np.full(P, float(arr))
     if arr.ndim == 1:
         arr = np.repeat(arr[:, None], d, axis=1)
-    if arr.ndim == 2 and arr.shape[1] == 3 and d == 6 and np.all(arr == arr[:, :1]):
-        arr = np.repeat(arr[:, :1], 6, axis=1)
     if arr.ndim != 2 or arr.shape[1] != d or (P is not None and arr.shape[0] != P):
-        raise InvalidArgument(name, arr.shape, f"(P,) or (P, {d}) gains (one per error component)")
+        names = ", ".join(rollout.system.error_names)
+        raise InvalidArgument(name, arr.shape, f"(P,) or (P, {d}) gains (one per error component: {names})")
     return arr
 
 
-def _controller(rollout: Any, kp: Any, kd: Any, bkp: Any, bkd: Any) -> Any:
+def _controller(rollout: Any) -> Any:
     from ..controller import CooperativeController
 
-    s = rollout.system
-    limit = rollout.torque_limit
-    if s.spatial:
-        limit = None if math.isfinite(limit) else math.inf  # URDF effort limits, or none
     return CooperativeController(
-        s, rollout.trajectory, kp=kp, kd=kd, torque_limit=limit, internal_force=rollout.internal_force,
-        base_kp=bkp, base_kd=bkd, base_pose=rollout.base_pose, base_wrench_limit=rollout.base_wrench_limit,
-        wrench_split=rollout.wrench_split, rank_fallback="damped")
+        rollout.system, SampledTrajectory(rollout.trajectory), torque_limit=rollout.torque_limit,
+        internal_force=rollout.internal_force, base_pose=rollout.base_pose,
+        base_wrench_limit=rollout.base_wrench_limit, wrench_split=rollout.wrench_split, rank_fallback="damped")
 
 
 def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: Any = None,
                   record: bool = False) -> RolloutOutcome:
-    """The fitness rollouts of P gain sets through :func:`coopid.simulate`.
+    """The fitness rollouts of P gain sets through the reference closed loop.
 
     Args:
         rollout: The :class:`~coopid.tuning.rollout.BatchRollout` (its settings).
-        kp: Proportional gains, (P,) or (P, d).
-        kd: Derivative gains, like ``kp``.
-        base_kp: Station-keeping proportional gains of a flying base (16 when None).
+        kp: Proportional gains [1/s^2], (P,) or (P, d).
+        kd: Derivative gains [1/s], like ``kp``.
+        base_kp: Station-keeping proportional gains of a flying base (16 when None), like ``kp``.
         base_kd: Station-keeping derivative gains (10 when None).
         record: Keep the absolute errors of every sample t_0 .. t_N.
 
     Returns:
         The :class:`RolloutOutcome` (``pinocchio_time`` is the whole wall time).
-    """
-    from ..simulator import simulate
 
-    s = rollout.system
+    Raises:
+        InvalidArgument: Gains of another shape.
+    """
+    from ..controller import Gains
+
     kp, kd = reference_gains(rollout, "kp", kp), reference_gains(rollout, "kd", kd)
     P = len(kp)
     if len(kd) != P:
@@ -116,19 +165,10 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
     projections = 0
     start = time.perf_counter()
     for i in range(P):
-        ctrl = _controller(rollout, kp[i], kd[i], bkp[i], bkd[i])
-        r = simulate(s, ctrl, t_final=n * rollout.dt, dt=rollout.dt, control_period="step",
-                     projection_tolerance=rollout.projection_tolerance)
-        projections += int(r.meta.get("projections", 0))
-        err = np.abs(r.object_error)
-        if rollout.station_keeping:
-            base_set = np.broadcast_to(np.asarray(rollout.base_pose, float), r.base_pose.shape)
-            err = np.concatenate((err, np.abs(pose_errors(base_set, r.base_pose))), axis=1)
-        reason = r.reason if r.diverged else ""
-        if not reason and len(r.t) and not r.constraint_residual.max() <= rollout.divergence_residual:
-            reason = f"grasp residual {r.constraint_residual.max():.2e} > {rollout.divergence_residual:g}"
-        if not reason and len(r.t) and not np.abs(r.v).max() <= rollout.max_state:
-            reason = f"|v| > {rollout.max_state:g}"
+        ctrl = copy.copy(rollout._reference_controller)
+        ctrl.gains = Gains(kp[i], kd[i], bkp[i], bkd[i])
+        err, reason, proj = _closed_loop(rollout, ctrl)
+        projections += proj
         if not reason and not np.all(np.isfinite(err)):
             reason = "non-finite errors"
         if errors is not None:
@@ -138,3 +178,118 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
         else:
             fitness[i] = float(err[shift : n + shift].sum())
     return RolloutOutcome(fitness, diverged, tuple(reasons), errors, time.perf_counter() - start, projections)
+
+
+def _closed_loop(rollout: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
+    """One rollout: the absolute errors of the samples reached, why it stopped, projections."""
+    from ..dynamics import compute_terms, forward_dynamics
+    from ..poses import pose_error
+    from ..simulator import State
+
+    s, model, dt, n = rollout.system, rollout.system.model, rollout.dt, rollout.n_steps
+    q, v = rollout.q0.copy(), rollout.v0.copy()
+    tol = rollout.projection_tolerance
+    keep_station = rollout.station_keeping
+    err = np.full((n + 1, rollout.n_vars), np.nan)
+    projections, k = 0, 0
+    try:
+        for k in range(n + 1):
+            t = k * dt
+            terms = compute_terms(s, q, v)
+            if max(np.abs(terms.perr).max(), np.abs(terms.vrel).max()) > tol:
+                q, v = _project(s, q, v, tol)
+                terms = compute_terms(s, q, v)
+                projections += 1
+                residual = np.abs(terms.perr).max()
+                if not residual <= rollout.divergence_residual:
+                    return err[:k], f"grasp residual {residual:.2e} at t = {t:.4f} s after projection", projections
+            out = ctrl.command(t, State(t, q, v, terms))
+            u = out.applied
+            if not np.all(np.isfinite(u)):
+                return err[:k], f"non-finite controller output at t = {t:.4f} s", projections
+            err[k, : s.d] = np.abs(out.error)
+            if keep_station:
+                err[k, s.d :] = np.abs(pose_error(rollout.base_pose, terms.base_pose))
+            if k == n:
+                break
+            vdot, _ = forward_dynamics(terms, u)
+            q, v = _rkmk4_step(s, model, terms, q, v, vdot, dt, u)
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > rollout.max_state:
+                return err[: k + 1], f"state diverged in the step from t = {t:.4f} s", projections
+    except np.linalg.LinAlgError as exc:
+        return err[:k], f"singular dynamics at t = {k * dt:.4f} s ({exc})", projections
+    return err, "", projections
+
+
+def _rkmk4_step(s: Any, model: Any, terms: Any, q0: np.ndarray, v0: np.ndarray, a1: np.ndarray, dt: float,
+                u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One RKMK4 step with the input held (the step of :func:`coopid.simulate`)."""
+    from ..dynamics import forward_dynamics
+
+    kth, kv = [v0], [a1]
+    for c in (0.5, 0.5, 1.0):
+        theta = c * dt * kth[-1]
+        qi = pin.integrate(model, q0, theta)
+        vi = v0 + c * dt * kv[-1]
+        ai, _ = forward_dynamics(_stage_terms(s, qi, vi), u)
+        kth.append(np.linalg.solve(pin.dIntegrate(model, q0, theta, _ARG1), vi))
+        kv.append(ai)
+    w = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
+    theta = sum(wi * ki for wi, ki in zip(w, kth, strict=True))
+    return pin.integrate(model, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv, strict=True))
+
+
+class _StageTerms(NamedTuple):
+    """The part of :class:`coopid.dynamics.Terms` that :func:`coopid.dynamics.forward_dynamics` reads."""
+
+    system: Any
+    M: np.ndarray
+    h: np.ndarray
+    Jc: np.ndarray
+    drift: np.ndarray
+    vrel: np.ndarray
+    perr: np.ndarray
+
+
+def _stage_terms(s: Any, q: np.ndarray, v: np.ndarray) -> _StageTerms:
+    """M, h and the grasp constraints at a Runge-Kutta stage.
+
+    :func:`coopid.dynamics.compute_terms` without what only the controller and the records
+    read (poses, task Jacobians, grasp map), with the same operations.
+    """
+    model, data = s.model, s.data
+    pin.computeAllTerms(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    d, ax = s.d, list(s.axes)
+    nc = d * len(s.grasps)
+    Jc, drift, vrel = np.empty((nc, model.nv)), np.empty(nc), np.empty(nc)
+    for k, grasp in enumerate(s.grasps):
+        X = data.oMf[grasp.object_frame].actInv(data.oMf[grasp.ee_frame]).inverse().action
+        Je = pin.getFrameJacobian(model, data, grasp.ee_frame, _LOCAL)
+        Jg = pin.getFrameJacobian(model, data, grasp.object_frame, _LOCAL)
+        ve, vg = Je @ v, Jg @ v
+        Xvg = X @ vg
+        rel = ve - Xvg
+        ae = pin.getFrameAcceleration(model, data, grasp.ee_frame, _LOCAL).vector
+        ag = pin.getFrameAcceleration(model, data, grasp.object_frame, _LOCAL).vector
+        dr = ae - X @ ag + pin.Motion(rel).cross(pin.Motion(Xvg)).vector
+        rows = slice(d * k, d * k + d)
+        Jc[rows] = (Je - X @ Jg)[ax]
+        drift[rows], vrel[rows] = dr[ax], rel[ax]
+    return _StageTerms(s, data.M, data.nle, Jc, drift, vrel, np.zeros(nc))
+
+
+def _project(s: Any, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Project (q, v) onto the grasp manifold and its tangent space (as :func:`coopid.simulate`)."""
+    from ..dynamics import compute_terms
+
+    zero = np.zeros_like(v)
+    for _ in range(20):
+        terms = compute_terms(s, q, zero)
+        if np.abs(terms.perr).max() <= 0.01 * tol:
+            break
+        q = pin.integrate(s.model, q, -np.linalg.lstsq(terms.Jc, terms.perr, rcond=None)[0])
+    terms = compute_terms(s, q, v)
+    Minv_Jt = np.linalg.solve(terms.M, terms.Jc.T)
+    v = v - Minv_Jt @ np.linalg.solve(terms.Jc @ Minv_Jt, terms.Jc @ v)
+    return q, v

@@ -172,10 +172,16 @@ def tune_gains(
         generations: Generations after the initial population (30 in the paper).
         seed: Seed of the optimiser; the same seed gives the same history.
         workers: Local processes evaluating each population (1: in this process).
-        space: Gain parametrisation, see :data:`coopid.tuning.fitness.GAIN_SPACES`.
+        space: Gain parametrisation, see :data:`coopid.tuning.fitness.GAIN_SPACES`: ``"paper"``
+            (shared: one kp, one kd for every controlled variable) or ``"per-variable"`` (per
+            axis: one kp, one kd per error component, 3 planar, 6 spatial), each with
+            ``"+base"`` for a flying base's station keeping (likewise 3 or 6 per gain).
         scheduler: Address of a Dask scheduler (``tcp://host:port``) to evaluate on.
         executor: Any ``concurrent.futures``-style executor to evaluate on.
-        fitness_options: Fields of :class:`~coopid.tuning.fitness.FitnessConfig`.
+        fitness_options: Fields of :class:`~coopid.tuning.fitness.FitnessConfig`; its
+            ``torque_limit`` is the system's own limits by default (50 N m planar, the URDF
+            effort limits spatial). The fitness sums the absolute pose errors, position
+            errors in m and orientation errors in rad.
         trajectory: The desired object trajectory of the rollouts and of the validation run:
             a trajectory object, a description (``{"kind": "quintic", "goal": [...]}``) or
             command-line text (``"circle:radius=0.1"``); the system's own task by default
@@ -206,7 +212,7 @@ def tune_gains(
     check_run(optimizer, popsize, generations)
     if not isinstance(seed, (int, np.integer)):
         raise InvalidArgument("seed", seed, "an integer")
-    gs = gain_space(space)
+    gs = gain_space(space, system)
     fconf = fitness_config(fitness_options, trajectory=trajectory, q0=q0, v0=v0)
     problem = FitnessProblem(system, gs, fconf)
     dom = domain or SearchDomain()
