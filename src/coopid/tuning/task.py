@@ -17,6 +17,7 @@ import numpy as np
 
 from ..exceptions import InvalidArgument
 from ..trajectories import TRAJECTORY_KINDS, Trajectory, parse_trajectory, trajectory_from_dict
+from ..trajectories_spatial import SPATIAL_TRAJECTORY_KINDS
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..system import System
@@ -109,7 +110,7 @@ def _plain(value: Any) -> Any:
 def describe_trajectory(trajectory: Any) -> dict[str, Any]:
     """A JSON-friendly record of a trajectory, stored with a tuning.
 
-    coopid's own trajectories give their kind and every parameter, which
+    coopid's own trajectories (planar and spatial) give their kind and every parameter, which
     :func:`coopid.trajectories.trajectory_from_dict` rebuilds exactly; any other trajectory
     gives its ``describe()`` (or its class name) and cannot be rebuilt from the record.
 
@@ -119,7 +120,7 @@ def describe_trajectory(trajectory: Any) -> dict[str, Any]:
     Returns:
         ``{"kind": ..., parameter: value, ...}`` or ``{"type": ..., ...}``.
     """
-    for kind, cls in TRAJECTORY_KINDS.items():
+    for kind, cls in {**TRAJECTORY_KINDS, **SPATIAL_TRAJECTORY_KINDS}.items():
         if type(trajectory) is cls:
             return {"kind": kind, **{k: _plain(v) for k, v in asdict(trajectory).items()}}
     describe = getattr(trajectory, "describe", None)
