@@ -4,10 +4,12 @@ The state is (q, v): q on the configuration manifold (planar joints are SE(2), n
 nv = 3; free-flyer joints SE(3), nq = 7, nv = 6; velocities in the body frame) and v in its
 tangent space. A plain RK4 that adds the
 stage velocities in the tangent space at the start of the step is only second order for such
-joints. coopid writes each stage as ``q_i = q_n (+) theta_i`` (``pinocchio.integrate``) and
-integrates ``theta' = dexp^{-1}_theta v`` instead, with the inverse right Jacobian of the
-exponential given by ``pinocchio.dIntegrate`` (RKMK4, Munthe-Kaas 1998). This keeps order four
-on any Lie group joint.
+joints. coopid writes each stage as ``q_i = q_n (+) theta_i`` and integrates
+``theta' = dexp^{-1}_theta v`` instead, with the inverse right Jacobian of the exponential
+(RKMK4, Munthe-Kaas 1998). This keeps order four on any Lie group joint. Both maps are
+:mod:`coopid.lie`'s, exact to rounding for any step: SE(2) in closed form with series near
+zero (Pinocchio 4.1's planar ``integrate`` loses precision for rotation steps below about
+1e-6 rad), Pinocchio's own maps for free-flyer joints.
 
 At every stage the grasp constraints are solved with the dynamics (:mod:`coopid.dynamics`).
 Drift is handled by projection: when the pose or velocity residual of the grasps exceeds
@@ -29,12 +31,12 @@ from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
 from .exceptions import InvalidArgument
 from .grasp import base_wrenches, split_wrench
+from .lie import IntegrationPlan, dexp_inv, integrate, integration_plan
 from .results import SimulationResult
 from .system import System
 
@@ -42,7 +44,6 @@ __all__ = ["SimulationConfig", "State", "simulate", "STEP"]
 
 #: ``control_period`` default: sample the controller once per integration step.
 STEP = CONTROL_PERIOD
-_ARG1 = pin.ArgumentPosition.ARG1
 
 
 class State(NamedTuple):
@@ -107,14 +108,15 @@ class SimulationConfig:
         return None if self.control_period is None else int(round(self.control_period / self.dt))
 
 
-def _project(system: System, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+def _project(system: System, plan: IntegrationPlan, q: np.ndarray, v: np.ndarray,
+             tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Project (q, v) onto the grasp manifold and its tangent space."""
     zero = np.zeros_like(v)
     for _ in range(20):
         terms = compute_terms(system, q, zero)
         if np.abs(terms.perr).max() <= 0.01 * tol:
             break
-        q = pin.integrate(system.model, q, -np.linalg.lstsq(terms.Jc, terms.perr, rcond=None)[0])
+        q = integrate(plan, q, -np.linalg.lstsq(terms.Jc, terms.perr, rcond=None)[0])
     terms = compute_terms(system, q, v)
     Minv_Jt = np.linalg.solve(terms.M, terms.Jc.T)
     v = v - Minv_Jt @ np.linalg.solve(terms.Jc @ Minv_Jt, terms.Jc @ v)
@@ -177,6 +179,7 @@ def simulate(
     if q.shape != (model.nq,) or v.shape != (model.nv,):
         raise InvalidArgument("q0/v0", (q.shape, v.shape), f"shapes ({model.nq},) and ({model.nv},)")
     system.check_grasps(q)
+    plan = integration_plan(system)
 
     command = getattr(controller, "command", None)
 
@@ -200,7 +203,7 @@ def simulate(
             t = k * dt
             terms = compute_terms(system, q, v)
             if max(np.abs(terms.perr).max(), np.abs(terms.vrel).max()) > projection_tolerance:
-                q, v = _project(system, q, v, projection_tolerance)
+                q, v = _project(system, plan, q, v, projection_tolerance)
                 terms = compute_terms(system, q, v)
                 projections += 1
                 residual = np.abs(terms.perr).max()
@@ -220,7 +223,7 @@ def simulate(
             _record(rec, k, system, terms, trajectory, u, u_cmd, vdot, lam)
             if k == n - 1:
                 break
-            q, v = _rkmk4_step(system, state, vdot, dt, u, None if hold is not None else control, bg)
+            q, v = _rkmk4_step(system, plan, state, vdot, dt, u, None if hold is not None else control, bg)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > config.max_state:
                 diverged, reason = True, f"state diverged in the step from t = {t:.4f} s"
                 k += 1
@@ -238,23 +241,24 @@ def simulate(
     )
 
 
-def _rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float, u: np.ndarray,
-                control: Callable | None, bg: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+def _rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray, dt: float,
+                u: np.ndarray, control: Callable | None,
+                bg: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """One RKMK4 step from stage 1 (state ``s1``, acceleration ``a1``)."""
-    model, q0, v0 = system.model, s1.q, s1.v
+    q0, v0 = s1.q, s1.v
     kth, kv = [v0], [a1]
     for c in (0.5, 0.5, 1.0):
         theta = c * dt * kth[-1]
-        qi = pin.integrate(model, q0, theta)
+        qi = integrate(plan, q0, theta)
         vi = v0 + c * dt * kv[-1]
         terms = compute_terms(system, qi, vi)
         ui = u if control is None else control(s1.t + c * dt, State(s1.t + c * dt, qi, vi, terms))[1]
         ai, _ = forward_dynamics(terms, ui, bg)
-        kth.append(np.linalg.solve(pin.dIntegrate(model, q0, theta, _ARG1), vi))
+        kth.append(dexp_inv(plan, theta, vi))
         kv.append(ai)
     w = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
     theta = sum(wi * ki for wi, ki in zip(w, kth, strict=True))
-    return pin.integrate(model, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv, strict=True))
+    return integrate(plan, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv, strict=True))
 
 
 def _record(rec: SimulationResult, k: int, system: System, terms: Terms, trajectory: Any,
