@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidArgument
+from ..lie import se2_dexp_inv, se2_exp
 from ..system import PLANAR_AXES
 
 __all__ = ["RootFrame", "dexp_inv", "equal_rows", "expm1_over", "integrate", "null_basis", "planar",
@@ -99,33 +100,20 @@ def point_task(J, dJ, v, mask, z, p):
     return T, vel, drift
 
 def integrate(r, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """``pinocchio.integrate`` for configurations q (P, nq): SE(2) joints in closed form, 1-DoF joints added."""
+    """``q (+) theta`` for configurations q (P, nq): SE(2) joints by :func:`coopid.lie.se2_exp`, 1-DoF joints added."""
     out = q.copy()
     out[:, r._scalar_q] += theta[:, r._scalar_v]
     for iq, iv in r._planar_joints:
-        z = q[:, iq + 2] + 1j * q[:, iq + 3]
-        p = q[:, iq] + 1j * q[:, iq + 1]
-        rho = theta[:, iv] + 1j * theta[:, iv + 1]
-        phi = theta[:, iv + 2]
-        p = p + z * rho * expm1_over(phi)
-        z = z * np.exp(1j * phi)
-        out[:, iq], out[:, iq + 1], out[:, iq + 2], out[:, iq + 3] = p.real, p.imag, z.real, z.imag
+        out[:, iq], out[:, iq + 1], out[:, iq + 2], out[:, iq + 3] = se2_exp(
+            q[:, iq], q[:, iq + 1], q[:, iq + 2], q[:, iq + 3], theta[:, iv], theta[:, iv + 1], theta[:, iv + 2])
     return out
 
 def dexp_inv(r, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Theta' = Jr(theta)^{-1} v for every joint (identity for 1-DoF joints)."""
+    """Theta' = Jr(theta)^{-1} v for every joint (:func:`coopid.lie.se2_dexp_inv`; identity for 1-DoF joints)."""
     out = v.copy()
     for _, iv in r._planar_joints:
-        rho = theta[:, iv] + 1j * theta[:, iv + 1]
-        phi = theta[:, iv + 2]
-        small = np.abs(phi) < 1e-6
-        f = np.where(small, 1.0, phi)
-        w = np.conj(expm1_over(phi))  # sin(phi)/phi - i (1 - cos phi)/phi
-        c = np.where(small, rho * (phi / 6 + 1j * (0.5 - phi * phi / 24)),
-                     rho * (f - np.sin(f) + 1j * (1 - np.cos(f))) / (f * f))
-        dphi = v[:, iv + 2]
-        drho = (v[:, iv] + 1j * v[:, iv + 1] - c * dphi) / w
-        out[:, iv], out[:, iv + 1] = drho.real, drho.imag
+        out[:, iv], out[:, iv + 1], out[:, iv + 2] = se2_dexp_inv(
+            theta[:, iv], theta[:, iv + 1], theta[:, iv + 2], v[:, iv], v[:, iv + 1], v[:, iv + 2])
     return out
 
 def wrench_map(gp: np.ndarray) -> np.ndarray:
