@@ -151,6 +151,11 @@ class IntegrationPlan:
     planar_v: np.ndarray
     other: tuple[tuple[int, int, int, int, pin.Model], ...]
 
+    def __post_init__(self) -> None:
+        # the same index sets as Python ints, for the single-state path
+        object.__setattr__(self, "_vector", tuple(zip(self.vector_q.tolist(), self.vector_v.tolist(), strict=True)))
+        object.__setattr__(self, "_planar", tuple(zip(self.planar_q.tolist(), self.planar_v.tolist(), strict=True)))
+
 
 def integration_plan(source: Any) -> IntegrationPlan:
     """The :class:`IntegrationPlan` of a model.
@@ -260,12 +265,12 @@ def dexp_inv(source: Any, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def _integrate_one(plan: IntegrationPlan, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """:func:`integrate` of one state, on Python floats (a few microseconds)."""
-    out = q.copy()
-    out[plan.vector_q] += theta[plan.vector_v]
-    if len(plan.planar_q):
-        ql, tl = q.tolist(), theta.tolist()
-        for iq, iv in zip(plan.planar_q.tolist(), plan.planar_v.tolist(), strict=True):
-            out[iq : iq + 4] = se2_exp(*ql[iq : iq + 4], *tl[iv : iv + 3])
+    ql, tl = q.tolist(), theta.tolist()
+    for iq, iv in plan._vector:
+        ql[iq] += tl[iv]
+    for iq, iv in plan._planar:
+        ql[iq : iq + 4] = se2_exp(*ql[iq : iq + 4], *tl[iv : iv + 3])
+    out = np.array(ql)
     for iq, nq, iv, nv, one in plan.other:
         out[iq : iq + nq] = pin.integrate(one, q[iq : iq + nq], theta[iv : iv + nv])
     return out
@@ -273,11 +278,10 @@ def _integrate_one(plan: IntegrationPlan, q: np.ndarray, theta: np.ndarray) -> n
 
 def _dexp_inv_one(plan: IntegrationPlan, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     """:func:`dexp_inv` of one state, on Python floats."""
-    out = v.copy()
-    if len(plan.planar_v):
-        tl, vl = theta.tolist(), v.tolist()
-        for iv in plan.planar_v.tolist():
-            out[iv : iv + 3] = se2_dexp_inv(*tl[iv : iv + 3], *vl[iv : iv + 3])
+    tl, vl = theta.tolist(), v.tolist()
+    for _, iv in plan._planar:
+        vl[iv : iv + 3] = se2_dexp_inv(*tl[iv : iv + 3], *vl[iv : iv + 3])
+    out = np.array(vl)
     for _, _, iv, nv, one in plan.other:
         J = pin.dIntegrate(one, pin.neutral(one), theta[iv : iv + nv], _ARG1)
         out[iv : iv + nv] = np.linalg.solve(J, v[iv : iv + nv])
