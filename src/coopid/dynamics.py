@@ -33,16 +33,16 @@ import pinocchio as pin
 
 from .system import System
 
-__all__ = ["Terms", "compute_terms", "kkt_matrix", "kkt_solve", "forward_dynamics",
-           "total_momentum", "kinetic_energy"]
+__all__ = ["ConstraintTerms", "Terms", "compute_terms", "constraint_terms", "forward_dynamics", "kinetic_energy",
+           "kkt_matrix", "kkt_solve", "total_momentum"]
 
 _LOCAL = pin.ReferenceFrame.LOCAL
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @dataclass(frozen=True)
-class Terms:
-    """Dynamics and kinematics of a system at one state (q, v).
+class ConstraintTerms:
+    """What the constrained forward dynamics needs at one state (q, v).
 
     Attributes:
         system: The system they were computed for.
@@ -53,6 +53,24 @@ class Terms:
         drift: Constraint drift acceleration ``Jc' v`` (nc,).
         vrel: Constraint velocity ``Jc v`` (nc,): zero on the constraint manifold.
         perr: Grasp pose errors, the ``system.axes`` part of ``log6(gMe)`` (nc,).
+    """
+
+    system: System
+    q: np.ndarray
+    v: np.ndarray
+    M: np.ndarray
+    h: np.ndarray
+    Jc: np.ndarray
+    drift: np.ndarray
+    vrel: np.ndarray
+    perr: np.ndarray
+
+
+@dataclass(frozen=True)
+class Terms(ConstraintTerms):
+    """Dynamics and kinematics of a system at one state (q, v): :class:`ConstraintTerms` and more.
+
+    Attributes:
         rot: Rotation of each end-effector frame in the world, (n_grasps, 2, 2) planar (its
             x-y block), (n_grasps, 3, 3) spatial.
         grasp_points: World position of each object grasp frame, (n_grasps, 2) planar (x, y),
@@ -67,15 +85,6 @@ class Terms:
         base_pose, base_velocity, J_base, drift_base: the same for the base frame.
     """
 
-    system: System
-    q: np.ndarray
-    v: np.ndarray
-    M: np.ndarray
-    h: np.ndarray
-    Jc: np.ndarray
-    drift: np.ndarray
-    vrel: np.ndarray
-    perr: np.ndarray
     rot: np.ndarray
     grasp_points: np.ndarray
     G: np.ndarray
@@ -121,23 +130,20 @@ class Terms:
         return W
 
 
-def compute_terms(system: System, q: np.ndarray, v: np.ndarray) -> Terms:
-    """Evaluate the closed-chain terms at (q, v) (one ``computeAllTerms`` call)."""
+def constraint_terms(system: System, q: np.ndarray, v: np.ndarray) -> ConstraintTerms:
+    """M, h and the grasp constraint rows at (q, v): all the forward dynamics needs.
+
+    One ``computeAllTerms`` call; the frame placements are updated in ``system.data``, so
+    :func:`compute_terms` adds the task quantities from the same data.
+    """
     model, data = system.model, system.data
     pin.computeAllTerms(model, data, q, v)  # M, h, joint Jacobians, drift accelerations
     pin.updateFramePlacements(model, data)
-
     n, d, ax = len(system.grasps), system.d, list(system.axes)
-    m = 3 if system.spatial else 2  # dimension of the rotations and points kept
     Jc = np.empty((d * n, model.nv))
     drift, vrel, perr = np.empty(d * n), np.empty(d * n), np.empty(d * n)
-    rot = np.empty((n, m, m))
-    points = np.empty((n, m))
-    G = np.empty((d, d * n))
-    oMo = data.oMf[system.object_frame]
     for k, grasp in enumerate(system.grasps):
-        oMe, oMg = data.oMf[grasp.ee_frame], data.oMf[grasp.object_frame]
-        gMe = oMg.actInv(oMe)
+        gMe = data.oMf[grasp.object_frame].actInv(data.oMf[grasp.ee_frame])
         X = gMe.inverse().action  # Ad(eMg): motion in g's frame -> e's frame
         Je = pin.getFrameJacobian(model, data, grasp.ee_frame, _LOCAL)
         Jg = pin.getFrameJacobian(model, data, grasp.object_frame, _LOCAL)
@@ -151,6 +157,22 @@ def compute_terms(system: System, q: np.ndarray, v: np.ndarray) -> Terms:
         Jc[rows] = (Je - X @ Jg)[ax]
         drift[rows], vrel[rows] = dr[ax], rel[ax]
         perr[rows] = pin.log6(gMe).vector[ax]
+    return ConstraintTerms(system, q, v, data.M.copy(), data.nle.copy(), Jc, drift, vrel, perr)
+
+
+def compute_terms(system: System, q: np.ndarray, v: np.ndarray) -> Terms:
+    """Evaluate the closed-chain terms at (q, v): :func:`constraint_terms`, the grasp map and the tasks."""
+    c = constraint_terms(system, q, v)
+    model, data = system.model, system.data
+    n, d, ax = len(system.grasps), system.d, list(system.axes)
+    m = 3 if system.spatial else 2  # dimension of the rotations and points kept
+    rot = np.empty((n, m, m))
+    points = np.empty((n, m))
+    G = np.empty((d, d * n))
+    oMo = data.oMf[system.object_frame]
+    for k, grasp in enumerate(system.grasps):
+        oMe, oMg = data.oMf[grasp.ee_frame], data.oMf[grasp.object_frame]
+        rows = slice(d * k, d * k + d)
         rot[k] = oMe.rotation[:m, :m]
         points[k] = oMg.translation[:m]
         r = oMg.translation - oMo.translation
@@ -167,11 +189,11 @@ def compute_terms(system: System, q: np.ndarray, v: np.ndarray) -> Terms:
 
     po, vo, Jo, ao = task(system.object_frame)
     pb, vb, Jb, ab = task(system.base_frame)
-    return Terms(system, q, v, data.M.copy(), data.nle.copy(), Jc, drift, vrel, perr, rot, points, G,
+    return Terms(system, q, v, c.M, c.h, c.Jc, c.drift, c.vrel, c.perr, rot, points, G,
                  po, vo, Jo, ao, pb, vb, Jb, ab)
 
 
-def kkt_matrix(terms: Terms) -> np.ndarray:
+def kkt_matrix(terms: ConstraintTerms) -> np.ndarray:
     """The constrained-dynamics matrix ``[[M, -Jc^T], [Jc, 0]]`` acting on ``[v', lam]``."""
     nv, nc = terms.M.shape[0], terms.Jc.shape[0]
     K = np.zeros((nv + nc, nv + nc))
@@ -181,7 +203,7 @@ def kkt_matrix(terms: Terms) -> np.ndarray:
     return K
 
 
-def kkt_solve(terms: Terms, rhs: np.ndarray) -> np.ndarray:
+def kkt_solve(terms: ConstraintTerms, rhs: np.ndarray) -> np.ndarray:
     """Solve the constrained dynamics for one or several right-hand sides.
 
     Args:
@@ -195,7 +217,7 @@ def kkt_solve(terms: Terms, rhs: np.ndarray) -> np.ndarray:
     return np.linalg.solve(kkt_matrix(terms), rhs)
 
 
-def forward_dynamics(terms: Terms, u: np.ndarray,
+def forward_dynamics(terms: ConstraintTerms, u: np.ndarray,
                      baumgarte: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Accelerations and grasp multipliers for inputs ``u``.
 

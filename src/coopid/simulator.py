@@ -33,14 +33,14 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
-from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
+from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
 from .exceptions import InvalidArgument
 from .grasp import base_wrenches, split_wrench
 from .lie import IntegrationPlan, dexp_inv, integrate, integration_plan
 from .results import SimulationResult
 from .system import System
 
-__all__ = ["SimulationConfig", "State", "simulate", "STEP"]
+__all__ = ["STEP", "SimulationConfig", "State", "project", "rkmk4_step", "simulate"]
 
 #: ``control_period`` default: sample the controller once per integration step.
 STEP = CONTROL_PERIOD
@@ -108,9 +108,23 @@ class SimulationConfig:
         return None if self.control_period is None else int(round(self.control_period / self.dt))
 
 
-def _project(system: System, plan: IntegrationPlan, q: np.ndarray, v: np.ndarray,
-             tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Project (q, v) onto the grasp manifold and its tangent space."""
+def project(system: System, plan: IntegrationPlan, q: np.ndarray, v: np.ndarray,
+            tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Project (q, v) onto the grasp manifold and its tangent space.
+
+    The pose by Gauss-Newton steps on the grasp errors (until they are below ``tol / 100``,
+    at most 20 steps), then the velocity in the metric of M.
+
+    Args:
+        system: The system.
+        plan: Its :func:`coopid.lie.integration_plan`.
+        q: Configuration.
+        v: Velocity.
+        tol: The projection tolerance.
+
+    Returns:
+        The projected (q, v).
+    """
     zero = np.zeros_like(v)
     for _ in range(20):
         terms = compute_terms(system, q, zero)
@@ -203,7 +217,7 @@ def simulate(
             t = k * dt
             terms = compute_terms(system, q, v)
             if max(np.abs(terms.perr).max(), np.abs(terms.vrel).max()) > projection_tolerance:
-                q, v = _project(system, plan, q, v, projection_tolerance)
+                q, v = project(system, plan, q, v, projection_tolerance)
                 terms = compute_terms(system, q, v)
                 projections += 1
                 residual = np.abs(terms.perr).max()
@@ -223,7 +237,7 @@ def simulate(
             _record(rec, k, system, terms, trajectory, u, u_cmd, vdot, lam)
             if k == n - 1:
                 break
-            q, v = _rkmk4_step(system, plan, state, vdot, dt, u, None if hold is not None else control, bg)
+            q, v = rkmk4_step(system, plan, state, vdot, dt, u, None if hold is not None else control, bg)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > config.max_state:
                 diverged, reason = True, f"state diverged in the step from t = {t:.4f} s"
                 k += 1
@@ -241,18 +255,40 @@ def simulate(
     )
 
 
-def _rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray, dt: float,
-                u: np.ndarray, control: Callable | None,
-                bg: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """One RKMK4 step from stage 1 (state ``s1``, acceleration ``a1``)."""
+def rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray, dt: float,
+               u: np.ndarray, control: Callable | None = None,
+               bg: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """One RKMK4 step from stage 1 (state ``s1``, acceleration ``a1``): the step of :func:`simulate`.
+
+    Each stage is ``q ⊕ theta`` (:func:`coopid.lie.integrate`) with ``theta' = dexp^{-1}(v)``,
+    so the step is fourth order on the configuration manifold.
+
+    Args:
+        system: The system.
+        plan: Its :func:`coopid.lie.integration_plan`.
+        s1: The state at the start of the step.
+        a1: The acceleration there.
+        dt: The step [s].
+        u: The input held over the step (when ``control`` is None).
+        control: ``control(t, state) -> (commanded, applied)`` evaluated at every stage (a
+            continuous-time input); None holds ``u``.
+        bg: Baumgarte gains (kp, kd).
+
+    Returns:
+        (q, v) at the end of the step.
+    """
     q0, v0 = s1.q, s1.v
     kth, kv = [v0], [a1]
     for c in (0.5, 0.5, 1.0):
         theta = c * dt * kth[-1]
         qi = integrate(plan, q0, theta)
         vi = v0 + c * dt * kv[-1]
-        terms = compute_terms(system, qi, vi)
-        ui = u if control is None else control(s1.t + c * dt, State(s1.t + c * dt, qi, vi, terms))[1]
+        if control is None:  # the held input needs only the dynamics, not the controller's tasks
+            terms = constraint_terms(system, qi, vi)
+            ui = u
+        else:
+            terms = compute_terms(system, qi, vi)
+            ui = control(s1.t + c * dt, State(s1.t + c * dt, qi, vi, terms))[1]
         ai, _ = forward_dynamics(terms, ui, bg)
         kth.append(dexp_inv(plan, theta, vi))
         kv.append(ai)

@@ -4,8 +4,8 @@ The NumPy batch (:mod:`coopid.tuning.rollout_numpy`) and the compiled kernel are
 This module computes the same fitness rollouts for **any** system, planar or spatial, one
 individual at a time, with the closed loop of :func:`coopid.simulate` and a
 :class:`coopid.CooperativeController` (the controller sampled once per step and held, the
-RKMK4 step on ``pinocchio.integrate`` / ``dIntegrate``, projection onto the grasps when the
-residual exceeds ``projection_tolerance``), and the settings and ablation switches of
+RKMK4 step on :mod:`coopid.lie`'s exact maps, projection onto the grasps when the residual
+exceeds ``projection_tolerance``), and the settings and ablation switches of
 :class:`~coopid.tuning.rollout.BatchRollout` (``backend="reference"``; spatial systems always
 take it):
 
@@ -27,7 +27,8 @@ R^T))``, :mod:`coopid.poses`), as the planar fitness sums x, y in m and gamma in
 planar system it agrees with the NumPy batch to about 1e-9 (tests/test_spatial_tuning.py).
 
 The loop is :func:`coopid.simulate`'s without its recording (wrench splits, momentum, energy:
-about a fifth of its cost), with the trajectory sampled once per rollout configuration
+about a fifth of its cost): the same projection (:func:`coopid.simulator.project`) and the
+same RKMK4 step (:func:`coopid.simulator.rkmk4_step`), with the trajectory sampled once per rollout configuration
 rather than twice per step per individual, and one controller built per configuration whose
 gains are set per individual; tests/test_spatial_gain_spaces.py checks that it gives
 :func:`coopid.simulate`'s errors. A population runs in parallel through the tuning's
@@ -39,7 +40,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -183,10 +184,12 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
 def _closed_loop(rollout: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
     """One rollout: the absolute errors of the samples reached, why it stopped, projections."""
     from ..dynamics import compute_terms, forward_dynamics
+    from ..lie import integration_plan
     from ..poses import pose_error
-    from ..simulator import State
+    from ..simulator import State, project, rkmk4_step
 
-    s, model, dt, n = rollout.system, rollout.system.model, rollout.dt, rollout.n_steps
+    s, dt, n = rollout.system, rollout.dt, rollout.n_steps
+    plan = integration_plan(s)
     q, v = rollout.q0.copy(), rollout.v0.copy()
     tol = rollout.projection_tolerance
     keep_station = rollout.station_keeping
@@ -197,7 +200,7 @@ def _closed_loop(rollout: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
             t = k * dt
             terms = compute_terms(s, q, v)
             if max(np.abs(terms.perr).max(), np.abs(terms.vrel).max()) > tol:
-                q, v = _project(s, q, v, tol)
+                q, v = project(s, plan, q, v, tol)
                 terms = compute_terms(s, q, v)
                 projections += 1
                 residual = np.abs(terms.perr).max()
@@ -213,83 +216,9 @@ def _closed_loop(rollout: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
             if k == n:
                 break
             vdot, _ = forward_dynamics(terms, u)
-            q, v = _rkmk4_step(s, model, terms, q, v, vdot, dt, u)
+            q, v = rkmk4_step(s, plan, State(t, q, v, terms), vdot, dt, u)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > rollout.max_state:
                 return err[: k + 1], f"state diverged in the step from t = {t:.4f} s", projections
     except np.linalg.LinAlgError as exc:
         return err[:k], f"singular dynamics at t = {k * dt:.4f} s ({exc})", projections
     return err, "", projections
-
-
-def _rkmk4_step(s: Any, model: Any, terms: Any, q0: np.ndarray, v0: np.ndarray, a1: np.ndarray, dt: float,
-                u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One RKMK4 step with the input held (the step of :func:`coopid.simulate`)."""
-    from ..dynamics import forward_dynamics
-
-    kth, kv = [v0], [a1]
-    for c in (0.5, 0.5, 1.0):
-        theta = c * dt * kth[-1]
-        qi = pin.integrate(model, q0, theta)
-        vi = v0 + c * dt * kv[-1]
-        ai, _ = forward_dynamics(_stage_terms(s, qi, vi), u)
-        kth.append(np.linalg.solve(pin.dIntegrate(model, q0, theta, _ARG1), vi))
-        kv.append(ai)
-    w = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
-    theta = sum(wi * ki for wi, ki in zip(w, kth, strict=True))
-    return pin.integrate(model, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv, strict=True))
-
-
-class _StageTerms(NamedTuple):
-    """The part of :class:`coopid.dynamics.Terms` that :func:`coopid.dynamics.forward_dynamics` reads."""
-
-    system: Any
-    M: np.ndarray
-    h: np.ndarray
-    Jc: np.ndarray
-    drift: np.ndarray
-    vrel: np.ndarray
-    perr: np.ndarray
-
-
-def _stage_terms(s: Any, q: np.ndarray, v: np.ndarray) -> _StageTerms:
-    """M, h and the grasp constraints at a Runge-Kutta stage.
-
-    :func:`coopid.dynamics.compute_terms` without what only the controller and the records
-    read (poses, task Jacobians, grasp map), with the same operations.
-    """
-    model, data = s.model, s.data
-    pin.computeAllTerms(model, data, q, v)
-    pin.updateFramePlacements(model, data)
-    d, ax = s.d, list(s.axes)
-    nc = d * len(s.grasps)
-    Jc, drift, vrel = np.empty((nc, model.nv)), np.empty(nc), np.empty(nc)
-    for k, grasp in enumerate(s.grasps):
-        X = data.oMf[grasp.object_frame].actInv(data.oMf[grasp.ee_frame]).inverse().action
-        Je = pin.getFrameJacobian(model, data, grasp.ee_frame, _LOCAL)
-        Jg = pin.getFrameJacobian(model, data, grasp.object_frame, _LOCAL)
-        ve, vg = Je @ v, Jg @ v
-        Xvg = X @ vg
-        rel = ve - Xvg
-        ae = pin.getFrameAcceleration(model, data, grasp.ee_frame, _LOCAL).vector
-        ag = pin.getFrameAcceleration(model, data, grasp.object_frame, _LOCAL).vector
-        dr = ae - X @ ag + pin.Motion(rel).cross(pin.Motion(Xvg)).vector
-        rows = slice(d * k, d * k + d)
-        Jc[rows] = (Je - X @ Jg)[ax]
-        drift[rows], vrel[rows] = dr[ax], rel[ax]
-    return _StageTerms(s, data.M, data.nle, Jc, drift, vrel, np.zeros(nc))
-
-
-def _project(s: Any, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Project (q, v) onto the grasp manifold and its tangent space (as :func:`coopid.simulate`)."""
-    from ..dynamics import compute_terms
-
-    zero = np.zeros_like(v)
-    for _ in range(20):
-        terms = compute_terms(s, q, zero)
-        if np.abs(terms.perr).max() <= 0.01 * tol:
-            break
-        q = pin.integrate(s.model, q, -np.linalg.lstsq(terms.Jc, terms.perr, rcond=None)[0])
-    terms = compute_terms(s, q, v)
-    Minv_Jt = np.linalg.solve(terms.M, terms.Jc.T)
-    v = v - Minv_Jt @ np.linalg.solve(terms.Jc @ Minv_Jt, terms.Jc @ v)
-    return q, v
