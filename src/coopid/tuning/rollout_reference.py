@@ -43,15 +43,12 @@ import time
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from ..exceptions import InvalidArgument
 from .outcome import RolloutOutcome
 
 __all__ = ["SampledTrajectory", "prepare_reference", "reference_gains", "run_reference"]
 
-_ARG1 = pin.ArgumentPosition.ARG1
-_LOCAL = pin.ReferenceFrame.LOCAL
 
 
 class SampledTrajectory:
