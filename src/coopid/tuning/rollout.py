@@ -8,8 +8,10 @@ stage it makes three Pinocchio calls per individual (``crba``, ``nonLinearEffect
 the controller and the manifold integration, as stacked NumPy operations across the
 population.
 
-It computes exactly what :func:`coopid.simulate` with a :class:`coopid.CooperativeController`
-computes (tests compare the two), in a formulation chosen for batching:
+It computes what :func:`coopid.simulate` with a :class:`coopid.CooperativeController`
+computes (tests compare the two), in a formulation chosen for batching. Spatial systems (and
+``backend="reference"``) go through the reference path instead,
+:mod:`coopid.tuning.rollout_reference`, which runs simulate's own step.
 
 - The grasp constraint of end-effector ``e`` and object frame ``g`` is written with the
   world-frame joint Jacobians (``data.J``): welded bodies have the same spatial velocity, so
@@ -18,9 +20,10 @@ computes (tests compare the two), in a formulation chosen for batching:
   the world origin, world axes) that the object exerts on the arm.
 - Poses of the object and base frames follow from their planar root joints' configuration;
   planar rotations and positions are complex numbers.
-- The configuration is integrated with the closed-form exponential of SE(2) (planar
-  joints) or addition (1-DoF joints), and the RKMK4 stage map uses the closed-form inverse
-  right Jacobian of SE(2); both match ``pinocchio.integrate`` / ``dIntegrate`` (tested).
+- The configuration is integrated with :mod:`coopid.lie`'s exact SE(2) exponential (planar
+  joints) or addition (1-DoF joints), and the RKMK4 stage map uses its inverse right
+  Jacobian of SE(2): the maps :func:`coopid.simulate` uses (the compiled kernel keeps its own
+  closed form of them, equal to rounding away from tiny rotations).
 
 Grasp drift is projected out at the start of a step as in :func:`coopid.simulate` (one
 Gauss-Newton step on q, then v projected in the metric of M) when the residual exceeds
