@@ -62,9 +62,9 @@ def expm1_over(phi: np.ndarray) -> np.ndarray:
     return np.where(small, series, exact)
 
 
-@dataclass
+@dataclass(frozen=True)
 class RootFrame:
-    """A frame on a planar root joint (or on the world)."""
+    """A frame on a planar root joint (or on the world); placements as complex numbers."""
 
     mask: np.ndarray  # velocity columns of its joint's support
     q_index: np.ndarray | None  # configuration entries (x, y, c, s) of the root joint
@@ -99,19 +99,25 @@ def point_task(J, dJ, v, mask, z, p):
                       a0[:, 1] + a0[:, 2] * p.real + w * vel[:, 0], a0[:, 2]), axis=1)
     return T, vel, drift
 
-def integrate(r, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """``q (+) theta`` for configurations q (P, nq): SE(2) joints by :func:`coopid.lie.se2_exp`, 1-DoF joints added."""
+def integrate(layout, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``q (+) theta`` for configurations q (P, nq): SE(2) joints by :func:`coopid.lie.se2_exp`, 1-DoF joints added.
+
+    ``layout`` is the :class:`~coopid.tuning.plan.PlanarLayout` (its joint index sets).
+    """
     out = q.copy()
-    out[:, r._scalar_q] += theta[:, r._scalar_v]
-    for iq, iv in r._planar_joints:
+    out[:, layout.scalar_q] += theta[:, layout.scalar_v]
+    for iq, iv in layout.planar_joints:
         out[:, iq], out[:, iq + 1], out[:, iq + 2], out[:, iq + 3] = se2_exp(
             q[:, iq], q[:, iq + 1], q[:, iq + 2], q[:, iq + 3], theta[:, iv], theta[:, iv + 1], theta[:, iv + 2])
     return out
 
-def dexp_inv(r, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Theta' = Jr(theta)^{-1} v for every joint (:func:`coopid.lie.se2_dexp_inv`; identity for 1-DoF joints)."""
+def dexp_inv(layout, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Theta' = Jr(theta)^{-1} v for every joint (:func:`coopid.lie.se2_dexp_inv`; identity for 1-DoF joints).
+
+    ``layout`` is the :class:`~coopid.tuning.plan.PlanarLayout` (its joint index sets).
+    """
     out = v.copy()
-    for _, iv in r._planar_joints:
+    for _, iv in layout.planar_joints:
         out[:, iv], out[:, iv + 1], out[:, iv + 2] = se2_dexp_inv(
             theta[:, iv], theta[:, iv + 1], theta[:, iv + 2], v[:, iv], v[:, iv + 1], v[:, iv + 2])
     return out

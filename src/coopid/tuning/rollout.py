@@ -40,13 +40,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..defaults import TORQUE_LIMIT
-from ..exceptions import InvalidArgument, ModelError, UnknownName
+from ..exceptions import InvalidArgument, UnknownName
 from ..grasp import WRENCH_SPLITS
-from ..system import PLANAR_AXES, System
+from ..system import System
 from ..trajectories import TrajectoryLike
 from .outcome import RolloutOutcome
-from .planar_batch import RootFrame, dexp_inv, integrate, planar, support_mask
+from .plan import RolloutPlan, build_plan, planar_input_limit
+from .planar_batch import dexp_inv, integrate
 from .task import default_trajectory, initial_state
 
 __all__ = ["ERROR_SAMPLES", "BatchRollout", "RolloutOutcome"]
@@ -54,7 +54,7 @@ __all__ = ["ERROR_SAMPLES", "BatchRollout", "RolloutOutcome"]
 #: Which samples eq. 14 sums: at the start of each step (Table 1) or after each step.
 ERROR_SAMPLES = ("start", "after")
 
-_AX = list(PLANAR_AXES)
+
 @dataclass
 class BatchRollout:
     """Closed-loop rollouts of the cooperative controller for many gain sets at once.
@@ -152,63 +152,34 @@ class BatchRollout:
         if self.backend == "reference":
             from .rollout_reference import prepare_reference
 
-            prepare_reference(self)
+            self._plan = prepare_reference(self)
             return
-        self._prepare()
-
-    # -- precomputation ------------------------------------------------------------------
-    def _root_frame(self, frame_id: int, root_name: str | None) -> RootFrame:
-        model = self.system.model
-        frame = model.frames[frame_id]
-        jid = frame.parentJoint
-        if jid == 0:
-            q_index = None
-        elif root_name is not None and model.names[jid] == root_name:
-            q_index = self.system.object_q if root_name == "object_root_joint" else self.system.base_q
-        else:
-            raise ModelError(f"frame {frame.name!r} is not on a planar root joint; the batched "
-                             "rollout needs a rigid object and base (use coopid.simulate)")
-        jr, jp = planar(model.jointPlacements[jid]) if jid else (1 + 0j, 0j)
-        fr, fp = planar(frame.placement)
-        return RootFrame(support_mask(model, jid), q_index, jr, jp, fr, fp)
-
-    def _prepare(self) -> None:
-        s, model = self.system, self.system.model
-        for jid in range(1, model.njoints):
-            nq, nv = model.nqs[jid], model.nvs[jid]
-            if not ((nq, nv) == (4, 3) and model.joints[jid].shortname() == "JointModelPlanar") \
-                    and (nq, nv) != (1, 1):
-                raise ModelError(f"joint {model.names[jid]!r} ({model.joints[jid].shortname()}) is "
-                                 "not supported by the batched rollout; use coopid.simulate")
-        self._planar_joints = [(model.idx_qs[j], model.idx_vs[j]) for j in range(1, model.njoints)
-                               if model.nqs[j] == 4]
-        self._scalar_q = np.array([model.idx_qs[j] for j in range(1, model.njoints) if model.nqs[j] == 1], int)
-        self._scalar_v = np.array([model.idx_vs[j] for j in range(1, model.njoints) if model.nqs[j] == 1], int)
-        self._D = np.array([support_mask(model, model.frames[g.ee_frame].parentJoint)
-                            - support_mask(model, model.frames[g.object_frame].parentJoint)
-                            for g in s.grasps])  # (n_grasps, nv)
-        base_root = None if s.base == "fixed" else "base_root_joint"
-        self._obj = self._root_frame(s.object_frame, "object_root_joint")
-        self._grasp_frames = [self._root_frame(g.object_frame, "object_root_joint") for g in s.grasps]
-        self._base = self._root_frame(s.base_frame, base_root)
-        self._ee = [(model.frames[g.ee_frame].parentJoint, *planar(model.frames[g.ee_frame].placement))
-                    for g in s.grasps]
-        limit = np.full(s.nu, float(TORQUE_LIMIT if self.torque_limit is None else self.torque_limit))
-        if self.flying:
-            bw = s.spec.base_wrench_limit if self.base_wrench_limit is None else self.base_wrench_limit
-            limit[:3] = np.asarray(bw, float)
-        self.input_limit = limit
+        self.input_limit = planar_input_limit(s, self.torque_limit, self.base_wrench_limit)
         if self.base_pose is None:
             self.base_pose = s.base_pose(self.q0)
         self.n_vars = 6 if self.station_keeping else 3
+        self._plan = build_plan(self)
 
-    # -- batched kinematics ----------------------------------------------------------------
+    @property
+    def plan(self) -> RolloutPlan:
+        """The frozen :class:`~coopid.tuning.plan.RolloutPlan` every backend reads.
+
+        Built once from the system and the settings at construction (the settings are fixed
+        then: changing a field afterwards does not change the rollouts).
+        """
+        return self._plan
+
+    # -- batched kinematics (the plan's joint index sets) ------------------------------------
+    @property
+    def _planar_joints(self) -> tuple[tuple[int, int], ...]:
+        return self._plan.planar.planar_joints
+
     def _integrate(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        return integrate(self, q, theta)
+        return integrate(self._plan.planar, q, theta)
 
     def _dexp_inv(self, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Theta' = Jr(theta)^{-1} v for every joint (identity for 1-DoF joints)."""
-        return dexp_inv(self, theta, v)
+        return dexp_inv(self._plan.planar, theta, v)
 
     # -- the rollout ------------------------------------------------------------------------
     def uses_native(self, record: bool = False) -> bool:

@@ -26,13 +26,14 @@ __all__ = ["run_numpy"]
 _AX = list(PLANAR_AXES)
 
 
-def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
+def run_numpy(rollout: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
               base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
     """The NumPy implementation of :meth:`BatchRollout.run` (the specification of the kernel).
 
     Args:
-        self: The :class:`~coopid.tuning.rollout.BatchRollout` (its settings and precomputed
-            frames); not imported here, so that the rollout may import this module.
+        rollout: The :class:`~coopid.tuning.rollout.BatchRollout`: its plan
+            (:class:`~coopid.tuning.plan.RolloutPlan`), its system's model and its gain
+            shapes; not imported here, so that the rollout may import this module.
         kp: Proportional gains, (P,) or (P, 3).
         kd: Derivative gains, like ``kp``.
         base_kp: Station-keeping proportional gains of a flying base (the default's when None).
@@ -42,26 +43,27 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
     Returns:
         The :class:`RolloutOutcome` of the P rollouts.
     """
-    s, model, data = self.system, self.system.model, self.system.data
-    kp, kd, bkp, bkd = self.gain_sets(kp, kd, base_kp, base_kd)
+    plan, model, data = rollout.plan, rollout.system.model, rollout.system.data
+    lay = plan.planar
+    kp, kd, bkp, bkd = rollout.gain_sets(kp, kd, base_kp, base_kd)
     P = len(kp)
-    nv, nc, nu, ng = model.nv, s.nc, s.nu, len(s.grasps)
+    nv, nc, nu, ng = plan.nv, plan.nc, plan.nu, len(lay.grasp_frames)
     n = nv + nc
-    q = np.tile(self.q0, (P, 1))
-    v = np.tile(self.v0, (P, 1))
+    q = np.tile(plan.q0, (P, 1))
+    v = np.tile(plan.v0, (P, 1))
     M, h = np.empty((P, nv, nv)), np.empty((P, nv))
     J, dJ = np.empty((P, 6, nv)), np.empty((P, 6, nv))
     K = np.zeros((P, n, n))
     alive = np.ones(P, bool)
     reasons = [""] * P
     fitness = np.zeros(P)
-    errors = np.full((P, self.n_steps + 1, self.n_vars), np.nan) if record else None
+    errors = np.full((P, plan.n_steps + 1, plan.n_vars), np.nan) if record else None
     # the errors after the last step need one more sample (read like the others)
-    shift = int(self.error_sample == "after")
-    n_samples = self.n_steps + (1 if shift or record else 0)
-    internal_rows = null_basis if self.wrench_split == "min-norm" else equal_rows
-    D = self._D
-    Sx = s.S.T  # generalised force of the inputs: Sx @ u
+    shift = int(plan.error_sample == "after")
+    n_samples = plan.n_steps + (1 if shift or record else 0)
+    internal_rows = null_basis if plan.wrench_split == "min-norm" else equal_rows
+    D = lay.D
+    Sx = plan.S.T  # generalised force of the inputs: Sx @ u
     pin_time = [0.0]
 
     ee_rot = np.empty((P, ng), complex)
@@ -76,7 +78,7 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
             pin.computeJointJacobiansTimeVariation(model, data, qs[k], vs[k])
             M[i], h[i], J[i], dJ[i] = data.M, data.nle, data.J, data.dJ
             if with_ee:
-                for g, (jid, fr, fp) in enumerate(self._ee):
+                for g, (jid, fr, fp) in enumerate(lay.end_effectors):
                     oMi = data.oMi[jid]
                     R, p = oMi.rotation, oMi.translation
                     zj = complex(R[0, 0], R[1, 0])
@@ -100,7 +102,7 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
     def grasp_error(qs, idx):
         """Pose error of every grasp as a world twist about the origin (matches Jc)."""
         err = np.empty((len(idx), nc))
-        for g, gf in enumerate(self._grasp_frames):
+        for g, gf in enumerate(lay.grasp_frames):
             zg, pg = gf.pose(qs)
             ze, pe = ee_rot[idx, g], ee_pos[idx, g]
             dth = np.angle(ze * np.conj(zg))
@@ -118,13 +120,13 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
         idx = np.flatnonzero(alive)
         if len(idx) == 0:
             break
-        t = step * self.dt
+        t = plan.time(step)
         qa, va = q[idx], v[idx]
         pinocchio_round(qa, va, idx, True)
         kkt, hi, Ji, dJi, Jc, drift = terms(idx, va)
         perr = grasp_error(qa, idx)
         vres = np.einsum("pcn,pn->pc", Jc, va)
-        need = np.maximum(np.abs(perr).max(axis=1), np.abs(vres).max(axis=1)) > self.projection_tolerance
+        need = np.maximum(np.abs(perr).max(axis=1), np.abs(vres).max(axis=1)) > plan.projection_tolerance
         res = np.zeros(len(idx))
         if need.any():  # project q onto the grasps (Gauss-Newton), then v (metric M)
             sel, js = np.flatnonzero(need), idx[need]
@@ -132,7 +134,7 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
             dq = -np.einsum("pcn,pc->pn", Jn, solve(Jn @ Jn.transpose(0, 2, 1), perr[sel][..., None])[..., 0])
             MiJt = solve(M[js], Jn.transpose(0, 2, 1))
             lam = solve(Jn @ MiJt, np.einsum("pcn,pn->pc", Jn, va[sel])[..., None])[..., 0]
-            qa[sel] = integrate(self, qa[sel], dq)
+            qa[sel] = integrate(lay, qa[sel], dq)
             va[sel] = va[sel] - np.einsum("pnc,pc->pn", MiJt, lam)
             pinocchio_round(qa[sel], va[sel], js, True)
             q[js], v[js] = qa[sel], va[sel]
@@ -140,13 +142,12 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
             res[sel] = np.abs(grasp_error(qa[sel], js)).max(axis=1)
             projections += len(sel)
         # ---- controller (once per step, held) ---------------------------------------
-        zo, po = self._obj.pose(qa)
-        To, vo, ao = point_task(Ji, dJi, va, self._obj.mask, zo, po)
+        zo, po = lay.object_frame.pose(qa)
+        To, vo, ao = point_task(Ji, dJi, va, lay.object_frame.mask, zo, po)
         pose = np.stack((po.real, po.imag, np.angle(zo)), axis=1)
-        ref = self.trajectory.sample(t)
-        e = ref.pose - pose
+        e = plan.pose[step] - pose
         e[:, 2] = (e[:, 2] + math.pi) % (2 * math.pi) - math.pi
-        a = ref.acceleration + kd[idx] * (ref.velocity - vo) + kp[idx] * e
+        a = plan.acceleration[step] + kd[idx] * (plan.velocity[step] - vo) + kp[idx] * e
         rhs = np.zeros((len(idx), n, nu + 1))
         rhs[:, :nv, :nu] = Sx
         rhs[:, :nv, nu] = -hi
@@ -154,21 +155,21 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
         sol = solve(kkt, rhs)
         Av, bv, Al, bl = sol[:, :nv, :nu], sol[:, :nv, nu], sol[:, nv:, :nu], sol[:, nv:, nu]
         # internal wrench rows: f = W lam at the grasp points; N spans null(G)
-        gp = np.stack([gf.pose(qa)[1] for gf in self._grasp_frames], axis=1)  # (p, ng) complex
+        gp = np.stack([gf.pose(qa)[1] for gf in lay.grasp_frames], axis=1)  # (p, ng) complex
         W = wrench_map(gp)  # (p, nc, nc)
         N = internal_rows(gp - po[:, None])  # (p, nc, nc-3)
         NtW = np.einsum("pcm,pcd->pmd", N, W)
-        f_set = setpoint(self.internal_force, gp)
+        f_set = setpoint(plan.internal_force, gp)
         rows = [np.einsum("pan,pnu->pau", To, Av), np.einsum("pmc,pcu->pmu", NtW, Al)]
         rr = [a - ao - np.einsum("pan,pn->pa", To, bv),
               np.einsum("pcm,pc->pm", N, f_set) - np.einsum("pmc,pc->pm", NtW, bl)]
         eb = None
-        if self.flying or self.station_keeping:
-            zb, pb = self._base.pose(qa)
-            Tb, vb, ab = point_task(Ji, dJi, va, self._base.mask, zb, pb)
-            eb = self.base_pose - np.stack((pb.real, pb.imag, np.angle(zb)), axis=1)
+        if plan.flying or plan.station_keeping:
+            zb, pb = lay.base_frame.pose(qa)
+            Tb, vb, ab = point_task(Ji, dJi, va, lay.base_frame.mask, zb, pb)
+            eb = plan.base_pose - np.stack((pb.real, pb.imag, np.angle(zb)), axis=1)
             eb[:, 2] = (eb[:, 2] + math.pi) % (2 * math.pi) - math.pi
-            if self.flying:
+            if plan.flying:
                 rows.append(np.einsum("pan,pnu->pau", Tb, Av))
                 rr.append(bkp[idx] * eb - bkd[idx] * vb - ab - np.einsum("pan,pn->pa", Tb, bv))
         T = np.concatenate(rows, axis=1)
@@ -177,38 +178,38 @@ def run_numpy(self: Any, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | N
             ui = solve(T, r[..., None])[..., 0]
         else:
             ui = np.stack([np.linalg.lstsq(Ti, ri, rcond=None)[0] for Ti, ri in zip(T, r, strict=True)])
-        ui = np.clip(ui, -self.input_limit, self.input_limit)
+        ui = np.clip(ui, -plan.input_limit, plan.input_limit)
         u[idx] = ui
-        err = np.abs(e) if eb is None or not self.station_keeping else np.abs(np.concatenate((e, eb), axis=1))
-        if shift <= step < self.n_steps + shift:
+        err = np.abs(e) if eb is None or not plan.station_keeping else np.abs(np.concatenate((e, eb), axis=1))
+        if shift <= step < plan.n_steps + shift:
             fitness[idx] += err.sum(axis=1)
         if errors is not None:
             errors[idx, step] = err
         a1 = np.einsum("pnu,pu->pn", Av, ui) + bv
         # ---- divergence checks -------------------------------------------------------
-        bad = ~np.isfinite(ui).all(axis=1) | ~(res <= self.divergence_residual) \
-            | ~(np.abs(va).max(axis=1) <= self.max_state)
+        bad = ~np.isfinite(ui).all(axis=1) | ~(res <= plan.divergence_residual) \
+            | ~(np.abs(va).max(axis=1) <= plan.max_state)
         for i in idx[bad]:
             alive[i] = False
-            reasons[i] = (f"diverged at t = {t:.4f} s (non-finite, |v| > {self.max_state:g} "
-                          f"or grasp residual > {self.divergence_residual:g})")
+            reasons[i] = (f"diverged at t = {t:.4f} s (non-finite, |v| > {plan.max_state:g} "
+                          f"or grasp residual > {plan.divergence_residual:g})")
         keep = ~bad
         idx, qa, va, a1, ui = idx[keep], qa[keep], va[keep], a1[keep], ui[keep]
-        if len(idx) == 0 or step == self.n_steps:
+        if len(idx) == 0 or step == plan.n_steps:
             continue
         # ---- RKMK4 step with the held input --------------------------------------------
         kth, kv = [va], [a1]
         for c in (0.5, 0.5, 1.0):
-            theta = c * self.dt * kth[-1]
-            qi = integrate(self, qa, theta)
-            vi = va + c * self.dt * kv[-1]
+            theta = c * plan.dt * kth[-1]
+            qi = integrate(lay, qa, theta)
+            vi = va + c * plan.dt * kv[-1]
             pinocchio_round(qi, vi, idx, False)
             Ks, hs, _, _, _, ds = terms(idx, vi)
             kv.append(accel(Ks, hs, ds, ui))
-            kth.append(dexp_inv(self, theta, vi))
-        theta = self.dt / 6 * (kth[0] + 2 * kth[1] + 2 * kth[2] + kth[3])
-        q[idx] = integrate(self, qa, theta)
-        v[idx] = va + self.dt / 6 * (kv[0] + 2 * kv[1] + 2 * kv[2] + kv[3])
+            kth.append(dexp_inv(lay, theta, vi))
+        theta = plan.dt / 6 * (kth[0] + 2 * kth[1] + 2 * kth[2] + kth[3])
+        q[idx] = integrate(lay, qa, theta)
+        v[idx] = va + plan.dt / 6 * (kv[0] + 2 * kv[1] + 2 * kv[2] + kv[3])
         for i in idx[~(np.isfinite(q[idx]).all(axis=1) & np.isfinite(v[idx]).all(axis=1))]:
             alive[i] = False
             reasons[i] = f"diverged in the step from t = {t:.4f} s (singular or non-finite dynamics)"

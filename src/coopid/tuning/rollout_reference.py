@@ -56,11 +56,16 @@ class SampledTrajectory:
 
     Args:
         trajectory: The trajectory (``sample(t)``).
+        plan: A :class:`~coopid.tuning.plan.RolloutPlan` whose samples at its step times
+            t_k = k dt it starts with (the numbers every backend reads); other times are
+            sampled when asked.
     """
 
-    def __init__(self, trajectory: Any) -> None:
+    def __init__(self, trajectory: Any, plan: Any = None) -> None:
         self.trajectory = trajectory
         self._samples: dict[float, Any] = {}
+        if plan is not None:
+            self._samples.update((plan.time(k), plan.point(k)) for k in range(plan.n_steps + 1))
 
     def sample(self, t: float) -> Any:
         """The trajectory's sample at ``t`` [s], computed once."""
@@ -75,21 +80,30 @@ class SampledTrajectory:
         return describe() if callable(describe) else repr(self.trajectory)
 
 
-def prepare_reference(rollout: Any) -> None:
-    """Set what the other backends precompute: the input limits, base pose and variables.
+def prepare_reference(rollout: Any) -> Any:
+    """Set the input limits, base pose and variables of a reference rollout, and build its plan.
 
-    Also builds the controller the rollouts share (:func:`run_reference` sets its gains).
+    Also builds the controller the rollouts share (:func:`run_reference` sets its gains),
+    whose trajectory answers with the plan's samples.
 
     Args:
         rollout: The :class:`~coopid.tuning.rollout.BatchRollout`.
+
+    Returns:
+        Its :class:`~coopid.tuning.plan.RolloutPlan` (without a planar layout).
     """
+    from .plan import build_plan
+
     s = rollout.system
     if rollout.base_pose is None:
         rollout.base_pose = s.base_pose(rollout.q0)
     ctrl = _controller(rollout)
     rollout.input_limit = ctrl.input_limit
     rollout.n_vars = 2 * s.d if rollout.station_keeping else s.d
+    plan = build_plan(rollout, planar=False)
+    ctrl.trajectory = SampledTrajectory(rollout.trajectory, plan)
     rollout._reference_controller = ctrl
+    return plan
 
 
 def reference_gains(rollout: Any, name: str, value: Any, P: int | None = None) -> np.ndarray:
@@ -154,18 +168,19 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
         raise InvalidArgument("kd", kd.shape, f"{P} gain sets like kp")
     bkp = reference_gains(rollout, "base_kp", 16.0 if base_kp is None else base_kp, P)
     bkd = reference_gains(rollout, "base_kd", 10.0 if base_kd is None else base_kd, P)
-    n = rollout.n_steps
-    shift = int(rollout.error_sample == "after")
+    plan = rollout.plan
+    n = plan.n_steps
+    shift = int(plan.error_sample == "after")
     fitness = np.zeros(P)
     diverged = np.zeros(P, bool)
     reasons = [""] * P
-    errors = np.full((P, n + 1, rollout.n_vars), np.nan) if record else None
+    errors = np.full((P, n + 1, plan.n_vars), np.nan) if record else None
     projections = 0
     start = time.perf_counter()
     for i in range(P):
         ctrl = copy.copy(rollout._reference_controller)
         ctrl.gains = Gains(kp[i], kd[i], bkp[i], bkd[i])
-        err, reason, proj = _closed_loop(rollout, ctrl)
+        err, reason, proj = _closed_loop(rollout.system, plan, ctrl)
         projections += proj
         if not reason and not np.all(np.isfinite(err)):
             reason = "non-finite errors"
@@ -178,19 +193,19 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
     return RolloutOutcome(fitness, diverged, tuple(reasons), errors, time.perf_counter() - start, projections)
 
 
-def _closed_loop(rollout: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
+def _closed_loop(s: Any, rplan: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
     """One rollout: the absolute errors of the samples reached, why it stopped, projections."""
     from ..dynamics import compute_terms, forward_dynamics
     from ..lie import integration_plan
     from ..poses import pose_error
     from ..simulator import State, project, rkmk4_step
 
-    s, dt, n = rollout.system, rollout.dt, rollout.n_steps
+    dt, n = rplan.dt, rplan.n_steps
     plan = integration_plan(s)
-    q, v = rollout.q0.copy(), rollout.v0.copy()
-    tol = rollout.projection_tolerance
-    keep_station = rollout.station_keeping
-    err = np.full((n + 1, rollout.n_vars), np.nan)
+    q, v = rplan.q0.copy(), rplan.v0.copy()
+    tol = rplan.projection_tolerance
+    keep_station = rplan.station_keeping
+    err = np.full((n + 1, rplan.n_vars), np.nan)
     projections, k = 0, 0
     try:
         for k in range(n + 1):
@@ -201,7 +216,7 @@ def _closed_loop(rollout: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
                 terms = compute_terms(s, q, v)
                 projections += 1
                 residual = np.abs(terms.perr).max()
-                if not residual <= rollout.divergence_residual:
+                if not residual <= rplan.divergence_residual:
                     return err[:k], f"grasp residual {residual:.2e} at t = {t:.4f} s after projection", projections
             out = ctrl.command(t, State(t, q, v, terms))
             u = out.applied
@@ -209,12 +224,12 @@ def _closed_loop(rollout: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
                 return err[:k], f"non-finite controller output at t = {t:.4f} s", projections
             err[k, : s.d] = np.abs(out.error)
             if keep_station:
-                err[k, s.d :] = np.abs(pose_error(rollout.base_pose, terms.base_pose))
+                err[k, s.d :] = np.abs(pose_error(rplan.base_pose, terms.base_pose))
             if k == n:
                 break
             vdot, _ = forward_dynamics(terms, u)
             q, v = rkmk4_step(s, plan, State(t, q, v, terms), vdot, dt, u)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > rollout.max_state:
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > rplan.max_state:
                 return err[: k + 1], f"state diverged in the step from t = {t:.4f} s", projections
     except np.linalg.LinAlgError as exc:
         return err[:k], f"singular dynamics at t = {k * dt:.4f} s ({exc})", projections

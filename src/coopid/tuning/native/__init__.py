@@ -27,6 +27,7 @@ import math
 import os
 import sys
 import threading
+import weakref
 from collections.abc import Callable
 from pathlib import Path
 
@@ -36,7 +37,7 @@ from ...exceptions import KernelBuildError
 from . import builder as _builder
 from .toolchain import kernel_recipe
 
-__all__ = ["available", "build", "can_build", "library_path", "native_run", "needs_build",
+__all__ = ["available", "build", "can_build", "library_path", "native_run", "needs_build", "plan_arrays",
            "unavailable_reason", "use_kernel"]
 
 _P = ctypes.c_void_p
@@ -226,72 +227,78 @@ def _cplx(z: complex) -> list[float]:
     return [z.real, z.imag]
 
 
-def _static(rollout) -> dict:
-    """Arrays that depend on the rollout's system only (cached on the instance)."""
-    s, model = rollout.system, rollout.system.model
-    cached = rollout.__dict__.get("_native_static")
-    if cached is not None and cached["model"] is model:
-        return cached
-    frames = [rollout._obj, rollout._base, *rollout._grasp_frames]
-    qidx = np.full((len(frames), 4), -1, np.intc)
-    for k, f in enumerate(frames):
-        if f.q_index is not None:
-            qidx[k] = np.asarray(f.q_index, int)
-    rf_c = np.array([_cplx(f.joint_rot) + _cplx(f.joint_pos) + _cplx(f.frame_rot) + _cplx(f.frame_pos)
-                     for f in frames], float)
-    planar = np.array(rollout._planar_joints, np.intc).reshape(-1, 2)
-    scalar = np.stack((rollout._scalar_q, rollout._scalar_v), axis=1).astype(np.intc).reshape(-1, 2)
-    st = {
-        "model": model,
-        "cmodel": _Model(model),
-        "planar": _c(planar, np.intc), "scalar": _c(scalar, np.intc),
-        "D": _c(rollout._D), "rf_mask": _c(np.array([f.mask for f in frames])),
-        "rf_qidx": _c(qidx, np.intc), "rf_c": _c(rf_c),
-        "ee_joint": _c([e[0] for e in rollout._ee], np.intc),
-        "ee_c": _c([_cplx(e[1]) + _cplx(e[2]) for e in rollout._ee]),
-        "Sx": _c(s.S.T),
-    }
-    rollout.__dict__["_native_static"] = st
-    return st
+# The C arrays of a plan, converted once per plan: kept beside it in a WeakKeyDictionary keyed
+# by the plan (compared and hashed by identity) rather than on the frozen plan or in the
+# rollout, and dropped with the plan. The values never refer to their plan.
+_plan_arrays: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def plan_arrays(plan, model) -> dict:
+    """The kernel's arrays of a :class:`~coopid.tuning.plan.RolloutPlan`, built once per plan.
+
+    Args:
+        plan: The plan (its planar layout, actuation map, initial state and trajectory).
+        model: The Pinocchio model the plan was built from (loaded once in C++).
+
+    Returns:
+        A dict of C-contiguous arrays and the C++ model (``"cmodel"``). The input limits are
+        not among them: they are read from the plan at every run.
+    """
+    with _lock:
+        cached = _plan_arrays.get(plan)
+        if cached is not None:
+            return cached
+        lay = plan.planar
+        frames = [lay.object_frame, lay.base_frame, *lay.grasp_frames]
+        qidx = np.full((len(frames), 4), -1, np.intc)
+        for k, f in enumerate(frames):
+            if f.q_index is not None:
+                qidx[k] = np.asarray(f.q_index, int)
+        rf_c = np.array([_cplx(f.joint_rot) + _cplx(f.joint_pos) + _cplx(f.frame_rot) + _cplx(f.frame_pos)
+                         for f in frames], float)
+        planar = np.array(lay.planar_joints, np.intc).reshape(-1, 2)
+        scalar = np.stack((lay.scalar_q, lay.scalar_v), axis=1).astype(np.intc).reshape(-1, 2)
+        traj = np.concatenate((plan.pose, plan.velocity, plan.acceleration), axis=1)  # (n_steps + 1, 9)
+        st = {
+            "cmodel": _Model(model),
+            "planar": _c(planar, np.intc), "scalar": _c(scalar, np.intc),
+            "D": _c(lay.D), "rf_mask": _c(np.array([f.mask for f in frames])),
+            "rf_qidx": _c(qidx, np.intc), "rf_c": _c(rf_c),
+            "ee_joint": _c([e[0] for e in lay.end_effectors], np.intc),
+            "ee_c": _c([_cplx(e[1]) + _cplx(e[2]) for e in lay.end_effectors]),
+            "Sx": _c(plan.S.T), "traj": _c(traj),
+            "q0": _c(plan.q0), "v0": _c(plan.v0), "base_pose": _c(plan.base_pose),
+            "dims": _c([plan.nq, plan.nv, plan.nc, plan.nu, len(lay.grasp_frames), plan.n_steps,
+                        int(plan.flying), int(plan.station_keeping), len(planar), len(scalar),
+                        int(plan.error_sample == "after"), int(plan.wrench_split == "equal")], np.intc),
+            "scal": _c([plan.projection_tolerance, plan.divergence_residual, plan.max_state, plan.dt,
+                        plan.internal_force]),
+        }
+        _plan_arrays[plan] = st
+        return st
 
 
 def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None = None,
                record: bool = False):
     """What ``rollout.run(kp, kd, base_kp, base_kd, record)`` returns, computed by the C++ kernel.
 
-    Every rollout starts from the rollout's initial state (``rollout.q0``, ``rollout.v0``)
-    and follows ``rollout.trajectory``, sampled here in Python at t_0 .. t_N. ``errors`` is
-    recorded only with ``record=True`` (None otherwise). ``threads`` defaults to
-    ``$COOPID_NATIVE_THREADS`` or the number of CPUs (at most 2 is useful here); individuals
-    are split across threads.
+    It reads the rollout's :attr:`~coopid.tuning.rollout.BatchRollout.plan` (initial state,
+    trajectory samples at t_0 .. t_N, frames, limits, flags) and its system's model, and
+    stores nothing on the rollout. ``errors`` is recorded only with ``record=True`` (None
+    otherwise). ``threads`` defaults to ``$COOPID_NATIVE_THREADS`` or the number of CPUs (at
+    most 2 is useful here); individuals are split across threads.
     """
     from ...exceptions import InvalidArgument
     from ..outcome import RolloutOutcome
 
     lib = _load()
-    s, model = rollout.system, rollout.system.model
+    plan = rollout.plan
     kp, kd, bkp, bkd = rollout.gain_sets(kp, kd, base_kp, base_kd)
     P = len(kp)
-    ng = len(s.grasps)
-    if rollout.internal_force and ng != 2:
-        raise InvalidArgument("internal_force", rollout.internal_force, "0 unless there are two grasps")
-    st = _static(rollout)
-    n_steps = rollout.n_steps
-    key = (id(rollout.trajectory), n_steps, rollout.dt)
-    cached = rollout.__dict__.get("_native_traj")
-    if cached is not None and cached[0] == key:
-        traj = cached[1]
-    else:  # the desired pose, velocity and acceleration at every sample t_0 .. t_N
-        traj = np.empty((n_steps + 1, 9))
-        for step in range(n_steps + 1):
-            ref = rollout.trajectory.sample(step * rollout.dt)
-            traj[step, 0:3], traj[step, 3:6], traj[step, 6:9] = ref.pose, ref.velocity, ref.acceleration
-        rollout.__dict__["_native_traj"] = (key, traj)
-    dims = _c([model.nq, model.nv, s.nc, s.nu, ng, n_steps, int(rollout.flying),
-               int(bool(rollout.station_keeping)), len(st["planar"]), len(st["scalar"]),
-               int(rollout.error_sample == "after"), int(rollout.wrench_split == "equal")], np.intc)
-    scal = _c([rollout.projection_tolerance, rollout.divergence_residual, rollout.max_state,
-               rollout.dt, rollout.internal_force])
+    if plan.internal_force and len(plan.planar.grasp_frames) != 2:
+        raise InvalidArgument("internal_force", plan.internal_force, "0 unless there are two grasps")
+    st = plan_arrays(plan, rollout.system.model)
+    n_steps = plan.n_steps
     if threads is None:
         threads = int(os.environ.get("COOPID_NATIVE_THREADS", min(2, os.cpu_count() or 1)))
     fitness = np.zeros(P)
@@ -299,16 +306,16 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
     fail = np.full(P, -1, np.intc)
     proj = np.zeros(P, np.intc)
     ptime = np.zeros(P)
-    errors = np.full((P, n_steps + 1, rollout.n_vars), np.nan) if record else None
+    errors = np.full((P, n_steps + 1, plan.n_vars), np.nan) if record else None
     err = ctypes.create_string_buffer(2048)
-    keep = [_c(kp), _c(kd), _c(bkp), _c(bkd), traj, _c(rollout.input_limit), _c(rollout.q0), _c(rollout.v0),
-            _c(rollout.base_pose)]
+    gains = [_c(kp), _c(kd), _c(bkp), _c(bkd)]
+    limit = _c(plan.input_limit)
     ptr = lambda a: a.ctypes.data  # noqa: E731
     rc = lib.coopid_rollout(
-        st["cmodel"].handle, P, threads, ptr(dims), ptr(st["planar"]), ptr(st["scalar"]), ptr(st["D"]),
+        st["cmodel"].handle, P, threads, ptr(st["dims"]), ptr(st["planar"]), ptr(st["scalar"]), ptr(st["D"]),
         ptr(st["rf_mask"]), ptr(st["rf_qidx"]), ptr(st["rf_c"]), ptr(st["ee_joint"]), ptr(st["ee_c"]),
-        ptr(keep[5]), ptr(st["Sx"]), ptr(traj), ptr(scal), ptr(keep[6]), ptr(keep[7]), ptr(keep[8]),
-        ptr(keep[0]), ptr(keep[1]), ptr(keep[2]), ptr(keep[3]),
+        ptr(limit), ptr(st["Sx"]), ptr(st["traj"]), ptr(st["scal"]), ptr(st["q0"]), ptr(st["v0"]),
+        ptr(st["base_pose"]), ptr(gains[0]), ptr(gains[1]), ptr(gains[2]), ptr(gains[3]),
         ptr(fitness), ptr(status), ptr(fail), ptr(proj), ptr(ptime),
         None if errors is None else ptr(errors), err, len(err))
     if rc != 0:
@@ -317,11 +324,11 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
     reasons = [""] * P
     diverged = status != 0
     for i in np.flatnonzero(diverged):
-        t = fail[i] * rollout.dt
+        t = plan.time(int(fail[i]))
         if status[i] == 2:
             reasons[i] = f"diverged in the step from t = {t:.4f} s (singular or non-finite dynamics)"
         else:
-            reasons[i] = (f"diverged at t = {t:.4f} s (non-finite, |v| > {rollout.max_state:g} "
-                          f"or grasp residual > {rollout.divergence_residual:g})")
+            reasons[i] = (f"diverged at t = {t:.4f} s (non-finite, |v| > {plan.max_state:g} "
+                          f"or grasp residual > {plan.divergence_residual:g})")
     fitness[diverged] = math.inf
     return RolloutOutcome(fitness, diverged, tuple(reasons), errors, float(ptime.sum()), int(proj.sum()))
