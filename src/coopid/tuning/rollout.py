@@ -11,7 +11,9 @@ population.
 It computes what :func:`coopid.simulate` with a :class:`coopid.CooperativeController`
 computes (tests compare the two), in a formulation chosen for batching. Spatial systems (and
 ``backend="reference"``) go through the reference path instead,
-:mod:`coopid.tuning.rollout_reference`, which runs simulate's own step.
+:mod:`coopid.tuning.rollout_reference`, which runs simulate's own step. Every backend reads
+the rollout's :attr:`~BatchRollout.plan`, a frozen :class:`~coopid.tuning.plan.RolloutPlan`
+built once at construction (the settings are fixed then).
 
 - The grasp constraint of end-effector ``e`` and object frame ``g`` is written with the
   world-frame joint Jacobians (``data.J``): welded bodies have the same spatial velocity, so
@@ -92,6 +94,14 @@ class BatchRollout:
             satisfy the grasps.
         v0: Initial velocity (at rest by default); it must keep the grasps (no relative
             velocity of a grasped end-effector and its object frame).
+
+    Attributes:
+        plan: The frozen :class:`~coopid.tuning.plan.RolloutPlan` every backend reads.
+        input_limit: Saturation of every input [N m, N]; the plan reads it through a
+            read-only view, so changing it in place (``input_limit[:] = math.inf``) reaches
+            every backend.
+        n_steps: Steps of a rollout.
+        n_vars: Error components per sample.
 
     Raises:
         InvalidArgument: A bad setting, an initial state of the wrong shape or a ``v0`` that

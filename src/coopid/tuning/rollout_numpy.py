@@ -5,7 +5,9 @@ Per Runge-Kutta stage it makes three Pinocchio calls per individual (``crba``,
 closed-chain KKT solves, the controller and the manifold integration, as stacked NumPy
 operations across the population. It is the specification the compiled kernel
 (:mod:`coopid.tuning.native`) follows; :class:`~coopid.tuning.rollout.BatchRollout` holds the
-settings and chooses the backend.
+settings and chooses the backend. Like the kernel, it reads the rollout's frozen
+:class:`~coopid.tuning.plan.RolloutPlan` (index sets, frames, limits, initial state and the
+trajectory's samples at the step times) and the system's model.
 """
 
 from __future__ import annotations
