@@ -58,8 +58,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--wrenches", action="store_true", help="draw the grasp forces as arrows")
     p.add_argument("--fps", type=_fps, default=DEFAULT_FPS,
                    help=f"animation frames per second ({DEFAULT_FPS})")
-    p.add_argument("--spacing", type=_metres, default=DEFAULT_SPACING,
-                   help=f"distance between runs along x [m] ({DEFAULT_SPACING:g})")
+    p.add_argument("--spacing", type=_metres, default=None,
+                   help=f"distance between runs along x [m] (default: {DEFAULT_SPACING:g} for planar runs, "
+                        "the widest spatial run plus 0.6)")
     p.add_argument("--no-open", action="store_true", help="do not open the live viewer in a browser")
     p.add_argument("--duration", type=_nonnegative, default=None, metavar="SECONDS",
                    help="serve for this long, then stop (default: until Ctrl-C)")

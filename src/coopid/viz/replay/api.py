@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from ...exceptions import OutputExists, ReplayError
 from .html import write_html
-from .layout import DEFAULT_FPS, DEFAULT_SPACING
+from .layout import DEFAULT_FPS
 from .runs import RunInfo, load_runs
 from .scene import Options, build_scene, check_options, draw
 from .server import MeshcatServer, keep
@@ -94,7 +94,7 @@ class Replay:
 
 
 def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, port: int | None = None,
-           wrenches: bool = False, fps: float = DEFAULT_FPS, spacing: float = DEFAULT_SPACING,
+           wrenches: bool = False, fps: float = DEFAULT_FPS, spacing: float | None = None,
            wrench_scale: float | None = None, open_browser: bool = False, play: bool = True,
            system: System | None = None, labels: Sequence[str] | None = None) -> Replay:
     """Replay runs side by side in meshcat, live on 127.0.0.1 or as an offline HTML file.
@@ -108,7 +108,8 @@ def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, 
             from 7000, 0: any free port).
         wrenches: Draw the grasp forces as arrows.
         fps: Animation frames per second of simulated time.
-        spacing: Distance between runs along x [m].
+        spacing: Distance between runs along x [m]; None: 6 m for planar runs, the widest
+            spatial run plus 0.6 m for spatial ones.
         wrench_scale: Arrow length per newton [m/N]; None: automatic.
         open_browser: Open the live viewer in the default browser.
         play: Start playing when shown.
@@ -132,7 +133,8 @@ def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, 
             raise OutputExists(f"{html} exists; pass force=True (--force) to replace it")
     check_options(fps, spacing, wrench_scale)
     loaded = load_runs(runs, system, labels)  # fail on bad runs before starting a server
-    opts = Options(wrenches, float(fps), float(spacing), wrench_scale, True, play)
+    opts = Options(wrenches, float(fps), None if spacing is None else float(spacing), wrench_scale, True,
+                   play)
     server = MeshcatServer(port).start()
     try:
         vis = server.visualizer()

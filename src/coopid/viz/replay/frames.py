@@ -26,12 +26,13 @@ class Frames:
     geom: np.ndarray                 # (nf, ngeom, 4, 4) placements of the visual geometry
     base: np.ndarray                 # (nf, 4, 4) base frame
     object_frame: np.ndarray         # (nf, 4, 4) object frame
-    grasp_points: np.ndarray         # (nf, ng, 2) object grasp frame positions [m]
-    wrench: np.ndarray               # (nf, ng, 3) grasp wrench on the object (fx, fy, mz) [N, N m]
-    desired: np.ndarray              # (nf, 3) desired object pose (x, y, gamma)
-    path: np.ndarray                 # (k, 2) the desired path, all samples (decimated)
+    grasp_points: np.ndarray         # (nf, ng, 2) object grasp frame positions [m]; spatial: (nf, ng, 3)
+    wrench: np.ndarray               # (nf, ng, 3) grasp wrench on the object (fx, fy, mz) [N, N m]; spatial: 6
+    desired: np.ndarray              # (nf, 3) desired object pose (x, y, gamma); spatial: (nf, 7) x y z quat
+    path: np.ndarray                 # (k, 2) the desired path, all samples (decimated); spatial: (k, 3)
     #: per drawn geometry: (index, name, meshcat geometry, correction, radius [m], rgba, is_object)
     shapes: list = field(default_factory=list)
+    spatial: bool = False            # a spatial (3-D) run
 
 
 def finite_rows(result: SimulationResult) -> int:
@@ -74,10 +75,13 @@ def sample(run: LoadedRun, fps: float) -> Frames:
     data, gdata = model.createData(), pin.GeometryData(gmodel)
     ng = len(system.grasps)
     nf = len(times)
+    spatial = bool(getattr(system, "spatial", False))
+    dim, d, npose = (3, 6, 7) if spatial else (2, 3, 3)
     out = Frames(times=times, geom=np.empty((nf, gmodel.ngeoms, 4, 4)), base=np.empty((nf, 4, 4)),
-                  object_frame=np.empty((nf, 4, 4)), grasp_points=np.empty((nf, ng, 2)),
-                  wrench=np.zeros((nf, ng, 3)), desired=np.empty((nf, 3)), path=np.empty((0, 2)))
-    wrench = res.grasp_wrench[:n] if res.grasp_wrench.shape[1:] == (ng, 3) else np.zeros((n, ng, 3))
+                  object_frame=np.empty((nf, 4, 4)), grasp_points=np.empty((nf, ng, dim)),
+                  wrench=np.zeros((nf, ng, d)), desired=np.empty((nf, npose)), path=np.empty((0, dim)),
+                  spatial=spatial)
+    wrench = res.grasp_wrench[:n] if res.grasp_wrench.shape[1:] == (ng, d) else np.zeros((n, ng, d))
     for k, tk in enumerate(times):
         i = min(int(np.searchsorted(t, tk, side="right")) - 1, n - 1)
         j = min(i + 1, n - 1)
@@ -92,12 +96,15 @@ def sample(run: LoadedRun, fps: float) -> Frames:
         out.base[k] = data.oMf[system.base_frame].homogeneous
         out.object_frame[k] = data.oMf[system.object_frame].homogeneous
         for m, grasp in enumerate(system.grasps):
-            out.grasp_points[k, m] = data.oMf[grasp.object_frame].translation[:2]
+            out.grasp_points[k, m] = data.oMf[grasp.object_frame].translation[:dim]
         w = (1 - alpha) * wrench[i] + alpha * wrench[j]
         out.wrench[k] = np.where(np.isfinite(w), w, 0.0)
-        d = (1 - alpha) * res.desired_pose[i] + alpha * res.desired_pose[j]
-        out.desired[k] = d if np.all(np.isfinite(d)) else out.desired[k - 1] if k else 0.0
-    path = res.desired_pose[:n, :2]
+        want = (1 - alpha) * res.desired_pose[i] + alpha * res.desired_pose[j]
+        if spatial and np.all(np.isfinite(want)):  # the nearer sample's orientation (no quaternion sum)
+            want[3:] = res.desired_pose[i if alpha < 0.5 else j, 3:]
+        out.desired[k] = want if np.all(np.isfinite(want)) else out.desired[k - 1] if k else \
+            (np.r_[0.0, 0, 0, 0, 0, 0, 1] if spatial else 0.0)
+    path = res.desired_pose[:n, :dim]
     path = path[np.all(np.isfinite(path), axis=1)]
     step = max(1, len(path) // 2000)
     out.path = np.vstack([path[::step], path[-1:]]) if len(path) else path

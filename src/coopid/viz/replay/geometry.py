@@ -66,7 +66,9 @@ def shape(geom_obj) -> tuple[Any, np.ndarray, float] | None:
     """The meshcat geometry, fixed correction transform and bounding radius of a geometry object.
 
     Boxes, cylinders, spheres, cones, capsules (as cylinders), ellipsoids and mesh files
-    (STL, OBJ, DAE) are drawn; anything else returns None.
+    (STL, OBJ, DAE) are drawn; anything else returns None. A DAE file becomes a
+    :class:`~coopid.viz.replay.spatial_geometry.DaeObject` (a whole object with the file's
+    own materials, drawn without a material of coopid's); the others are geometries.
     """
     mg = import_meshcat().geometry
     g = geom_obj.geometry
@@ -90,8 +92,15 @@ def shape(geom_obj) -> tuple[Any, np.ndarray, float] | None:
     if path.suffix.lower() in loaders and path.is_file():
         scale = np.asarray(getattr(geom_obj, "meshScale", np.ones(3)), float)
         radius = 1.0
-        with contextlib.suppress(Exception):
+        with contextlib.suppress(Exception), np.errstate(all="ignore"):
+            if hasattr(g, "computeLocalAABB"):
+                g.computeLocalAABB()  # a mesh's box is not computed on loading
             radius = float(np.linalg.norm(np.asarray(g.aabb_local.max_) - np.asarray(g.aabb_local.min_)) / 2)
+            radius = radius if math.isfinite(radius) else 1.0
+        if path.suffix.lower() == ".dae":  # with its own materials (and textures, embedded)
+            from .spatial_geometry import dae_object
+
+            return dae_object(path), np.diag([*scale, 1.0]), radius
         return loaders[path.suffix.lower()].from_file(str(path)), np.diag([*scale, 1.0]), radius
     return None
 

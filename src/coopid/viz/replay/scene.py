@@ -1,10 +1,11 @@
-"""A replay's scene: runs side by side, drawn into a meshcat viewer, seen from above.
+"""A replay's scene: runs side by side, drawn into a meshcat viewer.
 
 Each run gets its arms, base and object (the Pinocchio visual geometry of its system), the
 desired object path (dashed), the object's trail, the base frame (a small triad), the
 desired object pose (a translucent ghost), two labels and, on request, the grasp forces as
-arrows; :mod:`coopid.viz.replay.animation` moves them. The camera looks straight down onto
-the x-y plane.
+arrows; :mod:`coopid.viz.replay.animation` moves them. For planar runs the camera looks
+straight down onto the x-y plane; spatial runs are drawn in 3-D by
+:mod:`coopid.viz.replay.scene_spatial`, seen obliquely in perspective.
 """
 
 from __future__ import annotations
@@ -40,6 +41,15 @@ from .layout import (
     trail_pieces,
 )
 from .runs import LoadedRun, RunInfo, load_runs
+from .scene_spatial import (
+    ARROW_LENGTH_3D,
+    animate_spatial,
+    draw_spatial_run,
+    extent,
+    spatial_camera,
+    spatial_spacing,
+    view_direction,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     import meshcat
@@ -55,14 +65,14 @@ class Options:
 
     wrenches: bool
     fps: float
-    spacing: float
+    spacing: float | None
     wrench_scale: float | None
     camera: bool
     play: bool
 
 
 def build_scene(viewer: meshcat.Visualizer, runs, *, wrenches: bool = False, fps: float = DEFAULT_FPS,
-                spacing: float = DEFAULT_SPACING, wrench_scale: float | None = None,
+                spacing: float | None = None, wrench_scale: float | None = None,
                 camera: bool = True, play: bool = True, system: System | None = None,
                 labels: Sequence[str] | None = None, name: str = "coopid") -> list[RunInfo]:
     """Draw runs side by side into a meshcat viewer and set their animation.
@@ -77,9 +87,12 @@ def build_scene(viewer: meshcat.Visualizer, runs, *, wrenches: bool = False, fps
         runs: Result folders and/or :class:`~coopid.SimulationResult` objects (or one of them).
         wrenches: Draw each grasp force (fx, fy) as an arrow at its grasp point.
         fps: Animation frames per second of simulated time.
-        spacing: Distance between runs along x [m].
-        wrench_scale: Arrow length per newton [m/N]; None: the largest force is 0.8 m long.
-        camera: Set the top-down camera, background and lights.
+        spacing: Distance between runs along x [m]; None: 6 m for planar runs, the widest
+            spatial run plus 0.6 m for spatial ones.
+        wrench_scale: Arrow length per newton [m/N]; None: the largest force is 0.8 m long
+            (0.25 m in a spatial scene).
+        camera: Set the camera (top-down for planar runs, oblique perspective for spatial
+            ones), background and lights.
         play: Start the animation as soon as a browser shows the scene.
         system: The system of every run (needed for runs of your own SystemSpec); None:
             loaded from each run's ``meta["system"]``.
@@ -95,7 +108,7 @@ def build_scene(viewer: meshcat.Visualizer, runs, *, wrenches: bool = False, fps
     """
     check_options(fps, spacing, wrench_scale)
     loaded = load_runs(runs, system, labels)
-    opts = Options(wrenches, float(fps), float(spacing), wrench_scale, camera, play)
+    opts = Options(wrenches, float(fps), None if spacing is None else float(spacing), wrench_scale, camera, play)
     return draw(viewer, loaded, opts, name)[0]
 
 
@@ -104,11 +117,11 @@ def check_options(fps, spacing, wrench_scale) -> None:
 
     Args:
         fps: Animation frames per second of simulated time.
-        spacing: Distance between runs along x [m].
+        spacing: Distance between runs along x [m], or None (automatic).
         wrench_scale: Arrow length per newton [m/N], or None.
 
     Raises:
-        ReplayError: ``fps`` not in 1..240, ``spacing`` not positive, or ``wrench_scale``
+        ReplayError: ``fps`` not in 1..240, ``spacing`` neither None nor positive, or ``wrench_scale``
             neither None nor positive.
     """
     def number(x) -> bool:
@@ -116,7 +129,7 @@ def check_options(fps, spacing, wrench_scale) -> None:
 
     if not (number(fps) and 1 <= fps <= 240):
         raise ReplayError(f"`fps` must be a number in 1..240, got {fps!r}")
-    if not (number(spacing) and spacing > 0):
+    if spacing is not None and not (number(spacing) and spacing > 0):
         raise ReplayError(f"`spacing` must be a positive number of metres, got {spacing!r}")
     if wrench_scale is not None and not (number(wrench_scale) and wrench_scale > 0):
         raise ReplayError(f"`wrench_scale` must be a positive number of m/N, got {wrench_scale!r}")
@@ -140,7 +153,12 @@ def draw(viewer, runs: list[LoadedRun], opts: Options, name: str) -> tuple[list[
     meshcat = import_meshcat()
     mg = meshcat.geometry
     frames = [sample(run, opts.fps) for run in runs]
-    offsets = [(i * opts.spacing, 0.0) for i in range(len(runs))]
+    if any(fr.spatial for fr in frames):
+        if not all(fr.spatial for fr in frames):
+            raise ReplayError("cannot replay planar and spatial runs in one scene; replay them apart")
+        return _draw_spatial(viewer, runs, frames, opts, name, meshcat)
+    spacing = DEFAULT_SPACING if opts.spacing is None else opts.spacing
+    offsets = [(i * spacing, 0.0) for i in range(len(runs))]
 
     # extents of each run (its own coordinates) and of the whole scene
     boxes = []
@@ -181,6 +199,44 @@ def draw(viewer, runs: list[LoadedRun], opts: Options, name: str) -> tuple[list[
         animate_run(anim, root, node_name, fr, opts.fps, opts.wrenches, scale)
         infos.append(RunInfo(label=run.label, source=run.source, system=run.system.spec.name,
                              base=run.system.base, offset=off, duration=float(fr.times[-1]),
+                             frames=len(fr.times), node=f"{root.path.lower()}/{node_name}"))
+    viewer.set_animation(anim, play=opts.play, repetitions=1)
+    return infos, scale if opts.wrenches else None
+
+
+def _draw_spatial(viewer, runs: list[LoadedRun], frames: list[Frames], opts: Options, name: str,
+                  meshcat) -> tuple[list[RunInfo], float | None]:
+    """:func:`draw` for spatial runs: 3-D overlays and an oblique perspective camera."""
+    mg = meshcat.geometry
+    boxes = [extent(fr) for fr in frames]
+    spacing = spatial_spacing(boxes) if opts.spacing is None else opts.spacing
+    offsets = [np.array([i * spacing, 0.0, 0.0]) for i in range(len(runs))]
+    lo = np.min([b[0] + off for b, off in zip(boxes, offsets, strict=True)], axis=0)
+    hi = np.max([b[1] + off for b, off in zip(boxes, offsets, strict=True)], axis=0)
+    objects = np.array([fr.object_frame[0, :3, 3] + off for fr, off in zip(frames, offsets, strict=True)])
+    target = (objects.min(0) + objects.max(0)) / 2
+    direction = view_direction(frames[0])
+
+    scale = opts.wrench_scale
+    if opts.wrenches and scale is None:
+        fmax = max(float(np.linalg.norm(fr.wrench[..., :3], axis=-1).max(initial=0.0)) for fr in frames)
+        scale = ARROW_LENGTH_3D / fmax if fmax > 0 else 1.0
+
+    root = viewer[name]
+    root.delete()
+    root.set_transform(translation(*(-target)))
+    if opts.camera:
+        spatial_camera(viewer, target, lo, hi, direction)
+    anim = meshcat.animation.Animation(default_framerate=opts.fps)
+    infos = []
+    for i, (run, fr, (blo, bhi), off) in enumerate(zip(runs, frames, boxes, offsets, strict=True)):
+        node_name = f"run{i + 1}_{safe_name(run.label)}"
+        node = root[node_name]
+        node.set_transform(translation(*off))
+        draw_spatial_run(node, fr, run, blo, bhi, direction, opts.wrenches, scale, mg)
+        animate_spatial(anim, root, node_name, fr, opts.fps, opts.wrenches, scale)
+        infos.append(RunInfo(label=run.label, source=run.source, system=run.system.spec.name,
+                             base=run.system.base, offset=(float(off[0]), 0.0), duration=float(fr.times[-1]),
                              frames=len(fr.times), node=f"{root.path.lower()}/{node_name}"))
     viewer.set_animation(anim, play=opts.play, repetitions=1)
     return infos, scale if opts.wrenches else None
