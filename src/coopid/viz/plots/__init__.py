@@ -19,8 +19,10 @@ not import it; without matplotlib they raise :class:`~coopid.exceptions.MissingD
 
 Modules: :mod:`.style` (colours, matplotlib style, panels), :mod:`.runs` (a run's label and
 input groups), :mod:`.object_figures` (figures 3-5, 10-12), :mod:`.arm_base_figures`
-(figures 6-7, 13-18), :mod:`.tuning_figures` (figures 8-9) and :mod:`.files` (every figure of
-a run, written to files).
+(figures 6-7, 13-18), :mod:`.tuning_figures` (figures 8-9), :mod:`.spatial_figures` (the same
+figures of a spatial run: 6-D poses with the orientation as roll, pitch, yaw, errors in m and
+rad, forces and moments; the functions above draw them for a spatial run) and :mod:`.files`
+(every figure of a run, written to files).
 """
 
 from __future__ import annotations

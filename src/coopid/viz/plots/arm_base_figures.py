@@ -13,6 +13,7 @@ import numpy as np
 from ...exceptions import InvalidArgument
 from ...results import SimulationResult
 from .runs import as_result, input_groups, run_label
+from .spatial_figures import is_spatial, spatial_base_forces, spatial_base_motion, spatial_internal_forces
 from .style import (
     COLORS,
     REF,
@@ -77,7 +78,8 @@ def joint_torques(result: SimulationResult | str | os.PathLike, axes: Any = None
                 if commanded and sat[:, c].any():
                     a.plot(r.t, r.commanded_torque[:, c], color=colour, lw=0.9, alpha=0.35)
                     drew_cmd = True
-                a.plot(r.t, r.joint_torque[:, c], color=colour, label=label)
+                a.plot(r.t, r.joint_torque[:, c], color=colour, label=label,
+                       ls="-" if j < len(COLORS) else "-.")  # a 7th joint: dash-dotted
             lims = limit[cols] if len(limit) == len(names) else np.full(len(cols), np.inf)
             finite = lims[np.isfinite(lims)]
             applied = r.joint_torque[:, cols]
@@ -102,7 +104,9 @@ def joint_torques(result: SimulationResult | str | os.PathLike, axes: Any = None
             elif off:
                 a.set_ylim(-1.15 * peak, 1.15 * peak)
             frac = 100.0 * float(sat[:, cols].any(axis=1).mean())
-            what = "base wrench: fx, fy [N], mz [N m]" if group == "base" else f"{group} joint torques"
+            base_what = ("base wrench: f [N], m [N m], base frame" if is_spatial(r)
+                         else "base wrench: fx, fy [N], mz [N m]")
+            what = base_what if group == "base" else f"{group} joint torques"
             a.set_title(f"{letter(g)} {what}; saturated in {frac:.1f} % of the samples")
             a.set_ylabel("force [N], moment [N m]" if group == "base" else "torque [N m]")
             legend(a)
@@ -135,6 +139,8 @@ def internal_forces(result: SimulationResult | str | os.PathLike, axes: Any = No
         ResultFormatError: ``result`` is a path that holds no readable result.
     """
     r = as_result(result)
+    if is_spatial(r):
+        return spatial_internal_forces(r, axes, title)
     w = r.internal_wrench
     n = w.shape[1]
     labels = list(r.meta["system"].get("grasps", []))
@@ -194,6 +200,8 @@ def base_motion(result: SimulationResult | str | os.PathLike, axes: Any = None,
         ResultFormatError: ``result`` is a path that holds no readable result.
     """
     r = as_result(result)
+    if is_spatial(r):
+        return spatial_base_motion(r, axes, title)
     base = r.meta["system"].get("base")
     if base == "fixed":
         raise InvalidArgument("result", "a run on a fixed base",
@@ -243,6 +251,8 @@ def base_forces(result: SimulationResult | str | os.PathLike, axes: Any = None,
         ResultFormatError: ``result`` is a path that holds no readable result.
     """
     r = as_result(result)
+    if is_spatial(r):
+        return spatial_base_forces(r, axes, title)
     w = r.base_wrench
     n = w.shape[1]
     arms = [g for g, _ in input_groups(r) if g != "base"]

@@ -10,6 +10,7 @@ import numpy as np
 from ...exceptions import InvalidArgument
 from ...results import SimulationResult
 from .runs import as_result, run_label
+from .spatial_figures import is_spatial, spatial_object_pose, spatial_path, spatial_velocity
 from .style import COLORS, REF, WIDTH, finish, legend, panels, style
 
 if TYPE_CHECKING:
@@ -42,6 +43,8 @@ def object_pose(result: SimulationResult | str | os.PathLike, axes: Any = None,
         ResultFormatError: ``result`` is a path that holds no readable result.
     """
     r = as_result(result)
+    if is_spatial(r):
+        return spatial_object_pose(r, axes, title)
     with style():
         fig, ax = panels(axes, 3, 2, (WIDTH + 1, 7.2))
         has_desired = bool(np.isfinite(r.desired_pose).any())
@@ -84,6 +87,8 @@ def xy_path(result: SimulationResult | str | os.PathLike, ax: Axes | None = None
         ResultFormatError: ``result`` is a path that holds no readable result.
     """
     r = as_result(result)
+    if is_spatial(r):
+        return spatial_path(r, None if ax is None else ax, title)
     with style():
         fig, axs = panels(ax, 1, 1, (6.4, 6.0), "ax")
         a = axs[0, 0]
@@ -133,6 +138,8 @@ def object_velocity(result: SimulationResult | str | os.PathLike, axes: Any = No
         ResultFormatError: ``result`` is a path that holds no readable result.
     """
     r = as_result(result)
+    if is_spatial(r):
+        return spatial_velocity(r, axes, title)
     if trajectory is not None:
         if not callable(getattr(trajectory, "sample", None)):
             raise InvalidArgument("trajectory", trajectory, "an object with sample(t) -> TrajectoryPoint")
