@@ -58,7 +58,8 @@ class Replay:
             lines.append(f"coopid replay: serving on {self.url}{note}")
         for i, r in enumerate(self.runs):
             lines.append(f"  run {i + 1}  {r.label:<20} {r.system}, {r.base} base, {r.duration:.3f} s, "
-                         f"{r.frames} frames, at x = {r.offset[0]:+.1f} m")
+                         f"{r.frames} frames, at " + (f"x = {r.offset[0]:+.1f} m" if r.offset[1] == 0
+                                                          else f"({r.offset[0]:+.2f}, {r.offset[1]:+.2f}) m"))
         if self.wrench_scale is not None:
             lines.append(f"  grasp force arrows: {self.wrench_scale:.3g} m per N")
         return "\n".join(lines)
@@ -108,8 +109,8 @@ def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, 
             from 7000, 0: any free port).
         wrenches: Draw the grasp forces as arrows.
         fps: Animation frames per second of simulated time.
-        spacing: Distance between runs along x [m]; None: 6 m for planar runs, the widest
-            spatial run plus 0.6 m for spatial ones.
+        spacing: Distance between runs [m], along x for planar runs (default 6 m), from left
+            to right on the screen for spatial ones (default: the widest run plus 0.6 m).
         wrench_scale: Arrow length per newton [m/N]; None: automatic.
         open_browser: Open the live viewer in the default browser.
         play: Start playing when shown.

@@ -2,13 +2,16 @@
 
 The page embeds meshcat's viewer (``main.min.js``) and every command of the scene, base64
 encoded, which it runs synchronously as it loads: it needs no server and no network and
-starts the animation once every object it moves exists.
+starts the animation once every object it moves exists. Mesh files (the Collada text of a
+spatial robot's links) are stored once each, however many links use them
+(:func:`share_meshes`).
 """
 
 from __future__ import annotations
 
 import base64
 import contextlib
+import json
 import os
 import tempfile
 from collections.abc import Iterable
@@ -20,7 +23,7 @@ from ...exceptions import OutputExists, ReplayError
 if TYPE_CHECKING:  # pragma: no cover
     import meshcat
 
-__all__ = ["static_page", "write_html"]
+__all__ = ["share_meshes", "static_page", "write_html"]
 
 _STATIC_HTML = """<!DOCTYPE html>
 <html>
@@ -49,6 +52,17 @@ body {{ margin: 0; }}
 
 
 
+_MESH_TABLE = """var coopidMeshes = [
+{table}
+];
+var coopidHandle = viewer.handle_command.bind(viewer);
+viewer.handle_command = function(cmd) {{
+  var o = cmd.object && cmd.object.object;
+  if (cmd.type == "set_object" && o && o.coopidMesh !== undefined) o.data = coopidMeshes[o.coopidMesh];
+  coopidHandle(cmd);
+}};"""
+
+
 def static_page(messages: Iterable[bytes], viewer_js: str, title: str = "coopid replay") -> str:
     """The HTML page that replays meshcat commands offline.
 
@@ -61,8 +75,40 @@ def static_page(messages: Iterable[bytes], viewer_js: str, title: str = "coopid 
     Returns:
         The page.
     """
+    messages, meshes = share_meshes(messages)
     commands = "\n".join(f'coopidCommand("{base64.b64encode(m).decode("ascii")}");' for m in messages)
+    if meshes:
+        table = ",\n".join(json.dumps(text).replace("</", "<\\/") for text in meshes)
+        commands = _MESH_TABLE.format(table=table) + "\n" + commands
     return _STATIC_HTML.format(title=title, mainminjs=viewer_js, commands=commands)
+
+
+def share_meshes(messages: Iterable[bytes]) -> tuple[list[bytes], list[str]]:
+    """Each distinct embedded mesh file once: the ``set_object`` commands refer to it by number.
+
+    A spatial scene sends the same Collada text for every copy of a link (two Pandas, two
+    runs side by side); the page keeps one copy of each text in a table and the commands
+    name their entry (``coopidMesh``), which the page puts back before meshcat reads them.
+
+    Args:
+        messages: meshcat's packed commands.
+
+    Returns:
+        The commands (those with a mesh rewritten) and the table of mesh texts.
+    """
+    import umsgpack
+
+    out: list[bytes] = []
+    index: dict[str, int] = {}
+    for m in messages:
+        if b"_meshfile_object" in m:
+            cmd = umsgpack.unpackb(m)
+            obj = cmd.get("object", {}).get("object", {}) if isinstance(cmd, dict) else {}
+            if isinstance(obj, dict) and obj.get("type") == "_meshfile_object" and isinstance(obj.get("data"), str):
+                obj["coopidMesh"] = index.setdefault(obj.pop("data"), len(index))
+                m = umsgpack.packb(cmd)
+        out.append(m)
+    return out, list(index)
 
 
 def write_html(viewer: meshcat.Visualizer, path: str | os.PathLike, force: bool = False) -> Path:

@@ -46,8 +46,8 @@ from .scene_spatial import (
     animate_spatial,
     draw_spatial_run,
     extent,
+    screen_right,
     spatial_camera,
-    spatial_spacing,
     view_direction,
 )
 
@@ -87,8 +87,8 @@ def build_scene(viewer: meshcat.Visualizer, runs, *, wrenches: bool = False, fps
         runs: Result folders and/or :class:`~coopid.SimulationResult` objects (or one of them).
         wrenches: Draw each grasp force (fx, fy) as an arrow at its grasp point.
         fps: Animation frames per second of simulated time.
-        spacing: Distance between runs along x [m]; None: 6 m for planar runs, the widest
-            spatial run plus 0.6 m for spatial ones.
+        spacing: Distance between runs [m], along x for planar runs (default 6 m), from left
+            to right on the screen for spatial ones (default: the widest run plus 0.6 m).
         wrench_scale: Arrow length per newton [m/N]; None: the largest force is 0.8 m long
             (0.25 m in a spatial scene).
         camera: Set the camera (top-down for planar runs, oblique perspective for spatial
@@ -208,14 +208,17 @@ def _draw_spatial(viewer, runs: list[LoadedRun], frames: list[Frames], opts: Opt
                   meshcat) -> tuple[list[RunInfo], float | None]:
     """:func:`draw` for spatial runs: 3-D overlays and an oblique perspective camera."""
     mg = meshcat.geometry
+    direction = view_direction(frames[0], len(frames))
+    right = screen_right(direction)
     boxes = [extent(fr) for fr in frames]
-    spacing = spatial_spacing(boxes) if opts.spacing is None else opts.spacing
-    offsets = [np.array([i * spacing, 0.0, 0.0]) for i in range(len(runs))]
+    widths = [float(np.abs(right[:2]) @ (hi - lo)[:2]) for lo, hi in boxes]
+    spacing = max(widths) + 0.6 if opts.spacing is None else opts.spacing
+    offsets = [i * spacing * right + 0.0 for i in range(len(runs))]  # left to right on the screen (no -0.0)
     lo = np.min([b[0] + off for b, off in zip(boxes, offsets, strict=True)], axis=0)
     hi = np.max([b[1] + off for b, off in zip(boxes, offsets, strict=True)], axis=0)
     objects = np.array([fr.object_frame[0, :3, 3] + off for fr, off in zip(frames, offsets, strict=True)])
     target = (objects.min(0) + objects.max(0)) / 2
-    direction = view_direction(frames[0])
+    width = max(widths) + spacing * (len(runs) - 1)
 
     scale = opts.wrench_scale
     if opts.wrenches and scale is None:
@@ -226,7 +229,7 @@ def _draw_spatial(viewer, runs: list[LoadedRun], frames: list[Frames], opts: Opt
     root.delete()
     root.set_transform(translation(*(-target)))
     if opts.camera:
-        spatial_camera(viewer, target, lo, hi, direction)
+        spatial_camera(viewer, target, lo, hi, direction, width)
     anim = meshcat.animation.Animation(default_framerate=opts.fps)
     infos = []
     for i, (run, fr, (blo, bhi), off) in enumerate(zip(runs, frames, boxes, offsets, strict=True)):
@@ -236,7 +239,7 @@ def _draw_spatial(viewer, runs: list[LoadedRun], frames: list[Frames], opts: Opt
         draw_spatial_run(node, fr, run, blo, bhi, direction, opts.wrenches, scale, mg)
         animate_spatial(anim, root, node_name, fr, opts.fps, opts.wrenches, scale)
         infos.append(RunInfo(label=run.label, source=run.source, system=run.system.spec.name,
-                             base=run.system.base, offset=(float(off[0]), 0.0), duration=float(fr.times[-1]),
+                             base=run.system.base, offset=(float(off[0]), float(off[1])), duration=float(fr.times[-1]),
                              frames=len(fr.times), node=f"{root.path.lower()}/{node_name}"))
     viewer.set_animation(anim, play=opts.play, repetitions=1)
     return infos, scale if opts.wrenches else None

@@ -1,14 +1,14 @@
 """A spatial replay's scene: the robots' own meshes in 3-D, seen obliquely in perspective.
 
-The runs of spatial systems (docs/spatial.md) sit side by side along x, as planar runs do.
+The runs of spatial systems (docs/spatial.md) sit side by side, left to right on the screen.
 Each gets its robot and object (the Pinocchio visual geometry, the robots' own STL/DAE
 meshes), the desired object path (a dashed dark tube), the object's trail (a magenta tube
 that grows as the run plays), the desired object pose (a translucent ghost of the object),
 the base frame (a triad, x red, y green, z blue, drawn through the base so it stays
 visible), two labels standing above the run facing the camera and, on request, the grasp
 forces as arrows at the grasp points. The camera looks at the objects from an oblique angle:
-from the side of the object away from the robot's base, 30 degrees to the side and about 37
-degrees above, at a distance that fits the scene in meshcat's 75 degree field of view.
+from the side of the object away from the robot's base, 30 degrees to the side (12 for several
+runs) and about 37 degrees above, at a distance that fits the scene in meshcat's 75 degree field of view.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .runs import LoadedRun
 
 __all__ = ["ARROW_LENGTH_3D", "LABEL_SCALE", "animate_spatial", "draw_spatial_run", "extent",
-           "spatial_camera", "spatial_spacing", "view_direction"]
+           "screen_right", "spatial_camera", "view_direction"]
 
 #: Longest grasp force arrow [m] when the scale is automatic.
 ARROW_LENGTH_3D = 0.25
@@ -55,27 +55,34 @@ def extent(fr: Frames) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def spatial_spacing(boxes: list[tuple[np.ndarray, np.ndarray]]) -> float:
-    """Distance between spatial runs along x [m] when none is given: the widest run plus 0.6 m."""
-    return max(float(hi[0] - lo[0]) for lo, hi in boxes) + 0.6
+def screen_right(direction: np.ndarray) -> np.ndarray:
+    """The horizontal unit vector pointing right on the screen of a camera looking along ``-direction``."""
+    r = np.cross([0.0, 0.0, 1.0], [direction[0], direction[1], 0.0])
+    return r / np.linalg.norm(r) if np.linalg.norm(r) > 1e-9 else np.array([1.0, 0.0, 0.0])
 
 
-def view_direction(fr: Frames) -> np.ndarray:
+def view_direction(fr: Frames, n_runs: int = 1) -> np.ndarray:
     """Unit vector from the object towards the camera (world axes).
 
     Horizontally it points from the base to the object (the side the hands hold the object
-    from is open), turned 30 degrees to the side; it rises about 37 degrees above the floor.
+    from is open), turned 30 degrees to the side (12 degrees when several runs stand side by
+    side, so that they are about equally far); it rises about 37 degrees above the floor.
+
+    Args:
+        fr: The first run's frames.
+        n_runs: How many runs the scene shows.
     """
     h = fr.object_frame[0, :2, 3] - fr.base[0, :2, 3]
     h = h / np.linalg.norm(h) if np.linalg.norm(h) > 1e-6 else np.array([0.0, 1.0])
-    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    turn = math.radians(30 if n_runs == 1 else 12)
+    c, s = math.cos(turn), math.sin(turn)
     h = np.array([c * h[0] - s * h[1], s * h[0] + c * h[1]])
     d = np.array([h[0], h[1], 0.75])
     return d / np.linalg.norm(d)
 
 
 def spatial_camera(viewer, target: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                   direction: np.ndarray) -> None:
+                   direction: np.ndarray, width: float) -> None:
     """The oblique perspective camera, grid and background of a spatial scene.
 
     Args:
@@ -85,11 +92,11 @@ def spatial_camera(viewer, target: np.ndarray, lo: np.ndarray, hi: np.ndarray,
         lo: The scene's lower corner in the first run's world [m].
         hi: Its upper corner [m].
         direction: Unit vector from the target towards the camera.
+        width: The scene's width across the screen [m].
     """
     tan = math.tan(math.radians(CAMERA_FOV) / 2)
-    size = hi - lo
-    radius = 0.5 * float(np.linalg.norm(size))
-    dist = max(0.62 * radius / tan, 0.52 * size[0] / (tan * CAMERA_ASPECT), 0.8)
+    depth = float(hi[2] - lo[2])
+    dist = max(0.75 * depth / tan, 0.44 * width / (tan * CAMERA_ASPECT), 0.8)
     eye = dist * np.asarray(direction, float)
     # the camera node is meshcat's y-up frame turned onto z-up: world (x, y, z) is local (x, z, -y)
     viewer["/Cameras/default/rotated/<object>"].set_property(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import functools
 import mimetypes
+import re
 import uuid
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -118,7 +119,8 @@ class DaeObject:
         """Read the Collada file at ``path`` and the images it names."""
         path = Path(path)
         self.uuid = str(uuid.uuid4())
-        self.data = path.read_text(encoding="utf-8", errors="replace")
+        # runs of white space (indentation, line breaks) are one space to XML: about 10 % less to send
+        self.data = re.sub(r"\s+", " ", path.read_text(encoding="utf-8", errors="replace"))
         self.resources: dict[str, str] = {}
         root = ET.fromstring(self.data.encode("utf-8"))
         for el in root.iter():
