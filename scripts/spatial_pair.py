@@ -11,11 +11,11 @@ zero gravity; docs/spatial.md) this
    kd 10) and with the tuned ones, at dt 5 ms;
 3. saves both runs under ``OUT/runs/``, their figures under ``OUT/figures/<run>/`` (PNG, dpi
    90) and a side-by-side offline replay with the Pandas' own meshes, ``OUT/replay.html``
-   (about 60 MB: the meshes are embedded, so it opens without network or files).
+   (about 13 MB: the meshes are embedded, each file once, so it opens without network or files).
 
 It prints the tuned gains, the fitness of both gain sets and each run's largest errors.
-Takes about 1 minute on a 2-core machine (tuning ~15-20 s, simulations ~10 s, replay
-page ~15 s). Run: ``python scripts/spatial_pair.py [--out results/spatial-pair]
+Takes 40-65 s on a 2-core machine (measured: tuning 30-46 s, each 4 s run 1-2 s, the replay
+page 3-4 s, loading the system with its meshes about 1 s per Panda). Run: ``python scripts/spatial_pair.py [--out results/spatial-pair]
 [--popsize 10] [--generations 10] [--seed 0]``.
 """
 
