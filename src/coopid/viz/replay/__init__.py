@@ -5,7 +5,10 @@ object (the Pinocchio visual geometry of the system it was simulated with), the 
 object path (dashed), the object's trail (drawn as the run plays), the base frame (a small
 triad), the desired object pose (a translucent ghost) and, on request, the grasp forces as
 arrows. Runs sit side by side, ``spacing`` metres apart along x, each labelled with its
-folder name and base mode. The camera looks straight down onto the x-y plane. The run plays
+folder name and base mode. The camera looks straight down onto the x-y plane. Runs of
+spatial systems are drawn in 3-D (``scene_spatial``): the robots' own meshes (the Collada
+files embedded with their materials), tubes for the path and trail, a 3-D base triad, seen
+obliquely by a perspective camera; their offline page stores each mesh file once. The run plays
 as a meshcat animation at real speed (``fps`` frames per second of simulated time), with
 meshcat's play / pause / reset buttons and time slider under *Open Controls > Animations*.
 
@@ -23,7 +26,8 @@ http://127.0.0.1:7000/static/
 The modules, bottom to top: ``deps`` (meshcat, imported on first use), ``geometry``
 (Pinocchio's visual geometry as meshcat objects), ``layout`` (where things go), ``runs``
 (loading runs), ``frames`` (a run at the frame times), ``animation`` and ``scene`` (drawing
-and animating), ``html`` (the offline page), ``bridge`` and ``server`` (the loopback server)
+and animating; ``spatial_geometry`` and ``scene_spatial`` for spatial runs), ``html`` (the
+offline page), ``bridge`` and ``server`` (the loopback server)
 and ``api`` (:func:`replay`, :func:`show`). The command line is :mod:`coopid.cli.replay`.
 
 meshcat is imported only inside functions; without it the rest of coopid works and a

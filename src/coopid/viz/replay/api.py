@@ -179,7 +179,8 @@ def show(result_or_folder, viewer: meshcat.Visualizer | None = None, *, wrenches
         fps: Animation frames per second of simulated time.
         system: The run's system (for runs of your own SystemSpec).
         port: Web port when a server is started (None: first free from 7000).
-        camera: Set the top-down camera, background and lights.
+        camera: Set the camera (top-down for planar runs, oblique perspective for spatial
+            ones), background and lights.
 
     Returns:
         The visualizer holding the scene (under its path ``coopid``).

@@ -96,7 +96,7 @@ def spatial_camera(viewer, target: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     """
     tan = math.tan(math.radians(CAMERA_FOV) / 2)
     depth = float(hi[2] - lo[2])
-    dist = max(0.75 * depth / tan, 0.44 * width / (tan * CAMERA_ASPECT), 0.8)
+    dist = max(0.6 * depth / tan, 0.44 * width / (tan * CAMERA_ASPECT), 0.8)
     eye = dist * np.asarray(direction, float)
     # the camera node is meshcat's y-up frame turned onto z-up: world (x, y, z) is local (x, z, -y)
     viewer["/Cameras/default/rotated/<object>"].set_property(
