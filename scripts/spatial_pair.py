@@ -15,8 +15,9 @@ zero gravity; docs/spatial.md) this
 
 It prints the tuned gains, the fitness of both gain sets and each run's largest errors.
 Takes 40-65 s on a 2-core machine (measured: tuning 30-46 s, each 4 s run 1-2 s, the replay
-page 3-4 s, loading the system with its meshes about 1 s per Panda). Run: ``python scripts/spatial_pair.py [--out results/spatial-pair]
-[--popsize 10] [--generations 10] [--seed 0]``.
+page 3-4 s, loading the system with its meshes about 1 s per Panda). Run:
+``python scripts/spatial_pair.py [--out results/spatial-pair] [--popsize 10] [--generations 10]
+[--seed 0]``.
 """
 
 from __future__ import annotations
