@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from ...exceptions import OutputExists, ReplayError
 from .html import write_html
-from .layout import DEFAULT_FPS, DEFAULT_SPACING
+from .layout import DEFAULT_FPS
 from .runs import RunInfo, load_runs
 from .scene import Options, build_scene, check_options, draw
 from .server import MeshcatServer, keep
@@ -58,7 +58,8 @@ class Replay:
             lines.append(f"coopid replay: serving on {self.url}{note}")
         for i, r in enumerate(self.runs):
             lines.append(f"  run {i + 1}  {r.label:<20} {r.system}, {r.base} base, {r.duration:.3f} s, "
-                         f"{r.frames} frames, at x = {r.offset[0]:+.1f} m")
+                         f"{r.frames} frames, at " + (f"x = {r.offset[0]:+.1f} m" if r.offset[1] == 0
+                                                          else f"({r.offset[0]:+.2f}, {r.offset[1]:+.2f}) m"))
         if self.wrench_scale is not None:
             lines.append(f"  grasp force arrows: {self.wrench_scale:.3g} m per N")
         return "\n".join(lines)
@@ -94,7 +95,7 @@ class Replay:
 
 
 def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, port: int | None = None,
-           wrenches: bool = False, fps: float = DEFAULT_FPS, spacing: float = DEFAULT_SPACING,
+           wrenches: bool = False, fps: float = DEFAULT_FPS, spacing: float | None = None,
            wrench_scale: float | None = None, open_browser: bool = False, play: bool = True,
            system: System | None = None, labels: Sequence[str] | None = None) -> Replay:
     """Replay runs side by side in meshcat, live on 127.0.0.1 or as an offline HTML file.
@@ -108,7 +109,8 @@ def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, 
             from 7000, 0: any free port).
         wrenches: Draw the grasp forces as arrows.
         fps: Animation frames per second of simulated time.
-        spacing: Distance between runs along x [m].
+        spacing: Distance between runs [m], along x for planar runs (default 6 m), from left
+            to right on the screen for spatial ones (default: the widest run plus 0.6 m).
         wrench_scale: Arrow length per newton [m/N]; None: automatic.
         open_browser: Open the live viewer in the default browser.
         play: Start playing when shown.
@@ -132,7 +134,8 @@ def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, 
             raise OutputExists(f"{html} exists; pass force=True (--force) to replace it")
     check_options(fps, spacing, wrench_scale)
     loaded = load_runs(runs, system, labels)  # fail on bad runs before starting a server
-    opts = Options(wrenches, float(fps), float(spacing), wrench_scale, True, play)
+    opts = Options(wrenches, float(fps), None if spacing is None else float(spacing), wrench_scale, True,
+                   play)
     server = MeshcatServer(port).start()
     try:
         vis = server.visualizer()
@@ -176,7 +179,8 @@ def show(result_or_folder, viewer: meshcat.Visualizer | None = None, *, wrenches
         fps: Animation frames per second of simulated time.
         system: The run's system (for runs of your own SystemSpec).
         port: Web port when a server is started (None: first free from 7000).
-        camera: Set the top-down camera, background and lights.
+        camera: Set the camera (top-down for planar runs, oblique perspective for spatial
+            ones), background and lights.
 
     Returns:
         The visualizer holding the scene (under its path ``coopid``).
