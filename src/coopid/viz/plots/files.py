@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ...exceptions import InvalidArgument, UnknownName
+from ...outputs import atomic_file
 from ...results import SimulationResult
 from .arm_base_figures import base_forces, base_motion, internal_forces, joint_torques
 from .object_figures import object_pose, object_velocity, xy_path
@@ -82,20 +81,12 @@ def check_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
 
 
 def save_atomic(fig: Figure, path: Path, fmt: str, dpi: float) -> None:
-    """Save through a temporary file in the same folder and ``os.replace`` it into place."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt)
-            fig.savefig(fh, format=fmt, dpi=dpi, metadata=meta)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    """Save ``fig`` as ``path`` in format ``fmt`` atomically (:func:`coopid.outputs.atomic_file`).
+
+    SVG and PDF files carry no date, so the same figure gives the same file.
+    """
+    meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt)
+    atomic_file(path, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi, metadata=meta))
 
 
 def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | os.PathLike,

@@ -10,9 +10,7 @@ your own. :func:`save_figure` writes a figure in several formats, each file atom
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,6 +19,7 @@ import numpy as np
 
 from ..._optional import require
 from ...exceptions import InvalidArgument
+from .files import save_atomic
 
 __all__ = ["fitness_landscape", "save_figure"]
 
@@ -121,18 +120,6 @@ def save_figure(fig: Any, stem: str | os.PathLike, formats: Sequence[str] = ("pn
     out = []
     for fmt in formats:
         path = stem.with_name(f"{stem.name}.{fmt}")
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt)
-                fig.savefig(fh, format=fmt, dpi=dpi, metadata=meta)
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        save_atomic(fig, path, fmt, dpi)
         out.append(path)
     return out
