@@ -11,7 +11,7 @@ it. Targets (issue 3): tuning in at most 1.0 s, ratio under 2.
 
 Run: ``python benchmarks/tuning_speed.py [--backends native python] [--workers 1 2]``
 (about 2 s per native run and 10-15 s per NumPy run on a 2-core machine; the first native
-run compiles the kernel, about a minute, once per machine).
+run compiles the kernel, about a minute, once per Python environment).
 """
 
 from __future__ import annotations

@@ -102,7 +102,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         from .tuning.tune import tune_gains
         from .viz.plots import fitness_history, gain_history, write_figures
 
-        # The compiled rollout kernel builds (about 1.5 minutes, once per machine) on the other
+        # The compiled rollout kernel builds (about 1.5 minutes, once per Python environment) on the other
         # core while the runs that do not need it are simulated and drawn.
         kernel = threading.Thread(target=native.use_kernel, daemon=True)
         kernel.start()
@@ -117,7 +117,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
                 run.save(tmp / "runs" / f"{name}-{base}")
                 write_figures(run, tmp / "figures" / f"{name}-{base}", formats=cfg.formats)
         if kernel.is_alive():
-            _log(progress, t0, "waiting for the compiled rollout kernel (built once per machine)")
+            _log(progress, t0, "waiting for the compiled rollout kernel (built once per Python environment)")
         kernel.join()
         paper_fitness = {}
         for base, system in systems.items():

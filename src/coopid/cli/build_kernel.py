@@ -12,7 +12,7 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``coopid build-kernel``."""
     cmd = subparsers.add_parser(
-        "build-kernel", help="compile the rollout kernel (once per machine)",
+        "build-kernel", help="compile the rollout kernel (once per Python environment)",
         description="Compile the C++ rollout kernel of the tuning into the cache folder "
                     "($COOPID_NATIVE_CACHE or ~/.cache/coopid), unless an up-to-date one is there. "
                     "Exit status 0 when it is built or up to date, 2 when it cannot be built.")

@@ -235,7 +235,7 @@ def tune_gains(
         if native.needs_build():
             import sys
 
-            print("coopid: building the compiled rollout kernel (once per machine, about 1.5 minutes and "
+            print("coopid: building the compiled rollout kernel (once per Python environment, about 1.5 minutes and "
                   "3.4 GB of memory)", file=sys.stderr, flush=True)
     problem.rollout.uses_native()  # compile the kernel here once, not in every worker
     evaluator = make_evaluator(workers, scheduler, executor)

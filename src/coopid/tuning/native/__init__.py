@@ -62,7 +62,7 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
 
 
 def _load(auto_build: bool = True) -> ctypes.CDLL:
-    """The loaded kernel, compiled first (once per machine) when ``auto_build`` allows it.
+    """The loaded kernel, compiled first (once per Python environment) when ``auto_build`` allows it.
 
     Raises:
         KernelBuildError: It is not built (and may not be), cannot be built, or does not load.

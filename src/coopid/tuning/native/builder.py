@@ -1,4 +1,4 @@
-"""Compiling and loading a shared library once per machine: cache key, file lock, compile, load.
+"""Compiling and loading a shared library once per Python environment: cache key, file lock, compile, load.
 
 A :class:`Recipe` says what to compile (C++ sources, definitions, options, include folders,
 link arguments) and which further files the cache key covers (the libraries' version headers).
