@@ -4,22 +4,14 @@ on the compiled and the NumPy rollout backends."""
 
 from __future__ import annotations
 
-from concurrent.futures import Future
-
-import numpy as np
 import pytest
+from conftest import InterruptAfter, same_history
 
 import coopid
 from coopid.cli import main, partial_folder
 from coopid.tuning.tune import TuningResult, tune_gains, write_checkpoint_from
 
 ARGS = ["tune", "--popsize", "4", "--seed", "3", "--no-progress"]
-
-
-def same_history(a: TuningResult, b: TuningResult) -> None:
-    for k, va in a.history.arrays().items():
-        np.testing.assert_array_equal(va, b.history.arrays()[k], err_msg=k)
-    assert a.best_gains == b.best_gains and a.best_fitness == b.best_fitness
 
 
 @pytest.mark.parametrize("native", ["1", "0"], ids=["native", "numpy"])
@@ -46,21 +38,6 @@ def test_cli_extends_a_finished_tuning(tmp_path, capsys, monkeypatch, native):
     assert "popsize was 4, now 5" in capsys.readouterr().err
     assert not partial_folder(direct).exists()
     same_history(TuningResult.load(direct), once)
-
-
-class InterruptAfter:
-    """Runs tasks inline and raises KeyboardInterrupt at the n-th task."""
-
-    def __init__(self, n):
-        self.n, self.calls = n, 0
-
-    def submit(self, fn, *args):
-        self.calls += 1
-        if self.calls == self.n:
-            raise KeyboardInterrupt
-        fut = Future()
-        fut.set_result(fn(*args))
-        return fut
 
 
 def test_an_interrupted_extension_resumes(tmp_path):
