@@ -71,3 +71,28 @@ def test_run_whose_recorded_urdf_is_gone_names_the_system(tmp_path):
     code, _, err = coopid("replay", str(run), "--html", str(tmp_path / "x.html"))
     assert code == 2 and "'two-arm-example'" in err and "cannot be loaded" in err
     assert not (tmp_path / "x.html").exists()
+
+
+def test_replay_system_option_draws_a_run_without_its_spec(tmp_path):
+    """``coopid replay --system FILE.toml`` draws a run whose run.json has no spec (an older run)
+    with the system file given, on the run's own base mode."""
+    folder = tmp_path / "my-robot"
+    folder.mkdir()
+    for name in ("two_arm_system.toml", "two_arm_robot.urdf", "box.urdf"):
+        shutil.copy(EXAMPLES / name, folder / name)
+    system_file, run = folder / "two_arm_system.toml", tmp_path / "run"
+    code, _, err = coopid("simulate", "--system", str(system_file), "--base", "floating", "--t-final", "0.05",
+                          "--dt", "0.005", "--out", str(run))
+    assert code == 0, err
+    meta = json.loads((run / "run.json").read_text())
+    del meta["system"]["spec"]  # as a run saved before runs recorded their spec
+    (run / "run.json").write_text(json.dumps(meta))
+    code, _, err = coopid("replay", str(run), "--html", str(tmp_path / "no-spec.html"))
+    assert code == 2 and "cannot be loaded" in err  # the name alone is no preset
+    html = tmp_path / "with-system.html"
+    code, out, err = coopid("replay", str(run), "--html", str(html), "--system", str(system_file))
+    assert code == 0, err
+    objects = {c["path"] for c in commands(html.read_text()) if c["type"] == "set_object"}
+    assert any("/robot/left_link1" in p for p in objects)
+    code, _, err = coopid("replay", str(run), "--html", str(tmp_path / "bad.html"), "--system", "nope")
+    assert code == 2 and "unknown system preset 'nope'" in err

@@ -64,6 +64,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-open", action="store_true", help="do not open the live viewer in a browser")
     p.add_argument("--duration", type=_nonnegative, default=None, metavar="SECONDS",
                    help="serve for this long, then stop (default: until Ctrl-C)")
+    p.add_argument("--system", default=None, metavar="PRESET|FILE.toml",
+                   help="draw the runs with this system (a preset or a system file) instead of the one "
+                        "each run recorded; for runs saved without their spec (default: the recorded one)")
     p.set_defaults(func=run)
     return p
 
@@ -81,8 +84,10 @@ def run(args: argparse.Namespace) -> int:
         CoopidError: A bad run folder (ResultFormatError), an existing ``--html`` without
             ``--force`` (OutputExists), or a port or system that cannot be used (ReplayError).
     """
+    system = _system(args.system, args.runs) if args.system is not None else None
     rep = replay(args.runs, html=args.html, force=args.force, port=args.port, wrenches=args.wrenches,
-                 fps=args.fps, spacing=args.spacing, open_browser=not args.no_open and args.html is None)
+                 fps=args.fps, spacing=args.spacing, open_browser=not args.no_open and args.html is None,
+                 system=system)
     print(rep.summary(), flush=True)
     if rep.html is not None:
         return 0
@@ -97,3 +102,24 @@ def run(args: argparse.Namespace) -> int:
         rep.close()
     print("coopid replay: server stopped", flush=True)
     return 0
+
+
+def _system(name: str, runs: list[str]):
+    """The ``--system`` of every run, loaded on the base mode the runs recorded (one for all)."""
+    import json
+    from pathlib import Path
+
+    from ..exceptions import ReplayError, ResultFormatError
+    from ..models import load_system
+
+    bases = set()
+    for run_dir in runs:
+        meta = Path(run_dir) / "run.json"
+        try:
+            bases.add(json.loads(meta.read_text())["system"]["base"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ResultFormatError(f"{meta}: cannot read the run's base mode ({exc})") from None
+    if len(bases) != 1:
+        raise ReplayError(f"--system draws every run with one system, but the runs have base modes "
+                          f"{', '.join(sorted(bases))}; replay them separately")
+    return load_system(name, base=bases.pop())
