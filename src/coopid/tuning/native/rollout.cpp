@@ -1,12 +1,14 @@
 // Compiled kernel of coopid.tuning.rollout.BatchRollout.run.
 //
-// It computes, individual by individual, exactly what the NumPy batch computes (rollout.py is
-// the specification): the three Pinocchio calls per Runge-Kutta stage (crba, nonLinearEffects,
-// computeJointJacobiansTimeVariation), the closed-chain KKT solves, the controller's task rows,
-// projection of grasp drift, divergence checks and the RKMK4 step on SE(2) x R^k.
-// Complex arithmetic follows NumPy's scalar formulas (Smith's division), so that differences
-// stay at rounding level. The Python wrapper (native/__init__.py) post-processes the
-// lock-step coupling of the batch (a singular KKT matrix kills every rollout still alive).
+// It computes, individual by individual, the step the NumPy batch computes (rollout_numpy.py
+// is the specification): the three Pinocchio calls per Runge-Kutta stage (crba,
+// nonLinearEffects, computeJointJacobiansTimeVariation), the closed-chain KKT solves, the
+// controller's task rows, projection of grasp drift, divergence checks and the RKMK4 step on
+// SE(2) x R^k. It uses plain, well-conditioned arithmetic of its own (std::complex, Cholesky
+// by Schur complement, Eigen's PartialPivLU), not NumPy's formulas, so both agree to rounding
+// level (about 1e-13 relative on the fitness), not bit for bit. A singular or non-finite solve
+// ends only that individual's rollout (a status per individual, turned into the reason text
+// by native/__init__.py).
 // Pinocchio 4 headers (in Pinocchio 3: multibody/model.hpp, multibody/data.hpp and
 // serialization/model.hpp)
 #include <pinocchio/multibody.hpp>
@@ -17,13 +19,11 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <atomic>
-#include <cfenv>
-#if defined(__x86_64__) && defined(__SSE2__)
-#include <xmmintrin.h>
-#endif
 #include <chrono>
 #include <cmath>
+#include <complex>
 #include <cstring>
 #include <exception>
 #include <limits>
@@ -37,155 +37,33 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-struct C {
-  double re, im;
-};
-inline C cmul(C a, C b) { return {a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re}; }
-inline C cadd(C a, C b) { return {a.re + b.re, a.im + b.im}; }
-inline C csub(C a, C b) { return {a.re - b.re, a.im - b.im}; }
-inline C cconj(C a) { return {a.re, -a.im}; }
-// NumPy's complex division (Smith's algorithm, numpy/_core/src/umath/loops)
-inline C cdiv(C a, C b) {
-  const double abr = std::fabs(b.re), abi = std::fabs(b.im);
-  if (abr >= abi) {
-    if (abr == 0 && abi == 0) return {a.re / abr, a.im / abr};
-    const double rat = b.im / b.re, scl = 1.0 / (b.re + b.im * rat);
-    return {(a.re + a.im * rat) * scl, (a.im - a.re * rat) * scl};
-  }
-  const double rat = b.re / b.im, scl = 1.0 / (b.im + b.re * rat);
-  return {(a.re * rat + a.im) * scl, (a.im * rat - a.re) * scl};
-}
-inline double carg(C a) { return std::atan2(a.im, a.re); }
+using Cx = std::complex<double>;
 
-// (e^{i phi} - 1) / (i phi) with its series near zero, as rollout._expm1_over
-inline C expm1_over(double phi, double c, double s) {
+// (e^{i phi} - 1) / (i phi) = (sin phi + i (1 - cos phi)) / phi, with its series near zero
+inline Cx expm1_over(double phi, double c, double s) {
   if (std::fabs(phi) < 1e-6) return {1.0 - phi * phi / 6, phi * 0.5};
-  return cdiv({c - 1.0, s}, {0.0, phi});
+  return {s / phi, (1.0 - c) / phi};
 }
 
-// the floating-point "invalid" flag; on x86-64 double arithmetic is SSE only, so MXCSR is
-// the flag (much cheaper than feclearexcept, which also rewrites the x87 environment)
-#if defined(__x86_64__) && defined(__SSE2__)
-inline void fe_clear_invalid() {
-  asm volatile("" ::: "memory");
-  _mm_setcsr(_mm_getcsr() & ~static_cast<unsigned>(_MM_EXCEPT_INVALID));
-  asm volatile("" ::: "memory");
-}
-inline bool fe_invalid() {
-  asm volatile("" ::: "memory");
-  return (_mm_getcsr() & _MM_EXCEPT_INVALID) != 0;
-}
-#else
-inline void fe_clear_invalid() { std::feclearexcept(FE_INVALID); }
-inline bool fe_invalid() { return std::fetestexcept(FE_INVALID) != 0; }
-#endif
-
-// LU with partial pivoting of a row-major n x n matrix, in place (LAPACK getf2's order of
-// pivots: first largest |entry| of the column). Returns true for an exactly zero pivot
-// (where LAPACK's getrf reports info > 0 and np.linalg.solve raises).
-inline bool lu_factor_raw(double* a, int n, int* piv);
-// np.linalg.solve raises LinAlgError when LAPACK reports a zero pivot or when the
-// floating-point "invalid" flag is raised in the solve (NaN in the matrix, inf - inf, ...):
-// lu_factor clears the flag and lu_failed tests it after the solve.
-inline bool lu_factor(double* a, int n, int* piv) {
-  for (int i = 0; i < n * n; ++i)
-    if (std::isnan(a[i])) return true;
-  fe_clear_invalid();
-  return lu_factor_raw(a, n, piv);
-}
-inline bool lu_failed() { return fe_invalid(); }
-inline bool lu_factor_raw(double* a, int n, int* piv) {
-  bool singular = false;
-  for (int k = 0; k < n; ++k) {
-    int p = k;
-    double mx = std::fabs(a[k * n + k]);
-    for (int i = k + 1; i < n; ++i) {
-      const double v = std::fabs(a[i * n + k]);
-      if (v > mx) {
-        mx = v;
-        p = i;
-      }
-    }
-    piv[k] = p;
-    if (p != k)
-      for (int j = 0; j < n; ++j) std::swap(a[k * n + j], a[p * n + j]);
-    const double d = a[k * n + k];
-    if (d == 0) {
-      singular = true;
-      continue;
-    }
-    const double* rk = a + k * n;
-    for (int i = k + 1; i < n; ++i) {
-      double* ri = a + i * n;
-      const double l = ri[k] / d;
-      ri[k] = l;
-      for (int j = k + 1; j < n; ++j) ri[j] -= l * rk[j];
-    }
-  }
-  return singular;
+// solve A X = B in place by LU with partial pivoting; false when the solution is not finite
+// (A singular, which leaves an infinite or NaN entry, or NaN / inf in A or B)
+template <class MA, class MB>
+inline bool lu_solve(Eigen::PartialPivLU<Eigen::MatrixXd>& lu, const MA& A, MB& B) {
+  if (!A.allFinite()) return false;
+  lu.compute(A);
+  B = lu.solve(B);
+  return B.allFinite();
 }
 
-// solve with the factors of lu_factor for one right-hand side, in place
-inline void lu_solve1(const double* a, int n, const int* piv, double* b) {
-  for (int k = 0; k < n; ++k)
-    if (piv[k] != k) std::swap(b[k], b[piv[k]]);
-  for (int i = 1; i < n; ++i) {
-    double s = b[i];
-    for (int k = 0; k < i; ++k) s -= a[i * n + k] * b[k];
-    b[i] = s;
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    double s = b[i];
-    for (int k = i + 1; k < n; ++k) s -= a[i * n + k] * b[k];
-    b[i] = s / a[i * n + i];
-  }
-}
+// x + 2 pi k in [-pi, pi]
+inline double wrap(double x) { return std::remainder(x, 2 * M_PI); }
 
-// solve with the factors of lu_factor for a row-major n x m right-hand side, in place
-inline void lu_solve(const double* a, int n, const int* piv, double* b, int m) {
-  if (m == 1) return lu_solve1(a, n, piv, b);
-  for (int k = 0; k < n; ++k)
-    if (piv[k] != k)
-      for (int j = 0; j < m; ++j) std::swap(b[k * m + j], b[piv[k] * m + j]);
-  for (int i = 1; i < n; ++i) {
-    double* bi = b + i * m;
-    for (int k = 0; k < i; ++k) {
-      const double l = a[i * n + k];
-      const double* bk = b + k * m;
-      for (int j = 0; j < m; ++j) bi[j] -= l * bk[j];
-    }
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    double* bi = b + i * m;
-    for (int k = i + 1; k < n; ++k) {
-      const double u = a[i * n + k];
-      const double* bk = b + k * m;
-      for (int j = 0; j < m; ++j) bi[j] -= u * bk[j];
-    }
-    const double d = a[i * n + i];
-    for (int j = 0; j < m; ++j) bi[j] /= d;
-  }
-}
-
-inline double wrap(double x) {  // (x + pi) % (2 pi) - pi with NumPy's remainder
-  const double b = 2 * M_PI;
-  const double a = x + M_PI;
-  double mod = std::fmod(a, b);
-  if (mod != 0) {
-    if (mod < 0) mod += b;
-  } else {
-    mod = 0.0;
-  }
-  return mod - M_PI;
-}
-
-// max |x| propagating NaN like numpy's max
-inline double nanmax_abs(const double* x, int n, double init = 0.0) {
-  double m = init;
+// max |x_i|, +inf when an entry is not finite (so NaN fails every tolerance check)
+inline double max_abs(const double* x, int n) {
+  double m = 0.0;
   for (int i = 0; i < n; ++i) {
-    const double a = std::fabs(x[i]);
-    if (std::isnan(a)) return std::numeric_limits<double>::quiet_NaN();
-    if (a > m) m = a;
+    if (!std::isfinite(x[i])) return std::numeric_limits<double>::infinity();
+    m = std::max(m, std::fabs(x[i]));
   }
   return m;
 }
@@ -193,18 +71,18 @@ inline double nanmax_abs(const double* x, int n, double init = 0.0) {
 struct RootFrame {
   const double* mask;
   int qidx[4];  // -1: on the world
-  C jr, jp, fr, fp;
-  void pose(const VectorXd& q, C& z, C& p) const {
+  Cx jr, jp, fr, fp;
+  void pose(const VectorXd& q, Cx& z, Cx& p) const {
     if (qidx[0] < 0) {
-      z = cmul(jr, fr);
-      p = cadd(jp, cmul(jr, fp));
+      z = jr * fr;
+      p = jp + jr * fp;
       return;
     }
-    const C zq{q[qidx[2]], q[qidx[3]]}, pq{q[qidx[0]], q[qidx[1]]};
-    const C zj = cmul(jr, zq);
-    const C pj = cadd(jp, cmul(jr, pq));
-    z = cmul(zj, fr);
-    p = cadd(pj, cmul(zj, fp));
+    const Cx zq{q[qidx[2]], q[qidx[3]]}, pq{q[qidx[0]], q[qidx[1]]};
+    const Cx zj = jr * zq;
+    const Cx pj = jp + jr * pq;
+    z = zj * fr;
+    p = pj + zj * fp;
   }
 };
 
@@ -215,7 +93,7 @@ struct Problem {
   const double* D;  // ng x nv
   std::vector<RootFrame> rf;  // 0: object, 1: base, 2..: grasp frames
   std::vector<int> ee_joint;
-  std::vector<C> ee_fr, ee_fp;
+  std::vector<Cx> ee_fr, ee_fp;
   const double* limit;
   RowMat Sx;  // nv x nu
   const double* traj;  // n_steps x 9
@@ -279,7 +157,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
   MatCV Jc;
   MatVC Y;   // U^{-T} Jc^T
   MatCC schur;  // Schur complement Jc M^{-1} Jc^T = Y^T Y, factored in place (row-major storage in schur_rm)
-  RowMat K, rhs, MiJt, JJ, Mw;  // the general LU path (projection, fallback)
+  RowMat K, rhs, MiJt, JJ;  // the general LU path (projection, fallback)
   MatVU Sx;
   VecV h, dq, invd, zv, wv;
   VecC drift, perr, vres, lam, rl, invs;
@@ -287,16 +165,16 @@ struct Worker : Dims<NV_, NC_, NU_> {
   VecV a1;
   Eigen::VectorXd tmp, vd;
   std::vector<double> schur_rm;
-  std::vector<C> ee_rot, ee_pos;
-  std::vector<int> piv, pivS;
+  std::vector<Cx> ee_rot, ee_pos;
+  Eigen::PartialPivLU<Eigen::MatrixXd> luK, luM, luS, luT;  // the general path's LU factors
   double pin_time = 0;
 
   explicit Worker(const Problem& p)
       : Base(p), pb(p), data(*p.model), M(nv, nv), U(nv, nv), J(6, nv), dJ(6, nv), Jc(nc, nv),
         Y(nv, nc), schur(nc, nc), K(RowMat::Zero(n, n)), rhs(n, nu + 1), MiJt(nv, nc), JJ(nc, nc),
-        Mw(nv, nv), Sx(p.Sx), h(nv), dq(nv), invd(nv), zv(nv), wv(nv), drift(nc), perr(nc), vres(nc),
+        Sx(p.Sx), h(nv), dq(nv), invd(nv), zv(nv), wv(nv), drift(nc), perr(nc), vres(nc),
         lam(nc), rl(nc), invs(nc), ui(nu), a1(nv), tmp(n), vd(nv), schur_rm(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
-        piv(std::max(n, nu) + 1), pivS(nc + 1) {
+        luK(n), luM(nv), luS(nc), luT(nu) {
     structure();
   }
 
@@ -318,9 +196,9 @@ struct Worker : Dims<NV_, NC_, NU_> {
         const auto& oMi = data.oMi[pb.ee_joint[g]];
         const auto& R = oMi.rotation();
         const auto& p = oMi.translation();
-        const C zj{R(0, 0), R(1, 0)};
-        ee_rot[g] = cmul(zj, pb.ee_fr[g]);
-        ee_pos[g] = cadd(C{p[0], p[1]}, cmul(zj, pb.ee_fp[g]));
+        const Cx zj{R(0, 0), R(1, 0)};
+        ee_rot[g] = zj * pb.ee_fr[g];
+        ee_pos[g] = Cx{p[0], p[1]} + zj * pb.ee_fp[g];
       }
     }
   }
@@ -429,7 +307,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
 
   // KKT [[M, -Jc^T], [Jc, 0]] by the Schur complement: Cholesky of M and of Jc M^-1 Jc^T.
   // false: not applicable (non-finite, M not positive definite, singular Schur matrix); the
-  // caller then takes the general LU path, which decides as np.linalg.solve.
+  // caller then takes the general LU path, which decides whether the system is solvable.
   bool factor_fast() {
     if (!all_finite(M.data(), nv * nv) || !all_finite(Jc.data(), nc * nv)) return false;
     const int* fs = first.data();
@@ -573,7 +451,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
         for (int j = 0; j < m; ++j) s[j] += yk * zk[j];
       }
       double* lc = Lr + c * m;
-      for (int j = 0; j < nu; ++j) lc[j] = 0.0 - s[j];
+      for (int j = 0; j < nu; ++j) lc[j] = -s[j];
       lc[nu] = mdr[c] - s[nu];
     }
     for (int i = 0; i < nc; ++i) {
@@ -625,20 +503,19 @@ struct Worker : Dims<NV_, NC_, NU_> {
 
   void grasp_error(const Eigen::VectorXd& q, VecC& err) {
     for (int g = 0; g < pb.ng; ++g) {
-      C zg, pg;
+      Cx zg, pg;
       pb.rf[2 + g].pose(q, zg, pg);
-      const C ze = ee_rot[g], pe = ee_pos[g];
-      const double dth = carg(cmul(ze, cconj(zg)));
-      const C dl = csub(csub(pe, pg), cmul(C{0.0, dth}, pg));
-      err[3 * g] = dl.re;
-      err[3 * g + 1] = dl.im;
+      const double dth = std::arg(ee_rot[g] * std::conj(zg));
+      const Cx dl = ee_pos[g] - pg - Cx{0.0, dth} * pg;
+      err[3 * g] = dl.real();
+      err[3 * g + 1] = dl.imag();
       err[3 * g + 2] = dth;
     }
   }
 
   // task Jacobian (3 x nv), velocity and drift of a frame's point and angle
-  void point_task(const VecV& v, const double* mask, C p, Mat3V& Tt, double* vel, double* drf) {
-    const double px = p.re, py = p.im;
+  void point_task(const VecV& v, const double* mask, Cx p, Mat3V& Tt, double* vel, double* drf) {
+    const double px = p.real(), py = p.imag();
     double a0[3] = {0, 0, 0};
     for (int j = 0; j < nv; ++j) {
       const double m = mask[j];
@@ -667,16 +544,16 @@ struct Worker : Dims<NV_, NC_, NU_> {
     for (size_t k = 0; k < pb.scalar_q.size(); ++k) out[pb.scalar_q[k]] += th[pb.scalar_v[k]];
     for (size_t k = 0; k < pb.planar_q.size(); ++k) {
       const int iq = pb.planar_q[k], iv = pb.planar_v[k];
-      C z{q[iq + 2], q[iq + 3]}, p{q[iq], q[iq + 1]};
-      const C rho{th[iv], th[iv + 1]};
+      Cx z{q[iq + 2], q[iq + 3]}, p{q[iq], q[iq + 1]};
+      const Cx rho{th[iv], th[iv + 1]};
       const double phi = th[iv + 2];
       const double cp = std::cos(phi), sp = std::sin(phi);
-      p = cadd(p, cmul(cmul(z, rho), expm1_over(phi, cp, sp)));
-      z = cmul(z, C{cp, sp});
-      out[iq] = p.re;
-      out[iq + 1] = p.im;
-      out[iq + 2] = z.re;
-      out[iq + 3] = z.im;
+      p += z * rho * expm1_over(phi, cp, sp);
+      z *= Cx{cp, sp};
+      out[iq] = p.real();
+      out[iq + 1] = p.imag();
+      out[iq + 2] = z.real();
+      out[iq + 3] = z.imag();
     }
   }
 
@@ -684,27 +561,21 @@ struct Worker : Dims<NV_, NC_, NU_> {
     out = v;
     for (size_t k = 0; k < pb.planar_v.size(); ++k) {
       const int iv = pb.planar_v[k];
-      const C rho{th[iv], th[iv + 1]};
+      const Cx rho{th[iv], th[iv + 1]};
       const double phi = th[iv + 2];
-      const bool small = std::fabs(phi) < 1e-6;
       const double cp = std::cos(phi), sp = std::sin(phi);
-      const C w = cconj(expm1_over(phi, cp, sp));
-      C c;
-      if (small) {
-        c = cmul(rho, C{phi / 6, 0.5 - phi * phi / 24});
-      } else {
-        const double f = phi;
-        c = cdiv(cmul(rho, C{f - sp, 1 - cp}), C{f * f, 0.0});
-      }
-      const double dphi = v[iv + 2];
-      const C drho = cdiv(csub(C{v[iv], v[iv + 1]}, C{c.re * dphi, c.im * dphi}), w);
-      out[iv] = drho.re;
-      out[iv + 1] = drho.im;
+      const Cx w = std::conj(expm1_over(phi, cp, sp));
+      const Cx c = std::fabs(phi) < 1e-6 ? rho * Cx{phi / 6, 0.5 - phi * phi / 24}
+                                         : rho * Cx{phi - sp, 1 - cp} / (phi * phi);
+      const Cx drho = (Cx{v[iv], v[iv + 1]} - c * v[iv + 2]) / w;
+      out[iv] = drho.real();
+      out[iv + 1] = drho.imag();
     }
   }
 
-  // returns: 0 ok, 1 diverged (fail_step), 2 singular dynamics in a stage, 3 singular in a
-  // step-start solve (NumPy raises LinAlgError there)
+  // returns: 0 ok, 1 diverged (fail_step), 2 singular or non-finite dynamics in the step from
+  // fail_step, 3 singular or non-finite solve at the start of step fail_step (projection,
+  // controller)
   int run(const double* kp, const double* kd, const double* bkp, const double* bkd,
           double& fitness, int& fail_step, int& projections, double* err_out) {
     const Problem& P = pb;
@@ -724,7 +595,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
     Eigen::VectorXd rr(nrows);
     VecV bv(nv);
     VecC bl(nc), fset(nc), mdrift(nc);
-    std::vector<C> gp(P.ng), rk(P.ng);
+    std::vector<Cx> gp(P.ng), rk(P.ng);
     Eigen::Matrix<double, 3, Eigen::Dynamic> G(3, nc);
     fitness = 0;
     projections = 0;
@@ -738,8 +609,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
       terms(v);
       grasp_error(q, perr);
       vres.noalias() = Jc * v;
-      const double m1 = nanmax_abs(perr.data(), nc), m2 = nanmax_abs(vres.data(), nc);
-      const double mres = (std::isnan(m1) || std::isnan(m2)) ? m1 + m2 : std::max(m1, m2);
+      const double mres = std::max(max_abs(perr.data(), nc), max_abs(vres.data(), nc));
       double res = 0;
       if (mres > P.proj_tol) {
         for (int i = 0; i < nc; ++i)
@@ -748,34 +618,27 @@ struct Worker : Dims<NV_, NC_, NU_> {
             for (int k = 0; k < nv; ++k) s += Jc(i, k) * Jc(j, k);
             JJ(i, j) = s;
           }
-        if (lu_factor(JJ.data(), nc, piv.data())) { fail_step = step; return 3; }
         lam = perr;
-        lu_solve(JJ.data(), nc, piv.data(), lam.data(), 1);
-        if (lu_failed()) { fail_step = step; return 3; }
+        if (!lu_solve(luS, JJ, lam)) { fail_step = step; return 3; }
         for (int k = 0; k < nv; ++k) {
           double s = 0;
           for (int c = 0; c < nc; ++c) s += Jc(c, k) * lam[c];
           dq[k] = -s;
         }
-        Mw = M;
-        if (lu_factor(Mw.data(), nv, piv.data())) { fail_step = step; return 3; }
         MiJt = Jc.transpose();
-        lu_solve(Mw.data(), nv, piv.data(), MiJt.data(), nc);
-        if (lu_failed()) { fail_step = step; return 3; }
+        if (!lu_solve(luM, M, MiJt)) { fail_step = step; return 3; }
         for (int i = 0; i < nc; ++i)
           for (int j = 0; j < nc; ++j) {
             double s = 0;
             for (int k = 0; k < nv; ++k) s += Jc(i, k) * MiJt(k, j);
             JJ(i, j) = s;
           }
-        if (lu_factor(JJ.data(), nc, piv.data())) { fail_step = step; return 3; }
         for (int c = 0; c < nc; ++c) {
           double s = 0;
           for (int k = 0; k < nv; ++k) s += Jc(c, k) * v[k];
           lam[c] = s;
         }
-        lu_solve(JJ.data(), nc, piv.data(), lam.data(), 1);
-        if (lu_failed()) { fail_step = step; return 3; }
+        if (!lu_solve(luS, JJ, lam)) { fail_step = step; return 3; }
         integrate(q, dq, qn);
         q = qn;
         for (int k = 0; k < nv; ++k) {
@@ -786,16 +649,15 @@ struct Worker : Dims<NV_, NC_, NU_> {
         round(q, v, true);
         terms(v);
         grasp_error(q, perr);
-        res = nanmax_abs(perr.data(), nc);
+        res = max_abs(perr.data(), nc);
         ++projections;
       }
       // ---- controller ----
-      C zo, po;
+      Cx zo, po;
       P.rf[0].pose(q, zo, po);
       double vo[3], ao[3];
       point_task(v, P.rf[0].mask, po, To, vo, ao);
-      double e[3] = {ref[0] - po.re, ref[1] - po.im, ref[2] - carg(zo)};
-      e[2] = wrap(e[2]);
+      const double e[3] = {ref[0] - po.real(), ref[1] - po.imag(), wrap(ref[2] - std::arg(zo))};
       double a[3];
       for (int k = 0; k < 3; ++k) a[k] = ref[6 + k] + kd[k] * (ref[3 + k] - vo[k]) + kp[k] * e[k];
       // KKT solve for [Sx, -h; 0, -drift]
@@ -819,9 +681,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
         rhs.topLeftCorner(nv, nu) = P.Sx;
         rhs.col(nu).head(nv) = -h;
         rhs.col(nu).tail(nc) = -drift;
-        if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 3; }
-        lu_solve(K.data(), n, piv.data(), rhs.data(), nu + 1);
-        if (lu_failed()) { fail_step = step; return 3; }
+        if (!lu_solve(luK, K, rhs)) { fail_step = step; return 3; }
         Asol = rhs.topRows(nv);
         Lsol = rhs.bottomRows(nc);
       }
@@ -830,7 +690,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
       bl = Lsol.col(nu);
       const auto Al = Lsol.leftCols(nu);
       for (int g = 0; g < P.ng; ++g) {
-        C z;
+        Cx z;
         P.rf[2 + g].pose(q, z, gp[g]);
       }
       // W: wrench map; N: null-space basis of the grasp map
@@ -838,21 +698,21 @@ struct Worker : Dims<NV_, NC_, NU_> {
       for (int k = 0; k < P.ng; ++k) {
         const int o = 3 * k;
         W(o, o) = W(o + 1, o + 1) = W(o + 2, o + 2) = -1.0;
-        W(o + 2, o) = -gp[k].im;
-        W(o + 2, o + 1) = gp[k].re;
+        W(o + 2, o) = -gp[k].imag();
+        W(o + 2, o + 1) = gp[k].real();
       }
       {
         G.setZero();
         for (int k = 0; k < P.ng; ++k) {
-          rk[k] = csub(gp[k], po);
+          rk[k] = gp[k] - po;
           G(0, 3 * k) = G(1, 3 * k + 1) = G(2, 3 * k + 2) = 1.0;
-          G(2, 3 * k) = -rk[k].im;
-          G(2, 3 * k + 1) = rk[k].re;
+          G(2, 3 * k) = -rk[k].imag();
+          G(2, 3 * k + 1) = rk[k].real();
         }
         Eigen::Matrix3d inv = Eigen::Matrix3d::Zero();
         inv(0, 0) = inv(1, 1) = inv(2, 2) = 1.0;
-        inv(2, 0) = rk[P.ng - 1].im;
-        inv(2, 1) = -rk[P.ng - 1].re;
+        inv(2, 0) = rk[P.ng - 1].imag();
+        inv(2, 1) = -rk[P.ng - 1].real();
         N.setZero();
         if (P.split == 0) {
           N.topRows(nc - 3).setIdentity();
@@ -880,10 +740,9 @@ struct Worker : Dims<NV_, NC_, NU_> {
         }
       fset.setZero();
       if (P.internal_force != 0) {
-        C dd = csub(gp[1], gp[0]);
-        dd = cdiv(dd, C{std::hypot(dd.re, dd.im), 0.0});
-        fset[0] = P.internal_force * dd.re;
-        fset[1] = P.internal_force * dd.im;
+        const Cx dd = (gp[1] - gp[0]) / std::abs(gp[1] - gp[0]);
+        fset[0] = P.internal_force * dd.real();
+        fset[1] = P.internal_force * dd.imag();
         fset[3] = -fset[0];
         fset[4] = -fset[1];
       }
@@ -911,13 +770,13 @@ struct Worker : Dims<NV_, NC_, NU_> {
       }
       double eb[3] = {0, 0, 0};
       if (P.flying || P.sk) {
-        C zb, pbp;
+        Cx zb, pbp;
         P.rf[1].pose(q, zb, pbp);
         double vb[3], ab[3];
         point_task(v, P.rf[1].mask, pbp, Tb, vb, ab);
-        eb[0] = P.base_pose[0] - pbp.re;
-        eb[1] = P.base_pose[1] - pbp.im;
-        eb[2] = wrap(P.base_pose[2] - carg(zb));
+        eb[0] = P.base_pose[0] - pbp.real();
+        eb[1] = P.base_pose[1] - pbp.imag();
+        eb[2] = wrap(P.base_pose[2] - std::arg(zb));
         if (P.flying) {
           for (int i = 0; i < 3; ++i) {
             for (int u = 0; u < nu; ++u) {
@@ -932,24 +791,15 @@ struct Worker : Dims<NV_, NC_, NU_> {
         }
       }
       if (nrows == nu) {
-        if (lu_factor(Tm.data(), nu, piv.data())) { fail_step = step; return 3; }
         ui = rr;
-        lu_solve1(Tm.data(), nu, piv.data(), ui.data());
-        if (lu_failed()) { fail_step = step; return 3; }
+        if (!lu_solve(luT, Tm, ui)) { fail_step = step; return 3; }
       } else {
         Eigen::MatrixXd Tmd = Tm;
         Eigen::JacobiSVD<Eigen::MatrixXd> svd(Tmd, Eigen::ComputeThinU | Eigen::ComputeThinV);
         svd.setThreshold(std::numeric_limits<double>::epsilon() * std::max(Tm.rows(), Tm.cols()));
         ui = svd.solve(rr);
       }
-      for (int u = 0; u < nu; ++u) {  // np.clip: maximum then minimum, NaN kept
-        double x = ui[u];
-        if (!std::isnan(x)) {
-          if (x < -P.limit[u]) x = -P.limit[u];
-          if (x > P.limit[u]) x = P.limit[u];
-        }
-        ui[u] = x;
-      }
+      for (int u = 0; u < nu; ++u) ui[u] = std::clamp(ui[u], -P.limit[u], P.limit[u]);  // NaN stays NaN
       double esum = 0;
       for (int k = 0; k < 3; ++k) esum += std::fabs(e[k]);
       if (P.sk)
@@ -967,10 +817,8 @@ struct Worker : Dims<NV_, NC_, NU_> {
         a1[j] = s + bv[j];
       }
       // ---- divergence checks ----
-      bool finite = true;
-      for (int u = 0; u < nu; ++u) finite = finite && std::isfinite(ui[u]);
-      const double vmax = nanmax_abs(v.data(), nv, -std::numeric_limits<double>::infinity());
-      if (!finite || !(res <= P.div_res) || !(vmax <= P.max_state)) {
+      const bool finite = all_finite(ui.data(), nu);
+      if (!finite || !(res <= P.div_res) || !(max_abs(v.data(), nv) <= P.max_state)) {
         fail_step = step;
         return 1;
       }
@@ -995,18 +843,17 @@ struct Worker : Dims<NV_, NC_, NU_> {
           build_K();
           tmp.head(nv) = fr;
           tmp.tail(nc) = mdrift;
-          if (lu_factor(K.data(), n, piv.data())) { fail_step = step; return 2; }
-          lu_solve1(K.data(), n, piv.data(), tmp.data());
-          if (lu_failed()) { fail_step = step; return 2; }
+          if (!lu_solve(luK, K, tmp)) { fail_step = step; return 2; }
           kv[s + 1] = tmp.head(nv);
         }
         dexp_inv(theta, vi, kth[s + 1]);
       }
       const double c6 = P.dt / 6;
-      theta = c6 * (((kth[0] + 2 * kth[1]) + 2 * kth[2]) + kth[3]);
+      theta = c6 * (kth[0] + 2 * kth[1] + 2 * kth[2] + kth[3]);
       integrate(q, theta, qn);
       q = qn;
-      v = v + c6 * (((kv[0] + 2 * kv[1]) + 2 * kv[2]) + kv[3]);
+      v += c6 * (kv[0] + 2 * kv[1] + 2 * kv[2] + kv[3]);
+      if (!all_finite(q.data(), P.nq) || !all_finite(v.data(), nv)) { fail_step = step; return 2; }
     }
     return 0;
   }
