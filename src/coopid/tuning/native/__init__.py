@@ -1,10 +1,12 @@
 """Compiled kernel of :meth:`coopid.tuning.rollout.BatchRollout.run` (optional).
 
-``rollout.cpp`` computes, individual by individual, what the NumPy batch computes, with
-Pinocchio's C++ API and Eigen, and is called through ctypes. It is compiled with the C++
-compiler (``$CXX`` or ``g++``) against the installed ``pin`` wheel (:mod:`.toolchain`) into a
-cache folder (``$COOPID_NATIVE_CACHE`` or ``~/.cache/coopid``), under a file lock so that
-parallel processes compile it once (:mod:`.builder`).
+``rollout.cpp`` computes, individual by individual, the step the NumPy batch specifies, with
+Pinocchio's C++ API and Eigen, and is called through ctypes. Its arithmetic is its own
+(``std::complex``, Cholesky by Schur complement, Eigen's LU), not a copy of NumPy's, so the
+two backends agree to rounding level (about 1e-13 relative on the fitness), not bit for bit.
+It is compiled with the C++ compiler (``$CXX`` or ``g++``) against the installed ``pin`` wheel
+(:mod:`.toolchain`) into a cache folder (``$COOPID_NATIVE_CACHE`` or ``~/.cache/coopid``),
+under a file lock so that parallel processes compile it once (:mod:`.builder`).
 
 Nothing compiles at import or in a check: :func:`available` says whether an up-to-date,
 loadable kernel is cached, :func:`can_build` whether it could be compiled here, and
