@@ -14,7 +14,7 @@ from coopid.tuning.rollout import BatchRollout
 pytestmark = pytest.mark.skipif(not (native.available() or native.can_build()),
                                 reason=f"native rollout unavailable: {native.unavailable_reason()}")
 
-RTOL = 1e-9  # measured: <= 3e-14 relative on these cases
+RTOL = 1e-9  # measured: <= 1.7e-13 relative on these cases
 
 GAINS = np.array([[16.0, 10.0], [200.0, 30.0], [42950.816466, 312.897062]])
 
