@@ -43,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--system", default=str(ROOT / "examples" / "two_arm_system.toml"),
                         help="system file (default: examples/two_arm_system.toml)")
     parser.add_argument("--base", default="fixed", choices=coopid.BASE_MODES)
-    parser.add_argument("--trajectory", default="default", help="as coopid simulate --trajectory (default: the file's task)")
+    parser.add_argument("--trajectory", default="default",
+                        help="as coopid simulate --trajectory (default: the file's task)")
     parser.add_argument("--t-final", type=float, default=4.0, help="duration [s] (4)")
     parser.add_argument("--out", default=str(ROOT / "runs" / "own_system"), help="folder for the run and figures")
     args = parser.parse_args(argv)

@@ -106,7 +106,7 @@ def three_arm_urdfs(folder: Path) -> dict:
     mounts = [(1.2 * math.cos(a), 1.2 * math.sin(a), a) for a in (-math.pi / 2, math.pi / 6, 5 * math.pi / 6)]
     lengths = [(0.8, 0.7, 0.3), (0.7, 0.7, 0.4), (0.9, 0.6, 0.3)]
     parts = []
-    for i, ((x, y, a), ls) in enumerate(zip(mounts, lengths), start=1):
+    for i, ((x, y, a), ls) in enumerate(zip(mounts, lengths, strict=True), start=1):
         parent = "base"
         for k, length in enumerate(ls, start=1):
             origin = f'xyz="{x} {y} 0" rpy="0 0 {a}"' if k == 1 else f'xyz="{ls[k - 2]} 0 0" rpy="0 0 0"'
@@ -114,7 +114,8 @@ def three_arm_urdfs(folder: Path) -> dict:
               <joint name="a{i}_j{k}" type="revolute"><parent link="{parent}"/><child link="a{i}_l{k}"/>
                 <origin {origin}/><axis xyz="0 0 1"/><limit effort="80" velocity="50" lower="-10" upper="10"/></joint>
               <link name="a{i}_l{k}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{1.5 * length}"/>
-                <inertia ixx="0.001" ixy="0" ixz="0" iyy="{0.1 * length}" iyz="0" izz="{0.1 * length}"/></inertial></link>""")
+                <inertia ixx="0.001" ixy="0" ixz="0" iyy="{0.1 * length}" iyz="0" izz="{0.1 * length}"/>
+              </inertial></link>""")
             parent = f"a{i}_l{k}"
         parts.append(f"""<joint name="a{i}_tip" type="fixed"><parent link="{parent}"/><child link="a{i}_ee"/>
                 <origin xyz="{ls[-1]} 0 0"/></joint><link name="a{i}_ee"/>""")

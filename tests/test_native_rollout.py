@@ -31,7 +31,7 @@ def compare(rollout, kp, kd, base_kp=None, base_kd=None, threads=None):
     finite = ~ref.diverged
     np.testing.assert_allclose(out.fitness[finite], ref.fitness[finite], rtol=RTOL, atol=0)
     assert np.all(np.isinf(out.fitness[ref.diverged]))
-    assert [r for r, d in zip(out.reasons, out.diverged) if not d] == [""] * int((~out.diverged).sum())
+    assert [r for r, d in zip(out.reasons, out.diverged, strict=True) if not d] == [""] * int((~out.diverged).sum())
     assert all(out.reasons[i] for i in np.flatnonzero(out.diverged))
     if not ref.diverged.any():
         assert out.reasons == ref.reasons and out.projections == ref.projections

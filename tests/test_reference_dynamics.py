@@ -268,7 +268,7 @@ def test_forward_dynamics_matches_pinocchio_constraint_dynamics(system, referenc
         # axes, at the grasp point) are minus Pinocchio's force on contact frame 1 rotated to
         # the world by oMc1 (the end-effector and grasp origins coincide on the manifold).
         wrench = np.array([np.concatenate((-(cd.oMc1.rotation @ f[:3])[:2], [-(cd.oMc1.rotation @ f[3:])[2]]))
-                           for cd, f in zip(reference.datas, f_ref)])
+                           for cd, f in zip(reference.datas, f_ref, strict=True)])
         assert scaled_error(terms.wrench_on_object(lam), wrench) <= RTOL_INSTANT, label
     print(f"\n[{system.base}] max scaled error: acceleration {worst_a:.2e}, multipliers {worst_lam:.2e}")
 
@@ -317,7 +317,7 @@ def test_baumgarte_matches_pinocchio_corrector(system):
 def richardson(system: coopid.System, q_h: np.ndarray, q_2h: np.ndarray) -> np.ndarray:
     """Second-order Richardson extrapolation on the manifold: q_h (+) (q_h (-) q_2h) / 3."""
     m = system.model
-    return np.array([pin.integrate(m, a, pin.difference(m, b, a) / 3.0) for a, b in zip(q_h, q_2h)])
+    return np.array([pin.integrate(m, a, pin.difference(m, b, a) / 3.0) for a, b in zip(q_h, q_2h, strict=False)])
 
 
 def test_simulation_matches_pinocchio_rk4(system, coopid_run, reference_runs):
@@ -355,7 +355,7 @@ def test_simulation_matches_pinocchio_rk4(system, coopid_run, reference_runs):
         assert err_r <= TOL_POSE_RICHARDSON, f"{name}: {err_r:.2e}"
         if name == "object":  # the base moves too little for a clean order estimate
             assert err_2h / err_h > 3.0, f"reference not converging at 2nd order: {err_2h / err_h:.2f}"
-    err_q = max(np.abs(pin.difference(model, a, b)).max() for a, b in zip(q_r, coopid_run.q))
+    err_q = max(np.abs(pin.difference(model, a, b)).max() for a, b in zip(q_r, coopid_run.q, strict=True))
     print(f"[{system.base}] configuration: |Richardson (-) coopid| = {err_q:.2e}, "
           f"reference drift {drift:.2e}")
     assert err_q <= TOL_Q_RICHARDSON, f"configuration error {err_q:.2e}"

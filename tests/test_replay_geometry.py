@@ -49,4 +49,4 @@ def test_ribbon_and_trail_pieces():
     assert np.all(np.isfinite(v))
     pieces = trail_pieces(1000)
     assert len(pieces) <= 150 and pieces[0][0] == 0 and pieces[-1][1] == 999
-    assert all(a[1] == b[0] for a, b in zip(pieces, pieces[1:]))
+    assert all(a[1] == b[0] for a, b in zip(pieces, pieces[1:], strict=False))

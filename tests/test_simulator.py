@@ -99,7 +99,8 @@ def test_grasp_wrenches_accelerate_the_object(fixed_system):
     rx, ry = 0.5 * np.cos(g), 0.5 * np.sin(g)
     moment = f[:, 0, 2] + f[:, 1, 2] + (rx * f[:, 0, 1] - ry * f[:, 0, 0]) - (rx * f[:, 1, 1] - ry * f[:, 1, 0])
     scale = np.abs(f).max()
-    np.testing.assert_allclose(2.0 * acc[:, :2], f[:, :, :2].sum(axis=1), atol=1e-4 * scale)  # O(dt^2) of the differences: ~1e-5
+    # O(dt^2) of the differences: ~1e-5
+    np.testing.assert_allclose(2.0 * acc[:, :2], f[:, :, :2].sum(axis=1), atol=1e-4 * scale)
     np.testing.assert_allclose(0.5 * acc[:, 2], moment, atol=1e-4 * scale)  # O(dt^2) of the differences: ~1e-5
 
 

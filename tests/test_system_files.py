@@ -67,7 +67,7 @@ def test_round_trips_of_presets_examples_and_awkward_floats(tmp_path):
                   base_wrench_limit=(math.inf, 5.0, 7.0), name='a "quoted" name \\ é')
     back = coopid.SystemSpec.from_toml(odd.to_toml(tmp_path / "odd.toml"))
     assert back == odd and back.name == odd.name and back.gravity == odd.gravity
-    assert all(a.hex() == b.hex() for a, b in zip(back.initial_base_pose, odd.initial_base_pose))
+    assert all(a.hex() == b.hex() for a, b in zip(back.initial_base_pose, odd.initial_base_pose, strict=True))
     assert toml_value([1.0, "x", True]) == '[1.0, "x", true]'
 
 
