@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .animation import animate_run
 from .geometry import PlaneGeometry, TextTexture, rgb, translation
 from .layout import CAMERA_ASPECT, CAMERA_FOV, LABEL, SUBLABEL, label_em, sublabel_text, trail_pieces
 from .spatial_geometry import DaeObject, arrow3d, pose_matrix, tube
@@ -200,25 +201,9 @@ def draw_spatial_run(node, fr: Frames, run: LoadedRun, lo, hi, direction, wrench
 
 def animate_spatial(anim, root, node_name: str, fr: Frames, fps: float, wrenches: bool,
                     scale: float | None) -> None:
-    """Add a spatial run's keyframes to an animation (see :func:`coopid.viz.replay.animation.animate_run`)."""
-    for k in range(len(fr.times)):
-        frame = k if k < len(fr.times) - 1 else float(fr.times[-1] * fps)
-        with anim.at_frame(root, frame) as f:
-            run = f[node_name]
-            for g, gname, *_ in fr.shapes:
-                run["robot"][gname].set_transform(fr.geom[k, g])
-            run["desired_object"].set_transform(pose_matrix(fr.desired[k]))
-            run["base_frame"].set_transform(fr.base[k])
-            if wrenches:
-                for m in range(fr.grasp_points.shape[1]):
-                    M, length = arrow3d(fr.grasp_points[k, m], fr.wrench[k, m, :3], scale)
-                    arrow = run["wrenches"][f"grasp{m + 1}"]
-                    arrow.set_transform(M)
-                    arrow["shaft"].set_property("scale", "vector3", [1.0, length, 1.0])
-                    arrow["shaft"].set_property("position", "vector3", [0.0, length / 2, 0.0])
-                    arrow["head"].set_property("position", "vector3", [0.0, length + 0.015, 0.0])
-    for p, (_a, b) in enumerate(trail_pieces(len(fr.times))):
-        piece = anim.at_frame(root, 0)[node_name]["trail"][f"p{p:03d}"]
-        piece.set_property("visible", "boolean", False)
-        anim.at_frame(root, float(fr.times[b] * fps))[node_name]["trail"][f"p{p:03d}"] \
-            .set_property("visible", "boolean", True)
+    """Add a spatial run's keyframes: :func:`~coopid.viz.replay.animation.animate_run` with 3-D poses."""
+    animate_run(anim, root, node_name, fr, fps, wrenches, scale,
+                desired=lambda fr, k: pose_matrix(fr.desired[k]),
+                base=lambda fr, k: fr.base[k],
+                arrow_at=lambda fr, k, m, scale: arrow3d(fr.grasp_points[k, m], fr.wrench[k, m, :3], scale),
+                head_gap=0.015)
