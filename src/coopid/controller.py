@@ -223,25 +223,12 @@ class CooperativeController:
         self.gains = Gains(_gain("kp", kp, d), _gain("kd", kd, d),
                            _gain("base_kp", base_kp, d), _gain("base_kd", base_kd, d))
         self.flying = system.base == "flying"
-        nb = d if self.flying else 0
-        if torque_limit is None and system.spatial:  # each joint's URDF effort limit
-            arm = np.asarray(system.input_limit[nb:], dtype=float)
-            limit = np.concatenate((np.zeros(nb), np.where(arm > 0, arm, math.inf)))
-            self.torque_limit: float | None = None
-        else:
-            torque_limit = TORQUE_LIMIT if torque_limit is None else float(torque_limit)
-            if not torque_limit > 0:
-                raise InvalidArgument("torque_limit", torque_limit, "positive (math.inf for none)")
-            self.torque_limit = torque_limit
-            limit = np.full(system.nu, torque_limit)
-        if self.flying:
-            bw = system.spec.base_wrench_limit if base_wrench_limit is None else base_wrench_limit
-            bw = np.asarray(bw, dtype=float)
-            if bw.shape != (d,) or np.any(~(bw > 0)):
-                raise InvalidArgument("base_wrench_limit", base_wrench_limit, f"{d} positive limits")
-            limit[:d] = bw
         #: Symmetric limit of every input, in the order of ``system.input_names``.
-        self.input_limit = limit
+        self.input_limit = system.saturation_limits(torque_limit, base_wrench_limit)
+        #: The arm joints' limit [N m] as given; None for a spatial system's URDF limits.
+        self.torque_limit: float | None = (
+            None if torque_limit is None and system.spatial else
+            float(TORQUE_LIMIT if torque_limit is None else torque_limit))
         self.base_pose = system.base_pose(system.q0) if base_pose is None else \
             system.pose_vector(to_se3(base_pose)) if system.spatial else np.asarray(base_pose, float)
 

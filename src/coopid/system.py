@@ -253,6 +253,45 @@ class System:
                     "systems (revolute joints about z, planar root joints)"
                 )
 
+    def saturation_limits(self, torque_limit: float | None = None, base_wrench_limit=None) -> np.ndarray:
+        """The symmetric limit of every input a controller saturates at, in input order.
+
+        Args:
+            torque_limit: Limit on every arm joint [N m]; None: the system's own, each joint's
+                URDF effort limit for a spatial system (unlimited where the URDF gives none),
+                coopid's 50 N m (``defaults.TORQUE_LIMIT``) for a planar one; ``math.inf``:
+                none.
+            base_wrench_limit: A flying base's wrench limits (d values, base frame); None: the
+                spec's.
+
+        Returns:
+            A new (nu,) array.
+
+        Raises:
+            InvalidArgument: A limit that is not positive, or base limits of the wrong size.
+        """
+        import math
+
+        from .defaults import TORQUE_LIMIT
+        from .exceptions import InvalidArgument
+
+        nb = self.d if self.base == "flying" else 0
+        if torque_limit is None and self.spatial:
+            arm = np.asarray(self.input_limit[nb:], dtype=float)
+            limit = np.concatenate((np.zeros(nb), np.where(arm > 0, arm, math.inf)))
+        else:
+            value = TORQUE_LIMIT if torque_limit is None else float(torque_limit)
+            if not value > 0:
+                raise InvalidArgument("torque_limit", torque_limit, "positive (math.inf for none)")
+            limit = np.full(self.nu, value)
+        if nb:
+            bw = np.asarray(self.spec.base_wrench_limit if base_wrench_limit is None else base_wrench_limit,
+                            dtype=float)
+            if bw.shape != (nb,) or np.any(~(bw > 0)):
+                raise InvalidArgument("base_wrench_limit", base_wrench_limit, f"{nb} positive limits")
+            limit[:nb] = bw
+        return limit
+
     def input_groups(self) -> dict[str, list[int]]:
         """Indices of the inputs of each arm (and of the base wrench when flying)."""
         groups: dict[str, list[int]] = {"base": list(range(self.d))} if self.base == "flying" else {}

@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 
-from ..defaults import TORQUE_LIMIT
 from ..exceptions import ModelError
 from ..system import System
 from ..trajectories import TrajectoryPoint
@@ -206,7 +205,7 @@ def planar_layout(system: System) -> PlanarLayout:
 
 
 def planar_input_limit(system: System, torque_limit: float | None, base_wrench_limit: Any) -> np.ndarray:
-    """The batched backends' input limits of a planar system.
+    """The batched backends' input limits of a planar system (:meth:`System.saturation_limits`).
 
     Args:
         system: The system.
@@ -216,11 +215,7 @@ def planar_input_limit(system: System, torque_limit: float | None, base_wrench_l
     Returns:
         A new (nu,) array.
     """
-    limit = np.full(system.nu, float(TORQUE_LIMIT if torque_limit is None else torque_limit))
-    if system.base == "flying":
-        bw = system.spec.base_wrench_limit if base_wrench_limit is None else base_wrench_limit
-        limit[:3] = np.asarray(bw, float)
-    return limit
+    return system.saturation_limits(torque_limit, base_wrench_limit)
 
 
 def sample_trajectory(trajectory: Any, n_steps: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
