@@ -15,7 +15,7 @@ from ..exceptions import InvalidArgument
 from ..lie import se2_dexp_inv, se2_exp
 from ..system import PLANAR_AXES
 
-__all__ = ["RootFrame", "dexp_inv", "equal_rows", "expm1_over", "integrate", "null_basis", "planar",
+__all__ = ["RootFrame", "dexp_inv", "equal_rows", "integrate", "null_basis", "planar",
            "point_task", "setpoint", "solve", "support_mask", "wrench_map"]
 
 _AX = list(PLANAR_AXES)
@@ -51,15 +51,6 @@ def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
             except np.linalg.LinAlgError:
                 pass
         return out
-
-
-def expm1_over(phi: np.ndarray) -> np.ndarray:
-    """(e^{i phi} - 1) / (i phi), with its series near zero."""
-    small = np.abs(phi) < 1e-6
-    safe = np.where(small, 1.0, phi)
-    exact = (np.exp(1j * safe) - 1) / (1j * safe)
-    series = 1 + 1j * phi / 2 - phi * phi / 6
-    return np.where(small, series, exact)
 
 
 @dataclass(frozen=True)
