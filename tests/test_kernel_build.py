@@ -19,7 +19,7 @@ import pytest
 from coopid.cli import main
 from coopid.exceptions import KernelBuildError
 from coopid.tuning import native
-from coopid.tuning.native import builder, toolchain
+from coopid.native import builder, toolchain
 
 GXX = shutil.which("g++")
 pytestmark = pytest.mark.skipif(GXX is None, reason="no g++")
@@ -59,7 +59,7 @@ def tiny(tmp_path) -> builder.Recipe:
 CHILD = """
 import json, sys, time
 from pathlib import Path
-from coopid.tuning.native.builder import Recipe, load
+from coopid.native.builder import Recipe, load
 recipe = Recipe(sources=(Path(sys.argv[1]),), name="tiny")
 t0 = time.time()
 lib = load(recipe)
@@ -164,8 +164,9 @@ def test_a_failed_build_is_reported_and_retried_only_when_asked(cxx, tmp_path):
 def no_compiler(monkeypatch, tmp_path):
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
     monkeypatch.setenv("COOPID_NATIVE_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(native, "_lib", None)
-    monkeypatch.setattr(native, "_noticed", False)
+    native.KERNEL.reset()
+    yield
+    native.KERNEL.reset()
 
 
 def test_without_a_compiler_one_notice_and_the_numpy_path(no_compiler, fixed_system, capsys):

@@ -27,7 +27,6 @@ from __future__ import annotations
 import ctypes
 import math
 import os
-import sys
 import threading
 import weakref
 from collections.abc import Callable
@@ -36,19 +35,17 @@ from pathlib import Path
 import numpy as np
 
 from ...exceptions import KernelBuildError
-from . import builder as _builder
-from .toolchain import kernel_recipe
+from ...native.kernel import Kernel
 
-__all__ = ["available", "build", "can_build", "library_path", "native_run", "needs_build", "plan_arrays",
-           "unavailable_reason", "use_kernel"]
+__all__ = ["KERNEL", "SOURCE", "available", "build", "can_build", "kernel_recipe", "library_path", "native_run",
+           "needs_build", "plan_arrays", "unavailable_reason", "use_kernel"]
+
+#: The kernel's source.
+SOURCE = Path(__file__).with_name("rollout.cpp")
 
 _P = ctypes.c_void_p
 _I = ctypes.c_int
-
 _lock = threading.RLock()
-_lib: ctypes.CDLL | None = None
-_reason: str | None = None
-_noticed = False
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
@@ -63,38 +60,26 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     return lib
 
 
-def _load(auto_build: bool = True) -> ctypes.CDLL:
-    """The loaded kernel, compiled first (once per Python environment) when ``auto_build`` allows it.
+#: The rollout kernel (:class:`coopid.native.kernel.Kernel`); the functions below are its methods.
+KERNEL = Kernel(SOURCE, "native", "rollout kernel", "the NumPy rollout, several times slower", _bind)
 
-    Raises:
-        KernelBuildError: It is not built (and may not be), cannot be built, or does not load.
-    """
-    global _lib, _reason
-    with _lock:
-        if _lib is not None:
-            return _lib
-        try:
-            lib = _bind(_builder.load(kernel_recipe(), auto_build=auto_build))
-        except KernelBuildError as exc:
-            _reason = exc.reason
-            raise
-        except AttributeError as exc:  # a library without the kernel's functions
-            _reason = f"the compiled kernel lacks a function: {exc}"
-            raise KernelBuildError(_reason) from exc
-        _lib, _reason = lib, None
-        return lib
+
+def kernel_recipe():
+    """The recipe of the rollout kernel (``rollout.cpp``), :func:`coopid.native.toolchain.recipe`."""
+    return KERNEL.recipe()
+
+
+def _load(auto_build: bool = True) -> ctypes.CDLL:
+    return KERNEL.load(auto_build)
 
 
 def library_path() -> Path:
-    """Where the compiled kernel for this source, compiler, headers and flags is cached.
-
-    Returns:
-        The library's path (it may not exist yet).
+    """Where the compiled kernel for this source, compiler, headers and flags is cached (may not exist yet).
 
     Raises:
         KernelBuildError: No compiler or no Pinocchio/Eigen headers (the key needs both).
     """
-    return _builder.library_path(kernel_recipe())
+    return KERNEL.library_path()
 
 
 def available() -> bool:
@@ -104,11 +89,7 @@ def available() -> bool:
         True when :func:`native_run` can run without compiling; else False, with the reason in
         :func:`unavailable_reason`.
     """
-    try:
-        _load(auto_build=False)
-        return True
-    except KernelBuildError:
-        return False
+    return KERNEL.available()
 
 
 def can_build() -> bool:
@@ -118,14 +99,7 @@ def can_build() -> bool:
         True when :func:`build` can be tried; else False, with the reason in
         :func:`unavailable_reason`.
     """
-    global _reason
-    try:
-        why = _builder.can_build(kernel_recipe())
-    except KernelBuildError as exc:
-        why = exc.reason
-    if why is not None:
-        _reason = why
-    return why is None
+    return KERNEL.can_build()
 
 
 def needs_build() -> bool:
@@ -134,7 +108,7 @@ def needs_build() -> bool:
     Returns:
         True when :func:`use_kernel` would compile (one to two minutes, about 3.5 GB of memory).
     """
-    return not available() and can_build()
+    return KERNEL.needs_build()
 
 
 def build(force: bool = False, log: Callable[[str], None] | None = None) -> Path:
@@ -142,23 +116,10 @@ def build(force: bool = False, log: Callable[[str], None] | None = None) -> Path
 
     Concurrent calls, in threads or processes, compile once (a file lock in the cache folder).
 
-    Args:
-        force: Compile even when an up-to-date kernel is cached.
-        log: Called with a line when it compiles.
-
-    Returns:
-        The shared library's path.
-
     Raises:
         KernelBuildError: No compiler, no headers, or a failed compilation (with its output).
     """
-    global _lib, _reason
-    with _lock:
-        path = _builder.build(kernel_recipe(), force=force, log=log)
-        if force:
-            _lib = None  # a forced build replaced the file; load it anew
-        _reason = None
-        return path
+    return KERNEL.build(force=force, log=log)
 
 
 def use_kernel(required: bool = False) -> bool:
@@ -168,35 +129,15 @@ def use_kernel(required: bool = False) -> bool:
         required: The kernel was asked for by name: failing to build or load it raises.
             Otherwise the NumPy rollout is used, with one notice on stderr per process.
 
-    Returns:
-        True when the kernel is loaded; False (not ``required``) when it cannot be.
-
     Raises:
         KernelBuildError: ``required`` and the kernel cannot be built or loaded.
     """
-    global _noticed
-    try:
-        _load(auto_build=True)
-        return True
-    except KernelBuildError as exc:
-        if required:
-            raise
-        with _lock:
-            if not _noticed:
-                _noticed = True
-                first = exc.reason.strip().splitlines()[0] if exc.reason.strip() else "unknown reason"
-                print(f"coopid: the compiled rollout kernel is unavailable ({first}); using the NumPy "
-                      "rollout, several times slower (`coopid build-kernel` says why)", file=sys.stderr)
-        return False
+    return KERNEL.use(required)
 
 
 def unavailable_reason() -> str | None:
-    """Why :func:`available` or :func:`can_build` is False (None if not asked, or no reason).
-
-    Returns:
-        The reason, with the compiler's output where there is one.
-    """
-    return _reason
+    """Why :func:`available` or :func:`can_build` is False (None if not asked, or no reason)."""
+    return KERNEL.reason
 
 
 class _Model:

@@ -1,4 +1,4 @@
-"""What the rollout kernel is compiled against: the ``pin`` wheel's headers, libraries and flags.
+"""What coopid's C++ kernels are compiled against: the ``pin`` wheel's headers, libraries and flags.
 
 The ``pin`` wheel installs Pinocchio, Boost and (with ``cmeel-eigen``) Eigen under a
 ``cmeel.prefix`` folder in site-packages, with Pinocchio's CMake package config. The
@@ -17,12 +17,11 @@ import re
 import sysconfig
 from pathlib import Path
 
-from ...exceptions import KernelBuildError
+from ..exceptions import KernelBuildError
 from .builder import Recipe
 
-__all__ = ["FALLBACK_DEFINES", "FLAGS", "SOURCE", "compile_definitions", "kernel_recipe", "prefix"]
+__all__ = ["FALLBACK_DEFINES", "FLAGS", "compile_definitions", "prefix", "recipe"]
 
-SOURCE = Path(__file__).with_name("rollout.cpp")
 #: Used when Pinocchio's CMake targets file cannot be read.
 FALLBACK_DEFINES = (
     "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
@@ -109,8 +108,12 @@ def compile_definitions(root: Path) -> tuple[tuple[str, ...], str]:
     return tuple(dict.fromkeys(found)), str(cmake_dir / "pinocchio" / "pinocchioTargets.cmake")
 
 
-def kernel_recipe() -> Recipe:
-    """The recipe of the rollout kernel (``rollout.cpp``) against the installed ``pin`` wheel.
+def recipe(source: Path, name: str) -> Recipe:
+    """The recipe of one kernel against the installed ``pin`` wheel.
+
+    Args:
+        source: Its C++ source file.
+        name: Its library's file-name prefix in the cache folder.
 
     Returns:
         The recipe: the wheel's definitions, :data:`FLAGS`, its include folders and libraries,
@@ -127,6 +130,6 @@ def kernel_recipe() -> Recipe:
     if not (inc / "eigen3" / "Eigen" / "Dense").is_file():
         raise KernelBuildError("Eigen headers (cmeel.prefix/include/eigen3) not found: pip install cmeel-eigen")
     defines, _ = compile_definitions(root)
-    return Recipe(sources=(SOURCE,), defines=defines, options=FLAGS, include_dirs=(inc, inc / "eigen3"),
+    return Recipe(sources=(Path(source),), defines=defines, options=FLAGS, include_dirs=(inc, inc / "eigen3"),
                   link_args=(f"-L{lib}", f"-Wl,-rpath,{lib}", "-lpinocchio_default", "-lboost_serialization"),
-                  key_files=tuple(inc / h for h in _VERSION_HEADERS if (inc / h).is_file()), name="native")
+                  key_files=tuple(inc / h for h in _VERSION_HEADERS if (inc / h).is_file()), name=name)

@@ -29,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...exceptions import KernelBuildError
+from ..exceptions import KernelBuildError
 
 __all__ = ["Recipe", "build", "cache_dir", "cache_key", "can_build", "compiler", "library_path", "load"]
 

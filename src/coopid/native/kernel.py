@@ -1,0 +1,149 @@
+"""One compiled kernel: its recipe, whether it is built, building it, loading it once per process.
+
+A :class:`Kernel` wraps one C++ source of coopid (the tuning's rollout kernel, the simulation
+engine). Nothing compiles at import or in a check: :meth:`Kernel.available` says whether an
+up-to-date, loadable library is cached, :meth:`Kernel.can_build` whether it could be compiled
+here, and :attr:`Kernel.reason` why not. It is compiled by :meth:`Kernel.build` (``coopid
+build-kernel``) or on first use, by :meth:`Kernel.use` or :meth:`Kernel.load`. Without a
+compiler, :meth:`Kernel.use` prints one notice per process and returns False, so that the
+caller takes its Python path.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import sys
+import threading
+from collections.abc import Callable
+from pathlib import Path
+
+from ..exceptions import KernelBuildError
+from . import builder
+from .toolchain import recipe
+
+__all__ = ["Kernel"]
+
+
+class Kernel:
+    """A C++ kernel compiled against the installed ``pin`` wheel and loaded through ctypes.
+
+    Args:
+        source: The C++ source file.
+        name: The library's file-name prefix in the cache folder.
+        what: What it is, for messages ("rollout kernel").
+        fallback: What runs without it, for the notice ("the NumPy rollout, several times slower").
+        bind: Sets the argument and return types of the library's functions (an
+            ``AttributeError`` for a missing function makes the library unusable).
+    """
+
+    def __init__(self, source: Path, name: str, what: str, fallback: str,
+                 bind: Callable[[ctypes.CDLL], ctypes.CDLL]) -> None:
+        self.source, self.name, self.what, self.fallback, self._bind = Path(source), name, what, fallback, bind
+        self._lock = threading.RLock()
+        self._lib: ctypes.CDLL | None = None
+        self._noticed = False
+        #: Why the kernel is unavailable or cannot be built (None if not asked, or no reason).
+        self.reason: str | None = None
+
+    def recipe(self) -> builder.Recipe:
+        """Its :class:`~coopid.native.builder.Recipe` (raises KernelBuildError without headers)."""
+        return recipe(self.source, self.name)
+
+    def reset(self) -> None:
+        """Forget the loaded library and the notice (a test that changes the compiler or cache)."""
+        with self._lock:
+            self._lib, self._noticed, self.reason = None, False, None
+
+    def load(self, auto_build: bool = True) -> ctypes.CDLL:
+        """The loaded library, compiled first (once per Python environment) when ``auto_build`` allows it.
+
+        Raises:
+            KernelBuildError: It is not built (and may not be), cannot be built, or does not load.
+        """
+        with self._lock:
+            if self._lib is not None:
+                return self._lib
+            try:
+                lib = self._bind(builder.load(self.recipe(), auto_build=auto_build))
+            except KernelBuildError as exc:
+                self.reason = exc.reason
+                raise
+            except AttributeError as exc:  # a library without the kernel's functions
+                self.reason = f"the compiled {self.what} lacks a function: {exc}"
+                raise KernelBuildError(self.reason) from exc
+            self._lib, self.reason = lib, None
+            return lib
+
+    def library_path(self) -> Path:
+        """Where the library for this source, compiler, headers and flags is cached (may not exist yet).
+
+        Raises:
+            KernelBuildError: No compiler or no Pinocchio/Eigen headers (the key needs both).
+        """
+        return builder.library_path(self.recipe())
+
+    def available(self) -> bool:
+        """Whether an up-to-date, loadable library is cached (loads it; never compiles)."""
+        try:
+            self.load(auto_build=False)
+            return True
+        except KernelBuildError:
+            return False
+
+    def can_build(self) -> bool:
+        """Whether it could be compiled here: a compiler and the headers (never compiles)."""
+        try:
+            why = builder.can_build(self.recipe())
+        except KernelBuildError as exc:
+            why = exc.reason
+        if why is not None:
+            self.reason = why
+        return why is None
+
+    def needs_build(self) -> bool:
+        """Whether first use will compile it: it is not cached yet but can be built."""
+        return not self.available() and self.can_build()
+
+    def build(self, force: bool = False, log: Callable[[str], None] | None = None) -> Path:
+        """Compile unless an up-to-date library is cached (once across threads and processes).
+
+        Args:
+            force: Compile even when an up-to-date library is cached.
+            log: Called with a line when it compiles.
+
+        Returns:
+            The shared library's path.
+
+        Raises:
+            KernelBuildError: No compiler, no headers, or a failed compilation (with its output).
+        """
+        with self._lock:
+            path = builder.build(self.recipe(), force=force, log=log)
+            if force:
+                self._lib = None  # a forced build replaced the file; load it anew
+            self.reason = None
+            return path
+
+    def use(self, required: bool = False) -> bool:
+        """Whether the kernel can run, compiling it on first use.
+
+        Args:
+            required: It was asked for by name: failing to build or load it raises. Otherwise
+                the caller's Python path is used, with one notice on stderr per process.
+
+        Raises:
+            KernelBuildError: ``required`` and it cannot be built or loaded.
+        """
+        try:
+            self.load(auto_build=True)
+            return True
+        except KernelBuildError as exc:
+            if required:
+                raise
+            with self._lock:
+                if not self._noticed:
+                    self._noticed = True
+                    first = exc.reason.strip().splitlines()[0] if exc.reason.strip() else "unknown reason"
+                    print(f"coopid: the compiled {self.what} is unavailable ({first}); using {self.fallback} "
+                          "(`coopid build-kernel` says why)", file=sys.stderr)
+            return False
