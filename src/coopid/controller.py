@@ -247,13 +247,15 @@ class CooperativeController:
         self.rank_deficient_calls = 0
 
         terms0 = compute_terms(system, system.q0, system.v0)
-        self._squeeze: float | None = None
-        self._internal_object = np.zeros(system.nc)
+        #: The scalar squeeze set point [N] between two grasps; None when ``internal_object`` is used.
+        self.squeeze: float | None = None
+        #: The internal wrenches' set point in the object frame's axes (d per grasp), when not a squeeze.
+        self.internal_object = np.zeros(system.nc)
         if np.ndim(internal_force) == 0:
-            self._squeeze = float(internal_force)
-            if not math.isfinite(self._squeeze):
+            self.squeeze = float(internal_force)
+            if not math.isfinite(self.squeeze):
                 raise InvalidArgument("internal_force", internal_force, "finite")
-            if self._squeeze and len(system.grasps) != 2:
+            if self.squeeze and len(system.grasps) != 2:
                 raise InvalidArgument("internal_force", internal_force,
                                       "a full internal wrench (a scalar squeeze needs two grasps)")
         else:
@@ -265,7 +267,7 @@ class CooperativeController:
             if np.linalg.norm(terms0.G @ world) > 1e-9 * (1 + np.linalg.norm(f)):
                 raise InvalidArgument("internal_force", internal_force,
                                       "in the null space of the grasp map (it must not move the object)")
-            self._internal_object = f
+            self.internal_object = f
         self._check_rank(terms0, rank_fallback)
 
     def _check_rank(self, terms: Terms, fallback: str) -> None:
@@ -298,9 +300,9 @@ class CooperativeController:
 
     def internal_setpoint(self, terms: Terms) -> np.ndarray:
         """Internal wrench set point (d per grasp, world-aligned) at the current state."""
-        if self._squeeze is not None:
-            return squeeze_wrench(terms, self._squeeze) if self._squeeze else np.zeros(self.system.nc)
-        return self._to_world(self._internal_object, terms.object_pose)
+        if self.squeeze is not None:
+            return squeeze_wrench(terms, self.squeeze) if self.squeeze else np.zeros(self.system.nc)
+        return self._to_world(self.internal_object, terms.object_pose)
 
     def _task(self, t: float, terms: Terms):
         """The task rows ``T u = r`` at a state, with the affine map and the reference."""
@@ -366,7 +368,7 @@ class CooperativeController:
             "gains": self.gains.describe(),
             "torque_limit": self.torque_limit if self.torque_limit is not None else "urdf effort limits",
             "input_limit": self.input_limit.tolist(),
-            "internal_force": self._squeeze if self._squeeze is not None else self._internal_object.tolist(),
+            "internal_force": self.squeeze if self.squeeze is not None else self.internal_object.tolist(),
             "base_pose": self.base_pose.tolist(),
             **({"wrench_split": self.wrench_split} if self.wrench_split != "min-norm" else {}),
             **({"posture_gains": list(self.posture_gains), "posture": self.posture.tolist()}

@@ -34,11 +34,13 @@ import numpy as np
 
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
+from .engine import use_compiled
 from .exceptions import InvalidArgument
 from .grasp import base_wrenches, split_wrench
 from .lie import IntegrationPlan, dexp_inv, integrate, integration_plan
 from .results import SimulationResult
 from .system import System
+from .trajectory_base import sample_points
 
 __all__ = ["STEP", "SimulationConfig", "State", "project", "rkmk4_step", "simulate"]
 
@@ -150,6 +152,7 @@ def simulate(
     baumgarte: tuple[float, float] = (0.0, 0.0),
     projection_tolerance: float = 1e-10,
     seed: int | None = None,
+    engine: str = "auto",
 ) -> SimulationResult:
     """Simulate a cooperative system under a controller.
 
@@ -172,6 +175,11 @@ def simulate(
         baumgarte: Baumgarte gains (kp, kd); off by default.
         projection_tolerance: Grasp residual that triggers a projection.
         seed: Recorded with the result (the simulation itself is deterministic).
+        engine: ``"auto"`` (default): the compiled closed loop (:mod:`coopid.engine`) for a
+            :class:`~coopid.CooperativeController` when it is built or can be (and
+            ``$COOPID_NATIVE`` is not ``0``), else the Python loop; ``"compiled"``: the
+            compiled loop or an error; ``"python"``: the Python loop. Both compute the same
+            run (tested to 1e-9); ``meta["engine"]`` says which ran.
 
     Returns:
         A :class:`~coopid.results.SimulationResult`. A run that diverges stops there, with
@@ -187,14 +195,36 @@ def simulate(
     config = SimulationConfig(t_final=t_final, dt=dt, control_period=cp, baumgarte=baumgarte,
                               projection_tolerance=projection_tolerance)
     trajectory = trajectory if trajectory is not None else getattr(controller, "trajectory", None)
-    model, nu = system.model, system.nu
+    model = system.model
     q = system.q0.copy() if q0 is None else np.array(q0, dtype=float)
     v = system.v0.copy() if v0 is None else np.array(v0, dtype=float)
     if q.shape != (model.nq,) or v.shape != (model.nv,):
         raise InvalidArgument("q0/v0", (q.shape, v.shape), f"shapes ({model.nq},) and ({model.nv},)")
     system.check_grasps(q)
-    plan = integration_plan(system)
+    n = config.n_steps + 1
+    rec = SimulationResult.allocate(system, n, dt)
+    compiled = use_compiled(engine, controller)
+    start = time.perf_counter()
+    if compiled:
+        n_rows, diverged, reason, projections = _run_compiled(system, controller, config, trajectory, q, v, rec)
+    else:
+        n_rows, diverged, reason, projections = _run_python(system, controller, config, trajectory, q, v, rec)
+    wall = time.perf_counter() - start
+    return rec.finish(
+        n_rows,
+        config=asdict(config),
+        controller=controller.describe() if hasattr(controller, "describe") else repr(controller),
+        trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
+        diverged=diverged, reason=reason, wall_time=wall, projections=projections, seed=seed,
+        engine="compiled" if compiled else "python",
+    )
 
+
+def _run_python(system: System, controller: Callable, config: SimulationConfig, trajectory: Any,
+                q: np.ndarray, v: np.ndarray, rec: SimulationResult) -> tuple[int, bool, str, int]:
+    """Simulate's Python closed loop, recording into ``rec``: (rows, diverged, reason, projections)."""
+    plan = integration_plan(system)
+    nu, n, dt = system.nu, config.n_steps + 1, config.dt
     command = getattr(controller, "command", None)
 
     def control(t: float, state: State) -> tuple[np.ndarray, np.ndarray]:
@@ -204,13 +234,11 @@ def simulate(
         u = np.asarray(controller(t, state), dtype=float).reshape(-1)
         return u, u
 
-    n = config.n_steps + 1
-    rec = SimulationResult.allocate(system, n, dt)
     hold = config.hold_steps
     bg = config.baumgarte
+    projection_tolerance = config.projection_tolerance
     projections, diverged, reason = 0, False, ""
     u = u_cmd = np.zeros(nu)
-    start = time.perf_counter()
     k = 0
     try:
         for k in range(n):
@@ -244,15 +272,29 @@ def simulate(
                 break
     except np.linalg.LinAlgError as exc:
         diverged, reason = True, f"singular dynamics at t = {k * dt:.4f} s ({exc})"
-    wall = time.perf_counter() - start
-    n_rows = n if not diverged else k
-    return rec.finish(
-        n_rows,
-        config=asdict(config),
-        controller=controller.describe() if hasattr(controller, "describe") else repr(controller),
-        trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
-        diverged=diverged, reason=reason, wall_time=wall, projections=projections, seed=seed,
-    )
+    return (n if not diverged else k), diverged, reason, projections
+
+
+def _run_compiled(system: System, controller: Any, config: SimulationConfig, trajectory: Any,
+                  q: np.ndarray, v: np.ndarray, rec: SimulationResult) -> tuple[int, bool, str, int]:
+    """The same closed loop on the compiled engine (:mod:`coopid.engine`), recording into ``rec``."""
+    from . import engine
+
+    hold = config.hold_steps
+    times = engine.sample_times(config.n_steps, config.dt, continuous=hold is None)
+    samples = sample_points(controller.trajectory, times)
+    plan = engine.RunPlan(controller, samples, config.n_steps, config.dt, hold or 0, q, v, record=True,
+                          station_keeping=False, projection_tolerance=config.projection_tolerance,
+                          divergence_residual=config.divergence_residual, max_state=config.max_state,
+                          baumgarte=config.baumgarte)
+    out = engine.run(system, plan, {name: getattr(rec, name) for name in engine.OUT_ARRAYS})
+    controller.rank_deficient_calls += out.rank_deficient
+    if trajectory is controller.trajectory:
+        rec.desired_pose[:] = samples[0][:: 1 if hold else 3]
+    elif trajectory is not None:
+        rec.desired_pose[:] = sample_points(trajectory, rec.t.tolist())[0]
+    reason = engine.reason_text(out.status, out.fail_step * config.dt, out.residual)
+    return out.rows, out.status != 0, reason, out.projections
 
 
 def rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray, dt: float,

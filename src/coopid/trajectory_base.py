@@ -15,7 +15,7 @@ import numpy as np
 
 from .exceptions import InvalidArgument
 
-__all__ = ["Trajectory", "TrajectoryLike", "TrajectoryPoint", "spatial_pose", "split_pose"]
+__all__ = ["Trajectory", "TrajectoryLike", "TrajectoryPoint", "sample_points", "spatial_pose", "split_pose"]
 
 
 def _pose_tuple(name: str, value: Any) -> tuple[float, ...]:
@@ -65,6 +65,25 @@ class TrajectoryLike(Protocol):
     def sample(self, t: float) -> TrajectoryPoint:
         """Desired pose, velocity and acceleration at time ``t`` [s]."""
         ...
+
+
+def sample_points(trajectory: TrajectoryLike, times: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A trajectory's poses, velocities and accelerations at ``times``, stacked.
+
+    Args:
+        trajectory: Anything with ``sample(t)``.
+        times: The times [s].
+
+    Returns:
+        Read-only (len(times), ...) arrays of the poses, velocities and accelerations.
+    """
+    points = [trajectory.sample(t) for t in times]
+    out = []
+    for name in ("pose", "velocity", "acceleration"):
+        a = np.array([getattr(p, name) for p in points], dtype=float)
+        a.flags.writeable = False
+        out.append(a)
+    return out[0], out[1], out[2]
 
 
 def _finite(name: str, value: float, positive: bool = False) -> float:

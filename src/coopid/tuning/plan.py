@@ -33,7 +33,7 @@ import numpy as np
 
 from ..exceptions import ModelError
 from ..system import System
-from ..trajectories import TrajectoryPoint
+from ..trajectory_base import TrajectoryPoint, sample_points
 from .planar_batch import RootFrame, planar, support_mask
 
 __all__ = ["PlanarLayout", "RolloutPlan", "build_plan", "planar_input_limit", "planar_layout", "sample_trajectory"]
@@ -229,8 +229,7 @@ def sample_trajectory(trajectory: Any, n_steps: int, dt: float) -> tuple[np.ndar
     Returns:
         Read-only (n_steps + 1, ...) arrays of the poses, velocities and accelerations.
     """
-    points = [trajectory.sample(step * dt) for step in range(n_steps + 1)]
-    return tuple(_frozen([getattr(p, name) for p in points]) for name in ("pose", "velocity", "acceleration"))
+    return sample_points(trajectory, [step * dt for step in range(n_steps + 1)])
 
 
 def build_plan(rollout: Any, planar: bool = True) -> RolloutPlan:

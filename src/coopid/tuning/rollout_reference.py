@@ -40,6 +40,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+import weakref
 from typing import Any
 
 import numpy as np
@@ -160,8 +161,6 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
     Raises:
         InvalidArgument: Gains of another shape.
     """
-    from ..controller import Gains
-
     kp, kd = reference_gains(rollout, "kp", kp), reference_gains(rollout, "kd", kd)
     P = len(kp)
     if len(kd) != P:
@@ -177,10 +176,7 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
     errors = np.full((P, n + 1, plan.n_vars), np.nan) if record else None
     projections = 0
     start = time.perf_counter()
-    for i in range(P):
-        ctrl = copy.copy(rollout._reference_controller)
-        ctrl.gains = Gains(kp[i], kd[i], bkp[i], bkd[i])
-        err, reason, proj = _closed_loop(rollout.system, plan, ctrl)
+    for i, (err, reason, proj) in enumerate(_rollouts(rollout, plan, kp, kd, bkp, bkd)):
         projections += proj
         if not reason and not np.all(np.isfinite(err)):
             reason = "non-finite errors"
@@ -191,6 +187,40 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
         else:
             fitness[i] = float(err[shift : n + shift].sum())
     return RolloutOutcome(fitness, diverged, tuple(reasons), errors, time.perf_counter() - start, projections)
+
+
+# The compiled engine's run settings of a rollout plan, built once per plan and dropped with it.
+_run_plans: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _rollouts(rollout: Any, plan: Any, kp: np.ndarray, kd: np.ndarray, bkp: np.ndarray,
+              bkd: np.ndarray) -> list[tuple[np.ndarray, str, int]]:
+    """(errors of the samples reached, why it stopped, projections) of every individual.
+
+    On the compiled engine (:mod:`coopid.engine`, individuals split over threads) when it is
+    available, else through :func:`_closed_loop`; both compute the same rollouts.
+    """
+    from .. import engine
+    from ..controller import Gains
+
+    ctrl = rollout._reference_controller
+    if engine.use_compiled("auto", ctrl):
+        run_plan = _run_plans.get(plan)
+        if run_plan is None:
+            run_plan = _run_plans[plan] = engine.RunPlan(
+                ctrl, (plan.pose, plan.velocity, plan.acceleration), plan.n_steps, plan.dt, 1, plan.q0, plan.v0,
+                record=False, station_keeping=plan.station_keeping,
+                projection_tolerance=plan.projection_tolerance, divergence_residual=plan.divergence_residual,
+                max_state=plan.max_state)
+        runs = engine.run_many(rollout.system, run_plan, list(zip(kp, kd, bkp, bkd, strict=True)), plan.n_vars)
+        return [(r.errors[: r.rows], engine.reason_text(r.status, r.fail_step * plan.dt, r.residual), r.projections)
+                for r in runs]
+    out = []
+    for i in range(len(kp)):
+        one = copy.copy(ctrl)
+        one.gains = Gains(kp[i], kd[i], bkp[i], bkd[i])
+        out.append(_closed_loop(rollout.system, plan, one))
+    return out
 
 
 def _closed_loop(s: Any, rplan: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
