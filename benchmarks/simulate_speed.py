@@ -1,17 +1,19 @@
-"""Time ``coopid.simulate`` on the paper's 4 s run next to the bare Pinocchio calls it needs.
+"""Time ``coopid.simulate`` on its compiled and Python paths next to the bare Pinocchio calls it needs.
 
-The run: the paper's system, circle trajectory, gains kp = 16, kd = 10, 4 s at dt = 1 ms, the
-controller once per step (4001 samples). For each base mode this prints the wall time of
-``coopid.simulate`` (its exact integration, :mod:`coopid.lie`), of the same simulation with
-Pinocchio's ``integrate`` / ``dIntegrate`` in its place (what ``simulate`` did before), and of
-a plain loop of the Pinocchio calls a fourth-order closed-chain step needs, 4000 times:
-4 ``constraintDynamics`` (one 6D weld per grasp, proximal settings of
-tests/test_reference_dynamics.py), 4 ``integrate``, 3 ``dIntegrate`` and 1
-``computeAllTerms``, measured in the same run; then the ratio of ``simulate``'s time to the
-loop's. Targets (issue 8): at most 0.3 s and at most 2 times the loop.
+The runs: the paper's system (circle trajectory, kp = 16, kd = 10, 4 s at dt = 1 ms, the
+controller once per step: 4001 samples) on a fixed and a free-floating base, and the
+free-floating Panda pair (its default tilted-circle task, 1 s at 1 ms). For each, this prints
+the wall time of ``coopid.simulate`` on the compiled engine (:mod:`coopid.engine`) and on the
+Python loop, of a plain loop of the Pinocchio calls a fourth-order closed-chain step needs
+(4 ``constraintDynamics`` with one 6D weld per grasp, the proximal settings of
+tests/test_reference_dynamics.py, 4 ``integrate``, 3 ``dIntegrate`` and 1 ``computeAllTerms``
+per step), measured in the same run, the ratio of the compiled time to the loop's, and the
+largest difference between the two paths' object poses. Targets (the engine issue): the
+paper's run in at most 0.3 s and at most 2 times the loop; the Panda pair within 2 times
+the loop.
 
-Run: ``python benchmarks/simulate_speed.py [--repeat 3] [--bases fixed floating]`` (about
-10 s a base mode on a 2-core machine). The best of ``--repeat`` runs is printed.
+Run: ``python benchmarks/simulate_speed.py [--repeat 3]`` (about a minute on a 2-core
+machine, most of it the Python path). The best of ``--repeat`` runs is printed.
 """
 
 from __future__ import annotations
@@ -27,7 +29,6 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 import coopid  # noqa: E402
-import coopid.simulator as simulator  # noqa: E402
 
 T_FINAL, DT = 4.0, 1e-3  # [s]
 ARG1 = pin.ArgumentPosition.ARG1
@@ -58,40 +59,38 @@ def bare_loop(system: coopid.System, n_steps: int) -> float:
     return time.perf_counter() - start
 
 
-def run_simulate(system: coopid.System, pinocchio_integrate: bool = False) -> tuple[float, coopid.SimulationResult]:
-    """Wall time [s] of the paper's 4 s run, optionally with Pinocchio's integrate and dIntegrate."""
-    saved = simulator.integrate, simulator.dexp_inv
-    if pinocchio_integrate:
-        model = system.model
-        simulator.integrate = lambda plan, q, theta: pin.integrate(model, q, theta)
-        simulator.dexp_inv = lambda plan, theta, v: np.linalg.solve(
-            pin.dIntegrate(model, system.q0, theta, ARG1), v)
-    try:
-        controller = coopid.CooperativeController(system, coopid.CircleTrajectory(), kp=16.0, kd=10.0)
-        start = time.perf_counter()
-        result = coopid.simulate(system, controller, t_final=T_FINAL, dt=DT)
-        return time.perf_counter() - start, result
-    finally:
-        simulator.integrate, simulator.dexp_inv = saved
+def run_simulate(system: coopid.System, t_final: float, engine: str, **gains) -> tuple[float, coopid.SimulationResult]:
+    """Wall time [s] of one simulation on ``engine``, and its result."""
+    controller = coopid.CooperativeController(system, **gains)
+    start = time.perf_counter()
+    result = coopid.simulate(system, controller, t_final=t_final, dt=DT, engine=engine)
+    assert result.meta["engine"] == engine and not result.diverged
+    return time.perf_counter() - start, result
+
+
+RUNS = (("paper", "fixed", T_FINAL, {"kp": 16.0, "kd": 10.0}),
+        ("paper", "floating", T_FINAL, {"kp": 16.0, "kd": 10.0}),
+        ("panda-pair", "floating", 1.0, {}))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bases", nargs="+", default=["fixed", "floating"], choices=coopid.BASE_MODES)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    n_steps = int(round(T_FINAL / DT))
-    print(f"paper run: {T_FINAL:g} s at {DT * 1e3:g} ms, controller every step, best of {args.repeat}, "
-          f"{os.cpu_count()} CPUs")
-    print(f"{'base':>8} {'simulate [s]':>12} {'with pin.integrate [s]':>22} {'bare calls [s]':>14} "
-          f"{'ratio':>6} {'max |object pose diff|':>22}")
-    for base in args.bases:
-        system = coopid.load_system("paper", base=base, visual=False)
-        ours = min((run_simulate(system) for _ in range(args.repeat)), key=lambda r: r[0])
-        pins = min((run_simulate(system, True) for _ in range(args.repeat)), key=lambda r: r[0])
-        bare = min(bare_loop(system, n_steps) for _ in range(args.repeat))
-        diff = np.abs(ours[1].object_pose - pins[1].object_pose).max()
-        print(f"{base:>8} {ours[0]:12.2f} {pins[0]:22.2f} {bare:14.3f} {ours[0] / bare:6.1f} {diff:22.1e}")
+    print(f"dt = {DT * 1e3:g} ms, controller every step, best of {args.repeat}, {os.cpu_count()} CPUs")
+    print(f"{'system':>10} {'base':>8} {'t [s]':>5} {'compiled [s]':>12} {'python [s]':>10} {'bare calls [s]':>14} "
+          f"{'ratio':>6} {'max |pose diff|':>15}")
+    for name, base, t_final, gains in RUNS:
+        system = coopid.load_system(name, base=base, visual=False)
+        run_simulate(system, 0.01, "compiled", **gains)  # the C++ model is loaded once per system
+        fast = min((run_simulate(system, t_final, "compiled", **gains) for _ in range(args.repeat)),
+                   key=lambda r: r[0])
+        slow = min((run_simulate(system, t_final, "python", **gains) for _ in range(args.repeat)),
+                   key=lambda r: r[0])
+        bare = min(bare_loop(system, int(round(t_final / DT))) for _ in range(args.repeat))
+        diff = np.abs(fast[1].object_pose - slow[1].object_pose).max()
+        print(f"{name:>10} {base:>8} {t_final:5g} {fast[0]:12.3f} {slow[0]:10.2f} {bare:14.3f} "
+              f"{fast[0] / bare:6.2f} {diff:15.1e}")
 
 
 if __name__ == "__main__":

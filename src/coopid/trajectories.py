@@ -80,6 +80,14 @@ class CircleTrajectory(Trajectory):
             np.array([-r * w * w * c, -r * w * w * s, -r1 * w * w * s]),
         )
 
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`sample` at every time of ``times``, vectorised."""
+        (d, h), r, r1, w = self.center, self.radius, self.angle_amplitude, self.k * math.pi
+        c, s = np.cos(w * np.asarray(times, float)), np.sin(w * np.asarray(times, float))
+        return (np.stack((d + r * c, h + r * s, r1 * s), axis=1),
+                np.stack((-r * w * s, r * w * c, r1 * w * c), axis=1),
+                np.stack((-r * w * w * c, -r * w * w * s, -r1 * w * w * s), axis=1))
+
 
 @dataclass(frozen=True)
 class QuinticTrajectory(Trajectory):

@@ -7,6 +7,7 @@ fixed world axis, so the controller's error dynamics are exactly linear (docs/sp
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -15,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidArgument
+from .poses import quaternions_from_matrices
 from .trajectory_base import Trajectory, TrajectoryPoint, _finite, _pose_tuple, spatial_pose, split_pose
 
 __all__ = ["SPATIAL_TRAJECTORY_KINDS", "SpatialCircleTrajectory"]
@@ -74,10 +76,14 @@ class SpatialCircleTrajectory(Trajectory):
         e1 /= np.linalg.norm(e1)
         return e1, np.cross(n, e1)
 
+    @functools.cached_property
+    def _frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        p0, R0 = split_pose(self.start)
+        return (p0, R0, *self.basis())
+
     def sample(self, t: float) -> TrajectoryPoint:
         """Desired pose, velocity and acceleration at time ``t`` [s]."""
-        p0, R0 = split_pose(self.start)
-        e1, e2 = self.basis()
+        p0, R0, e1, e2 = self._frame
         w, r, A = 2 * math.pi / self.period, self.radius, self.angle_amplitude
         a = np.asarray(self.axis)
         c, s = math.cos(w * t), math.sin(w * t)
@@ -87,6 +93,23 @@ class SpatialCircleTrajectory(Trajectory):
         theta, dtheta, ddtheta = A * s, A * w * c, -A * w * w * s
         pose = spatial_pose(pos, pin.exp3(theta * a) @ R0)
         return TrajectoryPoint(pose, np.concatenate((vel, dtheta * a)), np.concatenate((acc, ddtheta * a)))
+
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`sample` at every time of ``times``, vectorised (equal to rounding)."""
+        p0, R0, e1, e2 = self._frame
+        w, r, A = 2 * math.pi / self.period, self.radius, self.angle_amplitude
+        a = np.asarray(self.axis)
+        wt = w * np.asarray(times, float)[:, None]
+        c, s = np.cos(wt), np.sin(wt)
+        pos = p0 + r * ((c - 1) * e1 + s * e2)
+        vel = r * w * (-s * e1 + c * e2)
+        acc = -r * w * w * (c * e1 + s * e2)
+        theta, dtheta, ddtheta = A * s, A * w * c, -A * w * w * s
+        K = pin.skew(a)  # exp3(theta a) = I + sin(theta) K + (1 - cos(theta)) K^2 (Rodrigues, |a| = 1)
+        st, ct = np.sin(theta)[:, :, None], np.cos(theta)[:, :, None]
+        R = (np.eye(3) + st * K + (1 - ct) * (K @ K)) @ R0
+        pose = np.concatenate((pos, quaternions_from_matrices(R)), axis=1)
+        return pose, np.concatenate((vel, dtheta * a), axis=1), np.concatenate((acc, ddtheta * a), axis=1)
 
 
 

@@ -71,12 +71,19 @@ def sample_points(trajectory: TrajectoryLike, times: list[float]) -> tuple[np.nd
     """A trajectory's poses, velocities and accelerations at ``times``, stacked.
 
     Args:
-        trajectory: Anything with ``sample(t)``.
+        trajectory: Anything with ``sample(t)``; its ``sample_many(times)`` when it has one
+            (:meth:`Trajectory.sample_many`).
         times: The times [s].
 
     Returns:
         Read-only (len(times), ...) arrays of the poses, velocities and accelerations.
     """
+    many = getattr(trajectory, "sample_many", None)
+    if callable(many):
+        out = [np.array(a, dtype=float) for a in many(np.asarray(times, dtype=float))]
+        for a in out:
+            a.flags.writeable = False
+        return out[0], out[1], out[2]
     points = [trajectory.sample(t) for t in times]
     out = []
     for name in ("pose", "velocity", "acceleration"):
@@ -99,6 +106,15 @@ class Trajectory:
     def sample(self, t: float) -> TrajectoryPoint:  # pragma: no cover - interface
         """Desired pose, velocity and acceleration at time ``t`` [s]."""
         raise NotImplementedError
+
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`sample` at every time of ``times`` (n,), stacked: poses, velocities, accelerations.
+
+        Subclasses may vectorise it; the results equal :meth:`sample`'s to rounding.
+        """
+        points = [self.sample(float(t)) for t in times]
+        return tuple(np.array([getattr(p, k) for p in points], dtype=float)  # type: ignore[return-value]
+                     for k in ("pose", "velocity", "acceleration"))
 
     def __call__(self, t: float) -> TrajectoryPoint:
         """Same as :meth:`sample`."""

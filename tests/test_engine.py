@@ -1,0 +1,145 @@
+"""The compiled closed loop (coopid.engine) against simulate's Python loop, its specification.
+
+Both paths make the same Pinocchio calls and the same formulas; only the dense linear algebra
+differs (Eigen's factorisations against LAPACK's), so every recorded array must agree to
+rounding level. The tolerance asserted is 1e-9 relative to each array's largest entry; the
+agreement measured is about 1e-13 (``python benchmarks/simulate_speed.py`` prints it too).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import three_arm_spec
+
+import coopid
+from coopid import engine
+from coopid.exceptions import InvalidArgument, UnknownName
+
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _compiled_engine():
+    """Build the engine when these tests run (not at collection); skip where it cannot be built."""
+    if not engine.KERNEL.use():
+        pytest.skip(f"the compiled engine cannot be built here: {engine.KERNEL.reason}")
+
+ARRAYS = ("q", "v", "object_pose", "object_velocity", "base_pose", "base_velocity", "desired_pose", "object_error",
+          "joint_torque", "commanded_torque", "grasp_wrench", "motion_wrench", "internal_wrench", "base_wrench",
+          "constraint_residual", "velocity_residual", "momentum", "kinetic_energy")
+
+
+def both(system, controller_kwargs=None, **kwargs):
+    """The same run on each path (a fresh controller each)."""
+    out = {}
+    for path in ("python", "compiled"):
+        ctrl = coopid.CooperativeController(system, **(controller_kwargs or {}))
+        out[path] = (coopid.simulate(system, ctrl, engine=path, **kwargs), ctrl)
+    return out
+
+
+def assert_same(runs, rtol=1e-9):
+    (a, ca), (b, cb) = runs["python"], runs["compiled"]
+    assert a.meta["engine"] == "python" and b.meta["engine"] == "compiled"
+    assert (a.diverged, a.reason, len(a.t), a.meta["projections"]) == \
+        (b.diverged, b.reason, len(b.t), b.meta["projections"])
+    assert ca.rank_deficient_calls == cb.rank_deficient_calls
+    for name in ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        if x.size:
+            scale = max(1.0, float(np.nanmax(np.abs(x))))
+            np.testing.assert_allclose(y, x, rtol=0, atol=rtol * scale, err_msg=name)
+
+
+@pytest.mark.parametrize("base", coopid.BASE_MODES)
+def test_paper_system_every_base(base):
+    system = coopid.load_system("paper", base=base, visual=False)
+    assert_same(both(system, {"kp": 16.0, "kd": 10.0}, t_final=0.5, dt=1e-3))
+
+
+@pytest.mark.parametrize("settings", [
+    {"control_period": None},  # continuous: the controller at every stage
+    {"control_period": 0.005},  # held for five steps
+    {"baumgarte": (100.0, 20.0)},
+], ids=["continuous", "period", "baumgarte"])
+def test_integrator_settings(floating_system, settings):
+    assert_same(both(floating_system, {"kp": 16.0, "kd": 10.0}, t_final=0.3, dt=1e-3, **settings))
+
+
+@pytest.mark.parametrize("controller", [
+    {"kp": 400.0, "kd": 40.0, "torque_limit": 5.0},  # saturating
+    {"kp": [16.0, 60.0, 400.0], "kd": [10.0, 15.0, 40.0], "internal_force": 5.0},  # per axis, squeeze
+    {"kp": 16.0, "kd": 10.0, "wrench_split": "equal", "internal_force": [0, 0, 0.5, 0, 0, -0.5]},
+], ids=["saturating", "per-axis-squeeze", "equal-split-internal"])
+def test_controller_settings(flying_system, controller):
+    assert_same(both(flying_system, controller, t_final=0.3, dt=1e-3))
+
+
+def test_another_desired_trajectory_is_recorded(fixed_system):
+    other = coopid.CircleTrajectory(radius=0.1)
+    runs = both(fixed_system, {"kp": 16.0, "kd": 10.0}, t_final=0.2, dt=1e-3, trajectory=other)
+    assert_same(runs)
+    assert np.allclose(runs["compiled"][0].desired_pose[5], other.sample(0.005).pose)
+
+
+@pytest.mark.parametrize("base", coopid.BASE_MODES)
+def test_three_arm_system(tmp_path, base):
+    spec, c = three_arm_spec(tmp_path)
+    system = coopid.load_system(spec, base=base)
+    traj = coopid.QuinticTrajectory(start=(c[0] + 0.02, c[1], 0.0), goal=(c[0] - 0.05, c[1] + 0.05, 0.03),
+                                    duration=0.3)
+    assert_same(both(system, {"trajectory": traj, "kp": 25.0, "kd": 10.0}, t_final=0.3, dt=1e-3))
+
+
+@pytest.mark.parametrize("base", coopid.BASE_MODES)
+def test_spatial_panda_pair(base):
+    """6-D welds, free-flyer bases, the posture task of the redundant arms, URDF effort limits."""
+    system = coopid.load_system("panda-pair", base=base, visual=False)
+    assert_same(both(system, t_final=0.1, dt=1e-3))
+
+
+def test_spatial_continuous_control():
+    system = coopid.load_system("baxter", base="fixed", visual=False)
+    assert_same(both(system, t_final=0.05, dt=1e-3, control_period=None))
+
+
+def test_divergence_is_reported_alike(floating_system):
+    runs = both(floating_system, {"kp": 1e7, "kd": 10.0, "torque_limit": math.inf}, t_final=0.5, dt=5e-3)
+    assert runs["compiled"][0].diverged and "state diverged in the step from t = 0.0000 s" in runs["compiled"][0].reason
+    assert_same(runs, rtol=1e-6)  # the one sample before it blew up
+
+
+def test_which_path_runs(fixed_system, monkeypatch):
+    ctrl = coopid.CooperativeController(fixed_system, kp=16.0, kd=10.0)
+    assert coopid.simulate(fixed_system, ctrl, t_final=0.01).meta["engine"] == "compiled"
+    plain = lambda t, state: np.zeros(6)  # noqa: E731 - any other callable: the Python loop
+    assert coopid.simulate(fixed_system, plain, t_final=0.01).meta["engine"] == "python"
+
+    class Mine(coopid.CooperativeController):  # a subclass may change command(): Python loop
+        pass
+
+    assert coopid.simulate(fixed_system, Mine(fixed_system), t_final=0.01).meta["engine"] == "python"
+    with pytest.raises(InvalidArgument, match="engine"):
+        coopid.simulate(fixed_system, plain, t_final=0.01, engine="compiled")
+    with pytest.raises(UnknownName, match="engine"):
+        coopid.simulate(fixed_system, ctrl, t_final=0.01, engine="fast")
+    monkeypatch.setenv("COOPID_NATIVE", "0")
+    assert coopid.simulate(fixed_system, ctrl, t_final=0.01).meta["engine"] == "python"
+
+
+def test_reference_rollouts_on_the_engine(monkeypatch):
+    """The spatial tuning's fitness rollouts: engine (two threads) against the Python loop."""
+    from coopid.tuning.rollout import BatchRollout
+
+    system = coopid.load_system("panda-pair", base="flying", visual=False)
+    rollout = BatchRollout(system, t_final=0.05)
+    kp, kd = np.array([16.0, 100.0, 3000.0]), np.array([10.0, 20.0, 5.0])
+    fast = rollout.run(kp, kd, record=True)
+    monkeypatch.setenv("COOPID_NATIVE", "0")
+    slow = rollout.run(kp, kd, record=True)
+    np.testing.assert_allclose(fast.fitness, slow.fitness, rtol=1e-9)
+    np.testing.assert_allclose(fast.errors, slow.errors, rtol=0, atol=1e-12)
+    assert fast.reasons == slow.reasons and fast.projections == slow.projections
