@@ -213,8 +213,13 @@ def test_definitions_fall_back_without_cmake_files(tmp_path):
 
 
 def test_build_kernel_when_up_to_date_compiles_nothing(capsys):
-    if not native.available():
-        pytest.skip(f"the kernel is not cached: {native.unavailable_reason()}")
+    from coopid.cli.build_kernel import kernels
+
+    for kernel in kernels():
+        if not kernel.available():
+            pytest.skip(f"the {kernel.what} is not cached: {kernel.reason}")
     assert main(["build-kernel"]) == 0
     out = capsys.readouterr().out
-    assert "up to date" in out and str(native.library_path()) in out and "building" not in out
+    assert "building" not in out
+    for kernel in kernels():
+        assert f"{kernel.what} up to date: {kernel.library_path()}" in out

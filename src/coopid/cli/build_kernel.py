@@ -1,4 +1,9 @@
-"""``coopid build-kernel``: compile the rollout kernel now, instead of on first use."""
+"""``coopid build-kernel``: compile coopid's C++ kernels now, instead of on first use.
+
+Two kernels, each built once per Python environment: the simulation engine
+(:mod:`coopid.engine`, the compiled closed loop of ``coopid simulate``) and the tuning's
+rollout kernel (:mod:`coopid.tuning.native`).
+"""
 
 from __future__ import annotations
 
@@ -6,45 +11,53 @@ import argparse
 import time
 from typing import Any
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "kernels", "run"]
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``coopid build-kernel``."""
     cmd = subparsers.add_parser(
-        "build-kernel", help="compile the rollout kernel (once per Python environment)",
-        description="Compile the C++ rollout kernel of the tuning into the cache folder "
-                    "($COOPID_NATIVE_CACHE or ~/.cache/coopid), unless an up-to-date one is there. "
-                    "Exit status 0 when it is built or up to date, 2 when it cannot be built.")
-    cmd.add_argument("--force", action="store_true", help="compile even if an up-to-date kernel is cached")
+        "build-kernel", help="compile the simulation engine and the rollout kernel (once per Python environment)",
+        description="Compile coopid's C++ kernels, the simulation engine and the tuning's rollout kernel, into "
+                    "the cache folder ($COOPID_NATIVE_CACHE or ~/.cache/coopid), unless up-to-date ones are there. "
+                    "Exit status 0 when both are built or up to date, 2 when one cannot be built.")
+    cmd.add_argument("--force", action="store_true", help="compile even if up-to-date kernels are cached")
     cmd.set_defaults(func=run)
     return cmd
+
+
+def kernels() -> tuple[Any, ...]:
+    """The kernels ``coopid build-kernel`` builds, in order (:class:`coopid.native.kernel.Kernel`)."""
+    from ..engine import KERNEL as ENGINE
+    from ..tuning.native import KERNEL as ROLLOUT
+
+    return ENGINE, ROLLOUT
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``coopid build-kernel``; a :class:`~coopid.exceptions.KernelBuildError` exits with 2.
 
     Raises:
-        KernelBuildError: No compiler, no headers, or the compilation failed.
+        KernelBuildError: No compiler, no headers, or a compilation failed.
     """
     from ..exceptions import KernelBuildError
-    from ..tuning import native
 
-    if not native.can_build():
-        raise KernelBuildError(f"cannot build the rollout kernel: {native.unavailable_reason()}")
-    t0 = time.perf_counter()
-    compiled = []
+    for kernel in kernels():
+        if not kernel.can_build():
+            raise KernelBuildError(f"cannot build the {kernel.what}: {kernel.reason}")
+    for kernel in kernels():
+        t0 = time.perf_counter()
+        compiled = []
 
-    def log(_line: str) -> None:
-        compiled.append(_line)
-        print("coopid build-kernel: building the rollout kernel (one to two minutes, about 3.5 GB of "
-              "memory) ...", flush=True)
+        def log(line: str, kernel: Any = kernel, compiled: list = compiled) -> None:
+            compiled.append(line)
+            print(f"coopid build-kernel: building the {kernel.what} ({kernel.cost}) ...", flush=True)
 
-    try:
-        path = native.build(force=args.force, log=log)
-    except KernelBuildError as exc:  # one line; the compiler's output is in the .failed file it names
-        lines = exc.reason.strip().splitlines()
-        raise KernelBuildError(lines[0].rstrip(":") if lines else "the build failed") from exc
-    state = "built" if compiled else "up to date"
-    print(f"coopid build-kernel: {state}: {path} ({time.perf_counter() - t0:.1f} s)")
+        try:
+            path = kernel.build(force=args.force, log=log)
+        except KernelBuildError as exc:  # one line; the compiler's output is in the .failed file it names
+            lines = exc.reason.strip().splitlines()
+            raise KernelBuildError(lines[0].rstrip(":") if lines else "the build failed") from exc
+        state = "built" if compiled else "up to date"
+        print(f"coopid build-kernel: {kernel.what} {state}: {path} ({time.perf_counter() - t0:.1f} s)")
     return 0

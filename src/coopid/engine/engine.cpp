@@ -12,7 +12,8 @@
 //   run                             coopid.simulator.simulate (the loop, its checks, its
 //                                   recording: the arrays of SimulationResult)
 //
-// The same Pinocchio calls (computeAllTerms, frame Jacobians and accelerations in LOCAL and
+// The same Pinocchio quantities (M, h and the bias accelerations of computeAllTerms, from crba
+// and nonLinearEffects; frame Jacobians and accelerations in LOCAL and
 // LOCAL_WORLD_ALIGNED axes, log6, computeCentroidalMomentum, computeKineticEnergy, rnea with
 // external forces), the same formulas and the same order of operations; the dense linear
 // algebra is Eigen's (LU with partial pivoting, SVD, complete orthogonal decomposition)
@@ -20,7 +21,8 @@
 // number of arms and joints, planar (d = 3 rows per grasp) and spatial (d = 6) systems and
 // every base mode share one code path: sizes are run-time.
 #include <pinocchio/algorithm/centroidal.hpp>
-#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/cholesky.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/energy.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
@@ -119,10 +121,10 @@ using pinocchio::Force;
 
 constexpr double RANK_TOLERANCE = 1e-10;  // coopid.controller.RANK_TOLERANCE
 constexpr double DAMPING = 1e-6;          // coopid.controller.solve_task's default
-// min |R_ii| / |R_00| of a column-pivoted QR of an m-column matrix (m <= 16) above which
+// min |R_ii| / |R_00| of a column-pivoted QR of an m-column matrix above which
 // sigma_min / sigma_max > RANK_TOLERANCE: sigma_min >= 3 |R_mm| / sqrt(4^m + 6m - 1) >= |R_mm| 2^-m
-// (Faddeev, Kublanovskaya and Faddeeva) and sigma_max <= sqrt(m) |R_00| <= 4 |R_00|.
-constexpr double QR_RANK_MARGIN = RANK_TOLERANCE * 0x1p16 * 4.0;
+// (Faddeev, Kublanovskaya and Faddeeva) and sigma_max <= sqrt(m) |R_00|.
+double qr_rank_margin(Eigen::Index m) { return RANK_TOLERANCE * std::ldexp(1.0, static_cast<int>(m)) * std::sqrt(double(m)); }
 constexpr double SINC_SERIES_BELOW = 1e-3;  // coopid.lie
 constexpr double DEXP_SERIES_BELOW = 0.2;
 
@@ -195,13 +197,15 @@ struct Worker {
   pinocchio::Data data;
   int nv, nu, nc, d, ng;
   Mat6X Je, Jg, Jf;
-  MatrixXd K, rhs, sol, Jint;
+  MatrixXd K, rhs;
   Eigen::PartialPivLU<MatrixXd> lu;
-  Eigen::LLT<MatrixXd> llt_M, llt_S;
-  MatrixXd Y;
+  Eigen::LLT<MatrixXd> llt_S;
+  MatrixXd Z, Zd, sol, kw, kg, kx;
+  VectorXd fx;
   bool use_lu = false;
   VectorXd qtmp;
   MatrixXd Jdi;
+  VectorXd q0, v0, kth[4], kv[4], theta, qi, vi, ui, uc, lami;  // the RKMK4 stages
   int rank_deficient = 0;
 
   explicit Worker(const Problem& prob)
@@ -216,8 +220,8 @@ struct Worker {
   }
 
   // ---- coopid.lie.integrate / dexp_inv ------------------------------------------------
-  VectorXd integrate(const VectorXd& q, const VectorXd& theta) {
-    VectorXd out = q;
+  void integrate(const VectorXd& q, const VectorXd& theta, VectorXd& out) {
+    out = q;
     const auto& s = p.s;
     for (int j = 0; j < s.n_vector; ++j) out[s.vector_qv[2 * j]] += theta[s.vector_qv[2 * j + 1]];
     for (int j = 0; j < s.n_planar; ++j) {
@@ -240,11 +244,10 @@ struct Worker {
         out.segment(iq, nq) = qtmp.segment(iq, nq);
       }
     }
-    return out;
   }
 
-  VectorXd dexp_inv(const VectorXd& q, const VectorXd& theta, const VectorXd& v) {
-    VectorXd out = v;
+  void dexp_inv(const VectorXd& q, const VectorXd& theta, const VectorXd& v, VectorXd& out) {
+    out = v;
     const auto& s = p.s;
     for (int j = 0; j < s.n_planar; ++j) {
       const int iv = s.planar_qv[2 * j + 1];
@@ -264,15 +267,26 @@ struct Worker {
         out.segment(iv, n) = Jdi.block(iv, iv, n, n).partialPivLu().solve(v.segment(iv, n));
       }
     }
-    return out;
   }
 
   // ---- coopid.dynamics -----------------------------------------------------------------
-  void constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t) {
-    pinocchio::computeAllTerms(model, data, q, v);
+  // pose_errors: also the grasp pose errors perr (log6), which a held Runge-Kutta stage needs
+  // only for Baumgarte correction
+  void constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors = true) {
+    // What computeAllTerms gives the Python function, from the two algorithms that compute it:
+    // crba (M, the joint placements and the world-frame joint Jacobians) and nonLinearEffects
+    // (h, the joint velocities and a_gf, the bias accelerations with gravity). The bias
+    // accelerations at zero joint acceleration that the frame accelerations read are
+    // a_i = a_gf_i - oMi^-1 (-g), gravity being a pure linear acceleration of the world frame.
+    pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);  // WORLD: also oMi and J
+    pinocchio::nonLinearEffects(model, data, q, v);
+    const Motion minus_g = -model.gravity;
+    data.a[0].setZero();
+    for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
+      data.a[i] = data.a_gf[i] - data.oMi[i].actInv(minus_g);
     pinocchio::updateFramePlacements(model, data);
     t.M = data.M;
-    t.M.triangularView<Eigen::StrictlyLower>() = t.M.transpose();  // computeAllTerms fills the upper part
+    t.M.triangularView<Eigen::StrictlyLower>() = t.M.transpose();  // crba fills the upper part
     t.h = data.nle;
     t.Jc.resize(nc, nv);
     t.drift.resize(nc);
@@ -293,7 +307,7 @@ struct Worker {
       const Vec6 ae = pinocchio::getFrameAcceleration(model, data, fe, pinocchio::LOCAL).toVector();
       const Vec6 ag = pinocchio::getFrameAcceleration(model, data, fg, pinocchio::LOCAL).toVector();
       const Vec6 dr = ae - X * ag + Motion(rel).cross(Motion(Xvg)).toVector();
-      const Vec6 lg = pinocchio::log6(gMe).toVector();
+      const Vec6 lg = pose_errors ? pinocchio::log6(gMe).toVector() : Vec6::Zero();
       Jf.noalias() = Je - X * Jg;
       for (int i = 0; i < d; ++i) {
         const int a = p.s.axes[i], row = d * k + i;
@@ -360,14 +374,17 @@ struct Worker {
   }
 
   // The KKT matrix [[M, -Jc^T], [Jc, 0]] of coopid.dynamics.kkt_matrix, factored by its Schur
-  // complement: M = L L^T, Y = L^-1 Jc^T, Jc M^-1 Jc^T = Y^T Y = L_S L_S^T (both Cholesky); an
-  // M or a Schur complement that is not positive definite (a singular system) falls back to
-  // LU with partial pivoting of the whole matrix, numpy.linalg.solve's method.
+  // complement: M = U D U^T by Pinocchio's sparse Cholesky along the kinematic tree
+  // (cholesky::decompose; U unit upper triangular, dense solves), Z = U^-1 Jc^T, and Jc M^-1 Jc^T = Z^T D^-1 Z by a dense Cholesky.
+  // An M or a Schur complement that is not positive definite (a singular system) falls back
+  // to LU with partial pivoting of the whole matrix, numpy.linalg.solve's method.
+  // Called right after constraint_terms / full_terms of `t`, whose crba left M in data.M.
   void factor(const Terms& t) {
-    llt_M.compute(t.M);
-    if (llt_M.info() == Eigen::Success) {
-      Y = llt_M.matrixL().solve(t.Jc.transpose());
-      llt_S.compute(Y.transpose() * Y);
+    pinocchio::cholesky::decompose(model, data);
+    if ((data.D.array() > 0).all() && data.Dinv.allFinite()) {
+      Z = data.U.triangularView<Eigen::UnitUpper>().solve(t.Jc.transpose());
+      Zd.noalias() = data.Dinv.asDiagonal() * Z;
+      llt_S.compute(Z.transpose() * Zd);
       if (llt_S.info() == Eigen::Success) {
         use_lu = false;
         return;
@@ -381,14 +398,23 @@ struct Worker {
     lu.compute(K);
   }
 
-  // [x; lam] with [[M, -Jc^T], [Jc, 0]] [x; lam] = B, for the factored matrix (coopid.dynamics.kkt_solve)
-  MatrixXd kkt_solve(const MatrixXd& B) const {
-    if (use_lu) return lu.solve(B);
-    MatrixXd out(nv + nc, B.cols());
-    const MatrixXd w = llt_M.matrixL().solve(B.topRows(nv));  // M x = f + Jc^T lam
-    out.bottomRows(nc) = llt_S.solve(B.bottomRows(nc) - Y.transpose() * w);  // Jc x = g
-    out.topRows(nv) = llt_M.matrixU().solve(w + Y * out.bottomRows(nc));
-    return out;
+  // [x; lam] with [[M, -Jc^T], [Jc, 0]] [x; lam] = B for the matrix factored last (coopid.dynamics.kkt_solve):
+  // lam = S^-1 (g - Z^T D^-1 U^-1 f), x = U^-T D^-1 (U^-1 f + Z lam)
+  template <class MB, class MO>
+  void kkt_solve(const MB& B, MO& out) {
+    if (use_lu) {
+      out = lu.solve(B);
+      return;
+    }
+    out.resize(nv + nc, B.cols());
+    kw = data.U.triangularView<Eigen::UnitUpper>().solve(B.topRows(nv));
+    kg.noalias() = B.bottomRows(nc);
+    kx.noalias() = data.Dinv.asDiagonal() * kw;
+    kg.noalias() -= Z.transpose() * kx;
+    out.bottomRows(nc) = llt_S.solve(kg);
+    kw.noalias() += Z * out.bottomRows(nc);
+    kx.noalias() = data.Dinv.asDiagonal() * kw;
+    out.topRows(nv) = data.U.transpose().triangularView<Eigen::UnitLower>().solve(kx);
   }
 
   // coopid.dynamics.forward_dynamics, on the factored KKT matrix
@@ -400,9 +426,9 @@ struct Worker {
     VectorXd bias = t.drift;
     if (p.r.bg_kp != 0.0 || p.r.bg_kd != 0.0) bias = bias + p.r.bg_kd * t.vrel + p.r.bg_kp * t.perr;
     b.tail(nc) = -bias;
-    const VectorXd x = kkt_solve(b);
-    vdot = x.head(nv);
-    lam = x.tail(nc);
+    kkt_solve(b, fx);
+    vdot = fx.head(nv);
+    lam = fx.tail(nc);
   }
 
   // coopid.poses.pose_error
@@ -500,15 +526,14 @@ struct Worker {
     }
     if (m < n && m > 0) {
       // Fast path for a T of clearly full row rank: with the column-pivoted QR T^T Pi = Q R,
-      // min_i |R_ii| > QR_RANK_MARGIN |R_00| proves that the SVD's rank test would pass (up to
-      // 16 rows); then u_0 = Q_1 R_1^-T Pi^T r is the minimum-norm solution and Q_2 an
+      // min_i |R_ii| > qr_rank_margin(m) |R_00| proves that the SVD's rank test would pass; then u_0 = Q_1 R_1^-T Pi^T r is the minimum-norm solution and Q_2 an
       // orthonormal basis of null(T), which give the same u as the SVD's. Otherwise the SVD
       // decides, as in the Python function.
       const Eigen::ColPivHouseholderQR<MatrixXd> qr(T.transpose());
       const MatrixXd& QR = qr.matrixQR();
       double rmin = std::numeric_limits<double>::infinity();
       for (Eigen::Index i = 0; i < m; ++i) rmin = std::min(rmin, std::fabs(QR(i, i)));
-      if (m <= 16 && rmin > QR_RANK_MARGIN * std::fabs(QR(0, 0))) {
+      if (rmin > qr_rank_margin(m) * std::fabs(QR(0, 0))) {
         const MatrixXd Q = qr.householderQ();
         const VectorXd rp = qr.colsPermutation().transpose() * r;
         const VectorXd y = QR.topLeftCorner(m, m).triangularView<Eigen::Upper>().transpose().solve(rp);
@@ -517,8 +542,8 @@ struct Worker {
           u = u0;
           return false;
         }
-        const MatrixXd Z = Q.rightCols(n - m);
-        u = u0 + Z * min_norm_lstsq(*P * Z, *pp - *P * u0);
+        const MatrixXd Zn = Q.rightCols(n - m);
+        u = u0 + Zn * min_norm_lstsq(*P * Zn, *pp - *P * u0);
         return false;
       }
     }
@@ -546,13 +571,13 @@ struct Worker {
       return false;
     }
     const VectorXd u0 = V.leftCols(rank) * ((U.leftCols(rank).transpose() * r).cwiseQuotient(sv.head(rank)));
-    const MatrixXd Z = V.rightCols(n - rank);
-    if (Z.cols() == 0) {
+    const MatrixXd Zn = V.rightCols(n - rank);
+    if (Zn.cols() == 0) {
       u = u0;
       return false;
     }
-    const VectorXd z = min_norm_lstsq(*P * Z, *pp - *P * u0);
-    u = u0 + Z * z;
+    const VectorXd z = min_norm_lstsq(*P * Zn, *pp - *P * u0);
+    u = u0 + Zn * z;
     return false;
   }
 
@@ -574,9 +599,11 @@ struct Worker {
     rhs.topLeftCorner(nv, nu) = S.transpose();
     rhs.col(nu).head(nv) = -t.h;
     rhs.col(nu).tail(nc) = -t.drift;
-    sol = kkt_solve(rhs);
-    const MatrixXd Av = sol.topLeftCorner(nv, nu), Al = sol.bottomLeftCorner(nc, nu);
-    const VectorXd bv = sol.col(nu).head(nv), bl = sol.col(nu).tail(nc);
+    kkt_solve(rhs, sol);
+    const auto Av = sol.topLeftCorner(nv, nu);
+    const auto Al = sol.bottomLeftCorner(nc, nu);
+    const auto bv = sol.col(nu).head(nv);
+    const auto bl = sol.col(nu).tail(nc);
 
     const MatrixXd Nt = internal_rows(t.G);
     const MatrixXd NW = Nt * wrench_map(t);
@@ -623,7 +650,9 @@ struct Worker {
     for (int it = 0; it < 20; ++it) {
       constraint_terms(q, zero, t);
       if (max_abs(t.perr) <= 0.01 * tol) break;
-      q = integrate(q, -min_norm_lstsq(t.Jc, t.perr));
+      const VectorXd dq = -min_norm_lstsq(t.Jc, t.perr);
+      const VectorXd q_old = q;
+      integrate(q_old, dq, q);
     }
     constraint_terms(q, v, t);
     const MatrixXd MinvJt = t.M.partialPivLu().solve(t.Jc.transpose());
@@ -745,37 +774,37 @@ struct Worker {
       if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
       if (k == n - 1) break;
       // coopid.simulator.rkmk4_step
-      const VectorXd q0 = q, v0 = v;
-      VectorXd kth[4], kv[4];
+      q0 = q;
+      v0 = v;
       kth[0] = v0;
       kv[0] = vdot;
       const double cs[3] = {0.5, 0.5, 1.0};
       for (int st = 0; st < 3; ++st) {
         const double c = cs[st];
-        const VectorXd theta = c * dt * kth[st];
-        const VectorXd qi = integrate(q0, theta);
-        const VectorXd vi = v0 + c * dt * kv[st];
-        VectorXd ui = u, lami, ai, uc;
+        theta = (c * dt) * kth[st];
+        integrate(q0, theta, qi);
+        vi = v0 + (c * dt) * kv[st];
         if (r.hold != 0) {
-          constraint_terms(qi, vi, ti);
+          constraint_terms(qi, vi, ti, r.bg_kp != 0.0 || r.bg_kd != 0.0);
           factor(ti);
+          forward(ti, u, kv[st + 1], lami);
         } else {
           full_terms(qi, vi, ti);
           factor(ti);
           controller(k * stride + (st == 2 ? 2 : 1), qi, vi, ti, uc, ui, nullptr);
+          forward(ti, ui, kv[st + 1], lami);
         }
-        forward(ti, ui, ai, lami);
-        kth[st + 1] = dexp_inv(q0, theta, vi);
-        kv[st + 1] = ai;
+        dexp_inv(q0, theta, vi, kth[st + 1]);
       }
       const double w[4] = {dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0};
-      VectorXd th = w[0] * kth[0], dv = w[0] * kv[0];
+      theta = w[0] * kth[0];
+      vi = w[0] * kv[0];
       for (int i = 1; i < 4; ++i) {
-        th += w[i] * kth[i];
-        dv += w[i] * kv[i];
+        theta += w[i] * kth[i];
+        vi += w[i] * kv[i];
       }
-      q = integrate(q0, th);
-      v = v0 + dv;
+      integrate(q0, theta, q);
+      v = v0 + vi;
       if (!(q.allFinite() && v.allFinite()) || v.cwiseAbs().maxCoeff() > r.max_state) {
         o.status = 3;
         ++k;

@@ -255,13 +255,14 @@ def build(recipe: Recipe, force: bool = False, log: Callable[[str], None] | None
     return out
 
 
-def load(recipe: Recipe, auto_build: bool = True) -> ctypes.CDLL:
+def load(recipe: Recipe, auto_build: bool = True, log: Callable[[str], None] | None = None) -> ctypes.CDLL:
     """The library of ``recipe``, loaded; built first (under the lock) if needed and allowed.
 
     Args:
         recipe: What is compiled.
         auto_build: Build a missing, stale or unloadable library (unless an earlier automatic
             build of the same key failed: then its error is raised, and :func:`build` retries).
+        log: Called with a line just before this process compiles.
 
     Returns:
         The loaded library.
@@ -284,6 +285,8 @@ def load(recipe: Recipe, auto_build: bool = True) -> ctypes.CDLL:
         if lib is None:
             if failed.is_file():
                 raise KernelBuildError(failed.read_text())
+            if log is not None:
+                log(f"compiling {out}")
             _compile(recipe, out, key)
             lib, why = _open(out, key)
             if lib is None:

@@ -34,11 +34,13 @@ class Kernel:
         fallback: What runs without it, for the notice ("the NumPy rollout, several times slower").
         bind: Sets the argument and return types of the library's functions (an
             ``AttributeError`` for a missing function makes the library unusable).
+        cost: What a build takes, for the line printed when it compiles on first use.
     """
 
     def __init__(self, source: Path, name: str, what: str, fallback: str,
-                 bind: Callable[[ctypes.CDLL], ctypes.CDLL]) -> None:
+                 bind: Callable[[ctypes.CDLL], ctypes.CDLL], cost: str) -> None:
         self.source, self.name, self.what, self.fallback, self._bind = Path(source), name, what, fallback, bind
+        self.cost = cost
         self._lock = threading.RLock()
         self._lib: ctypes.CDLL | None = None
         self._noticed = False
@@ -64,7 +66,7 @@ class Kernel:
             if self._lib is not None:
                 return self._lib
             try:
-                lib = self._bind(builder.load(self.recipe(), auto_build=auto_build))
+                lib = self._bind(builder.load(self.recipe(), auto_build=auto_build, log=self._announce))
             except KernelBuildError as exc:
                 self.reason = exc.reason
                 raise
@@ -73,6 +75,10 @@ class Kernel:
                 raise KernelBuildError(self.reason) from exc
             self._lib, self.reason = lib, None
             return lib
+
+    def _announce(self, _line: str) -> None:
+        print(f"coopid: building the compiled {self.what} (once per Python environment, {self.cost}) ...",
+              file=sys.stderr, flush=True)
 
     def library_path(self) -> Path:
         """Where the library for this source, compiler, headers and flags is cached (may not exist yet).

@@ -48,7 +48,7 @@ import numpy as np
 from ..exceptions import InvalidArgument
 from .outcome import RolloutOutcome
 
-__all__ = ["SampledTrajectory", "prepare_reference", "reference_gains", "run_reference"]
+__all__ = ["SampledTrajectory", "prepare_reference", "reference_gains", "run_reference", "uses_engine"]
 
 
 
@@ -189,6 +189,20 @@ def run_reference(rollout: Any, kp: Any, kd: Any, base_kp: Any = None, base_kd: 
     return RolloutOutcome(fitness, diverged, tuple(reasons), errors, time.perf_counter() - start, projections)
 
 
+def uses_engine(rollout: Any) -> bool:
+    """Whether the reference rollouts run on the compiled engine (built here on first use).
+
+    Args:
+        rollout: A :class:`~coopid.tuning.rollout.BatchRollout` with ``backend="reference"``.
+
+    Returns:
+        True unless the engine cannot be built or ``$COOPID_NATIVE`` is ``0``.
+    """
+    from .. import engine
+
+    return engine.use_compiled("auto", rollout._reference_controller)
+
+
 # The compiled engine's run settings of a rollout plan, built once per plan and dropped with it.
 _run_plans: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -204,7 +218,7 @@ def _rollouts(rollout: Any, plan: Any, kp: np.ndarray, kd: np.ndarray, bkp: np.n
     from ..controller import Gains
 
     ctrl = rollout._reference_controller
-    if engine.use_compiled("auto", ctrl):
+    if uses_engine(rollout):
         run_plan = _run_plans.get(plan)
         if run_plan is None:
             run_plan = _run_plans[plan] = engine.RunPlan(

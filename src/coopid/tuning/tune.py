@@ -229,15 +229,11 @@ def tune_gains(
             memo = _read_checkpoint(ckpt, config)
     elif resume:
         raise InvalidArgument("resume", True, "used with checkpoint_dir")
-    if progress and problem.rollout.backend != "python":
-        from . import native
-
-        if native.needs_build():
-            import sys
-
-            print("coopid: building the compiled rollout kernel (once per Python environment, about 1.5 minutes and "
-                  "3.4 GB of memory)", file=sys.stderr, flush=True)
     problem.rollout.uses_native()  # compile the kernel here once, not in every worker
+    if problem.rollout.backend == "reference":
+        from .rollout_reference import uses_engine
+
+        uses_engine(problem.rollout)  # the same for the simulation engine of the reference rollouts
     evaluator = make_evaluator(workers, scheduler, executor)
     bar = None
     if progress:

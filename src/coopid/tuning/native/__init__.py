@@ -61,7 +61,8 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
 
 
 #: The rollout kernel (:class:`coopid.native.kernel.Kernel`); the functions below are its methods.
-KERNEL = Kernel(SOURCE, "native", "rollout kernel", "the NumPy rollout, several times slower", _bind)
+KERNEL = Kernel(SOURCE, "native", "rollout kernel", "the NumPy rollout, several times slower", _bind,
+                "about 1.5 minutes and 3.4 GB of memory")
 
 
 def kernel_recipe():
