@@ -92,7 +92,9 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
     t0 = time.perf_counter()
 
     def write(tmp: Path) -> None:
+        import multiprocessing
         import threading
+        from concurrent.futures import ProcessPoolExecutor
 
         from .controller import CooperativeController
         from .models import load_system
@@ -100,62 +102,64 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         from .tuning import native
         from .tuning.fitness import fitness
         from .tuning.tune import tune_gains
-        from .viz.plots import fitness_history, gain_history, write_figures
 
         # The compiled rollout kernel builds (about 1.5 minutes, once per Python environment) on the other
         # core while the runs that do not need it are simulated and drawn.
         kernel = threading.Thread(target=native.use_kernel, daemon=True)
         kernel.start()
-        systems = {base: load_system("paper", base=base) for base in BASES}
-        kp, kd = PAPER_CLAIMS["tuned_kp"], PAPER_CLAIMS["tuned_kd"]
-        for base, system in systems.items():
-            for name, gains in (("hand", (HAND_KP, HAND_KD)), ("paper-gains", (kp, kd))):
-                _log(progress, t0, f"{name} run, {base} base (kp {gains[0]:g}, kd {gains[1]:g}, "
-                                   f"{cfg.t_final} s at {cfg.dt} s)")
-                run = simulate(system, CooperativeController(system, kp=gains[0], kd=gains[1]),
-                               t_final=cfg.t_final, dt=cfg.dt)
-                run.save(tmp / "runs" / f"{name}-{base}")
-                write_figures(run, tmp / "figures" / f"{name}-{base}", formats=cfg.formats)
-        if kernel.is_alive():
-            _log(progress, t0, "waiting for the compiled rollout kernel (built once per Python environment)")
-        kernel.join()
-        paper_fitness = {}
-        for base, system in systems.items():
-            _log(progress, t0, f"HEA tuning, {base} base ({cfg.popsize} x {cfg.generations}, seed {cfg.seed})")
-            tuned = tune_gains(system, "hea", popsize=cfg.popsize, generations=cfg.generations, seed=cfg.seed,
-                               workers=cfg.workers, progress=progress is not None,
-                               validation_t_final=cfg.t_final, validation_dt=cfg.dt)
-            tuned.save(tmp / "tuning" / base)
-            tuned.validation.save(tmp / "runs" / f"tuned-{base}")
-            write_figures(tuned.validation, tmp / "figures" / f"tuned-{base}", formats=cfg.formats)
-            paper_fitness[base] = {"paper_gains": fitness(system, kp, kd), "hand_tuned": fitness(system, 16, 10)}
-        (tmp / "fitness_of_reference_gains.json").write_text(json.dumps(paper_fitness, indent=2))
+        # Figures are drawn from the saved files by a second process while this one computes: drawing is
+        # about half of the work and needs nothing that comes later.
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        drawn = []
 
-        from .tuning.ablation import run_ablation
+        def draw(fn: Any, *args: Any) -> None:
+            drawn.append(pool.submit(fn, *args))
 
-        run_ablation(tmp / "ablation", systems["fixed"], seeds=cfg.ablation_seeds, popsize=cfg.popsize,
-                     generations=cfg.generations, t_final=cfg.t_final, dt=cfg.dt, workers=cfg.workers,
-                     landscape_points=cfg.landscape_points, log=lambda text: _log(progress, t0, text))
-        _landscape_figure(tmp, cfg.formats)
+        try:
+            systems = {base: load_system("paper", base=base) for base in BASES}
+            kp, kd = PAPER_CLAIMS["tuned_kp"], PAPER_CLAIMS["tuned_kd"]
+            for base, system in systems.items():
+                for name, gains in (("hand", (HAND_KP, HAND_KD)), ("paper-gains", (kp, kd))):
+                    _log(progress, t0, f"{name} run, {base} base (kp {gains[0]:g}, kd {gains[1]:g}, "
+                                       f"{cfg.t_final} s at {cfg.dt} s)")
+                    run = simulate(system, CooperativeController(system, kp=gains[0], kd=gains[1]),
+                                   t_final=cfg.t_final, dt=cfg.dt)
+                    run.save(tmp / "runs" / f"{name}-{base}")
+                    draw(_run_figures, tmp / "runs" / f"{name}-{base}", tmp / "figures" / f"{name}-{base}",
+                         cfg.formats)
+            if kernel.is_alive():
+                _log(progress, t0, "waiting for the compiled rollout kernel (built once per Python environment)")
+            kernel.join()
+            paper_fitness = {}
+            for base, system in systems.items():
+                _log(progress, t0, f"HEA tuning, {base} base ({cfg.popsize} x {cfg.generations}, seed {cfg.seed})")
+                tuned = tune_gains(system, "hea", popsize=cfg.popsize, generations=cfg.generations, seed=cfg.seed,
+                                   workers=cfg.workers, progress=progress is not None,
+                                   validation_t_final=cfg.t_final, validation_dt=cfg.dt)
+                tuned.save(tmp / "tuning" / base)
+                tuned.validation.save(tmp / "runs" / f"tuned-{base}")
+                draw(_run_figures, tmp / "runs" / f"tuned-{base}", tmp / "figures" / f"tuned-{base}", cfg.formats)
+                draw(_tuning_figures, tmp, base, cfg.formats)
+                paper_fitness[base] = {"paper_gains": fitness(system, kp, kd), "hand_tuned": fitness(system, 16, 10)}
+            (tmp / "fitness_of_reference_gains.json").write_text(json.dumps(paper_fitness, indent=2))
 
-        _log(progress, t0, "tuning figures")
-        for base in BASES:
-            hist = np.load(tmp / "tuning" / base / "history.npz")
-            folder = tmp / "figures" / f"tuning-{base}"
-            folder.mkdir(parents=True)
-            for name, fig in (("gain_history", gain_history(hist["best_x"], names=("kp", "kd"), log=True,
-                                                            title=f"HEA best gains per generation, {base} base")),
-                              ("fitness_history", fitness_history(hist["best_f"], hist["mean_f"],
-                                                                  title=f"HEA fitness per generation, {base} base"))):
-                for fmt in cfg.formats:
-                    fig.savefig(folder / f"{name}.{fmt}", dpi=150)
-                _close(fig)
+            from .tuning.ablation import run_ablation
 
-        _log(progress, t0, "HTML replay of fixed against floating")
-        from .viz.replay import replay
+            run_ablation(tmp / "ablation", systems["fixed"], seeds=cfg.ablation_seeds, popsize=cfg.popsize,
+                         generations=cfg.generations, t_final=cfg.t_final, dt=cfg.dt, workers=cfg.workers,
+                         landscape_points=cfg.landscape_points, log=lambda text: _log(progress, t0, text))
+            draw(_landscape_figure, tmp, cfg.formats)
 
-        replay([tmp / "runs" / "hand-fixed", tmp / "runs" / "hand-floating"], html=tmp / "replay.html",
-               labels=["fixed base", "free-floating base"])
+            _log(progress, t0, "HTML replay of fixed against floating")
+            from .viz.replay import replay
+
+            replay([tmp / "runs" / "hand-fixed", tmp / "runs" / "hand-floating"], html=tmp / "replay.html",
+                   labels=["fixed base", "free-floating base"])
+            _log(progress, t0, "waiting for the figures")
+            for job in drawn:
+                job.result()  # a failed figure fails the reproduction (nothing is moved into place)
+        finally:
+            pool.shutdown(cancel_futures=True)
 
         _log(progress, t0, "report")
         numbers = report_numbers(tmp)
@@ -168,6 +172,29 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
     path = atomic_directory(out, write, force=force)
     _log(progress, t0, f"done: {path / 'report.md'}")
     return path
+
+
+def _run_figures(run: Path, folder: Path, formats: tuple[str, ...]) -> None:
+    """figures/<run>/: every figure of a saved run (drawn in the figure process)."""
+    from .viz.plots import write_figures
+
+    write_figures(run, folder, formats=formats)
+
+
+def _tuning_figures(folder: Path, base: str, formats: tuple[str, ...]) -> None:
+    """figures/tuning-<base>/: the best gains and the fitness per generation of a saved tuning."""
+    from .viz.plots import fitness_history, gain_history
+
+    hist = np.load(folder / "tuning" / base / "history.npz")
+    out = folder / "figures" / f"tuning-{base}"
+    out.mkdir(parents=True)
+    for name, fig in (("gain_history", gain_history(hist["best_x"], names=("kp", "kd"), log=True,
+                                                    title=f"HEA best gains per generation, {base} base")),
+                      ("fitness_history", fitness_history(hist["best_f"], hist["mean_f"],
+                                                          title=f"HEA fitness per generation, {base} base"))):
+        for fmt in formats:
+            fig.savefig(out / f"{name}.{fmt}", dpi=150)
+        _close(fig)
 
 
 def _landscape_figure(folder: Path, formats: tuple[str, ...]) -> None:

@@ -130,9 +130,11 @@ def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | o
         PYPLOT.reset(token)
     paths = []
     for name, fig in figs.items():
-        for fmt in fmts:
+        for i, fmt in enumerate(fmts):
             path = out / f"{prefix}{name}.{fmt}"
             save_atomic(fig, path, fmt, dpi)
             paths.append(path)
+            if i == 0:  # the layout is done: the other formats reuse it instead of solving it again
+                fig.set_layout_engine("none")
     return paths
 
