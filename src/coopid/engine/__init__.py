@@ -61,7 +61,7 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
 
 #: The simulation engine (:class:`coopid.native.kernel.Kernel`).
 KERNEL = Kernel(Path(__file__).with_name("engine.cpp"), "engine", "simulation engine",
-                "the Python closed loop, ten to thirty times slower", _bind, "about a minute and 2.5 GB of memory")
+                "the Python closed loop, ten to thirty times slower", _bind, "about 1.5 minutes and 3.9 GB of memory")
 
 
 def compiled_reason(controller: Any) -> str | None:

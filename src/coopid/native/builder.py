@@ -9,7 +9,9 @@ foreign or stale is detected when it is loaded and rebuilt (or reported), never 
 
 Parallel processes (pytest workers, a process pool, Dask workers on one machine) share the
 cache: :func:`build` compiles under an exclusive ``fcntl.flock`` on ``<name>-<key>.lock`` next to
-the library, so one process compiles while the others wait and then load what it built. A
+the library, so one process compiles while the others wait and then load what it built; a
+second lock, ``compile.lock``, lets one compiler run at a time in the cache folder (one per
+kernel would need 3.5 to 4 GB each at once). A
 failed compilation leaves ``<name>-<key>.failed`` with the compiler's output, so that automatic
 builds (``auto_build`` in :func:`load`) do not retry it in every process; an explicit
 :func:`build` retries.
@@ -35,6 +37,8 @@ __all__ = ["Recipe", "build", "cache_dir", "cache_key", "can_build", "compiler",
 
 #: The exported function every library built here has; it returns the library's cache key.
 KEY_SYMBOL = "coopid_kernel_key"
+#: The lock file in the cache folder that lets one compiler run at a time (of any kernel).
+COMPILE_LOCK = "compile.lock"
 
 
 @dataclass(frozen=True)
@@ -212,7 +216,8 @@ def _compile(recipe: Recipe, out: Path, key: str) -> None:
                *(f"-I{d}" for d in recipe.include_dirs), *map(str, recipe.sources), str(stub),
                "-o", str(lib), *recipe.link_args]
         try:
-            proc = subprocess.run(cmd, capture_output=True, text=True)
+            with _FileLock(out.parent / COMPILE_LOCK):  # one compiler at a time: each needs 3.5-4 GB
+                proc = subprocess.run(cmd, capture_output=True, text=True)
         except OSError as exc:
             proc = subprocess.CompletedProcess(cmd, 1, "", str(exc))
         if proc.returncode != 0 or not lib.is_file():

@@ -202,6 +202,20 @@ class BatchRollout:
             return native.use_kernel(required=True)  # builds it once, or raises KernelBuildError
         return os.environ.get("COOPID_NATIVE", "1") != "0" and native.use_kernel()
 
+    def rollout_path(self) -> str:
+        """Which code runs :meth:`run` here (recorded with a tuning as ``rollout_path``).
+
+        Returns:
+            ``"native"`` (the planar rollout kernel), ``"numpy"`` (the NumPy batch),
+            ``"engine"`` (the compiled closed loop of :mod:`coopid.engine`, backend
+            ``"reference"``) or ``"python"`` (simulate's Python loop, backend ``"reference"``).
+        """
+        if self.backend == "reference":
+            from .rollout_reference import uses_engine
+
+            return "engine" if uses_engine(self) else "python"
+        return "native" if self.uses_native() else "numpy"
+
     def run(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
             base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
         """Roll out P gain sets; gains are (P,) (one kp, one kd) or (P, 3) per variable.

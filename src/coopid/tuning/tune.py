@@ -265,5 +265,6 @@ def tune_gains(
     meta = {"format": TUNING_FORMAT, "format_version": 1, "config": config, "versions": versions(),
             "seed": int(seed), "wall_time": wall, "rollouts": rec.rollouts, "replayed": len(memo),
             "evaluations": int(len(hist.evaluated_f)), "pinocchio_time": rec.pin_time,
-            "workers": getattr(evaluator, "workers", workers), "diverged": rec.reasons}
+            "workers": getattr(evaluator, "workers", workers), "diverged": rec.reasons,
+            "rollout_path": problem.rollout.rollout_path()}
     return TuningResult(best, best_f, hist, validation, meta)
