@@ -14,8 +14,9 @@ zero gravity; docs/spatial.md) this
    (about 13 MB: the meshes are embedded, each file once, so it opens without network or files).
 
 It prints the tuned gains, the fitness of both gain sets and each run's largest errors.
-Takes 40-65 s on a 2-core machine (measured: tuning 30-46 s, each 4 s run 1-2 s, the replay
-page 3-4 s, loading the system with its meshes about 1 s per Panda). Run:
+Takes about 10 s on a 2-core machine with the compiled simulation engine (measured: tuning
+0.9 s, each 4 s run 0.1 s, the replay page 3 s, loading the system with its meshes about 1 s
+per Panda; 40-65 s on the Python loop). Run:
 ``python scripts/spatial_pair.py [--out results/spatial-pair] [--popsize 10] [--generations 10]
 [--seed 0]``.
 """
