@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..exceptions import InvalidArgument, KernelBuildError, UnknownName
-from ..native.kernel import Kernel
+from ..native.kernel import CModel, Kernel
 from .plan import OUT_ARRAYS, EngineOut, EngineRun, EngineSystem, RunPlan, SystemPlan, sample_times
 
 __all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "RunPlan", "compiled_reason", "reason_text", "run",
@@ -99,38 +99,16 @@ def use_compiled(engine: str, controller: Any) -> bool:
     return KERNEL.use()
 
 
-class _Model:
-    """A C++ pinocchio::Model loaded from ``Model.saveToString()``."""
-
-    def __init__(self, model: Any) -> None:
-        lib = KERNEL.load()
-        text = model.saveToString().encode()
-        err = ctypes.create_string_buffer(1024)
-        self._lib = lib
-        self.handle = lib.coopid_engine_model_load(text, len(text), err, len(err))
-        if not self.handle:
-            raise KernelBuildError(f"loading the model in C++ failed: {err.value.decode()}")
-        dims = np.zeros(4, np.intc)
-        lib.coopid_engine_model_dims(self.handle, dims.ctypes.data)
-        if (dims[0], dims[1]) != (model.nq, model.nv):
-            raise KernelBuildError("the C++ model does not match the Python one")
-
-    def __del__(self) -> None:
-        h, self.handle = getattr(self, "handle", None), None
-        if h:
-            self._lib.coopid_engine_model_free(h)
-
-
 # The C++ model and index sets of a system, built once per system and dropped with it.
 _systems: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
 
 
-def _prepared(system: Any) -> tuple[_Model, SystemPlan]:
+def _prepared(system: Any) -> tuple[CModel, SystemPlan]:
     with _lock:
         cached = _systems.get(system)
         if cached is None:
-            cached = _systems[system] = (_Model(system.model), SystemPlan(system))
+            cached = _systems[system] = (CModel(KERNEL, system.model, "coopid_engine_model"), SystemPlan(system))
         return cached
 
 
@@ -154,7 +132,7 @@ def reason_text(status: int, t: float, residual: float) -> str:
             3: f"state diverged in the step from t = {t:.4f} s"}[status]
 
 
-def _call(model: _Model, splan: SystemPlan, run_struct: EngineRun, out: EngineOut) -> None:
+def _call(model: CModel, splan: SystemPlan, run_struct: EngineRun, out: EngineOut) -> None:
     err = ctypes.create_string_buffer(1024)
     if KERNEL.load().coopid_engine_run(model.handle, ctypes.byref(splan.struct), ctypes.byref(run_struct),
                                        ctypes.byref(out), err, len(err)) != 0:

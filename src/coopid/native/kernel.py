@@ -21,7 +21,7 @@ from ..exceptions import KernelBuildError
 from . import builder
 from .toolchain import recipe
 
-__all__ = ["Kernel"]
+__all__ = ["CModel", "Kernel"]
 
 
 class Kernel:
@@ -153,3 +153,39 @@ class Kernel:
                     print(f"coopid: the compiled {self.what} is unavailable ({first}); using {self.fallback} "
                           "(`coopid build-kernel` says why)", file=sys.stderr)
             return False
+
+
+class CModel:
+    """A kernel's C++ ``pinocchio::Model``, loaded from ``Model.saveToString()`` and freed with this object.
+
+    Every kernel exports ``<prefix>_load(text, len, err, errlen)``, ``<prefix>_dims(model, out)``
+    (nq, nv, njoints, nframes) and ``<prefix>_free(model)``.
+
+    Args:
+        kernel: The kernel (loaded, or built on first use).
+        model: The Python ``pinocchio.Model``.
+        prefix: The prefix of the kernel's three functions.
+
+    Raises:
+        KernelBuildError: The C++ side could not read the model, or it does not match.
+    """
+
+    def __init__(self, kernel: Kernel, model: object, prefix: str) -> None:
+        import numpy as np
+
+        lib = kernel.load()
+        text = model.saveToString().encode()  # type: ignore[attr-defined]
+        err = ctypes.create_string_buffer(1024)
+        self._free = getattr(lib, f"{prefix}_free")
+        self.handle = getattr(lib, f"{prefix}_load")(text, len(text), err, len(err))
+        if not self.handle:
+            raise KernelBuildError(f"loading the model in C++ failed: {err.value.decode()}")
+        dims = np.zeros(4, np.intc)
+        getattr(lib, f"{prefix}_dims")(self.handle, dims.ctypes.data)
+        if (dims[0], dims[1]) != (model.nq, model.nv):  # type: ignore[attr-defined]
+            raise KernelBuildError("the C++ model does not match the Python one")
+
+    def __del__(self) -> None:
+        h, self.handle = getattr(self, "handle", None), None
+        if h:
+            self._free(h)

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ...exceptions import KernelBuildError
-from ...native.kernel import Kernel
+from ...native.kernel import CModel, Kernel
 
 __all__ = ["KERNEL", "SOURCE", "available", "build", "can_build", "kernel_recipe", "library_path", "native_run",
            "needs_build", "plan_arrays", "unavailable_reason", "use_kernel"]
@@ -141,28 +141,6 @@ def unavailable_reason() -> str | None:
     return KERNEL.reason
 
 
-class _Model:
-    """A C++ pinocchio::Model loaded from ``Model.saveToString()``."""
-
-    def __init__(self, model) -> None:
-        lib = _load()
-        text = model.saveToString().encode()
-        err = ctypes.create_string_buffer(1024)
-        self._lib = lib
-        self.handle = lib.coopid_model_load(text, len(text), err, len(err))
-        if not self.handle:
-            raise KernelBuildError(f"loading the model in C++ failed: {err.value.decode()}")
-        dims = np.zeros(4, np.intc)
-        lib.coopid_model_dims(self.handle, dims.ctypes.data)
-        if (dims[0], dims[1]) != (model.nq, model.nv):
-            raise KernelBuildError("the C++ model does not match the Python one")
-
-    def __del__(self) -> None:
-        h, self.handle = getattr(self, "handle", None), None
-        if h:
-            self._lib.coopid_model_free(h)
-
-
 def _c(x, dtype=np.float64) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=dtype)
 
@@ -204,7 +182,7 @@ def plan_arrays(plan, model) -> dict:
         scalar = np.stack((lay.scalar_q, lay.scalar_v), axis=1).astype(np.intc).reshape(-1, 2)
         traj = np.concatenate((plan.pose, plan.velocity, plan.acceleration), axis=1)  # (n_steps + 1, 9)
         st = {
-            "cmodel": _Model(model),
+            "cmodel": CModel(KERNEL, model, "coopid_model"),
             "planar": _c(planar, np.intc), "scalar": _c(scalar, np.intc),
             "D": _c(lay.D), "rf_mask": _c(np.array([f.mask for f in frames])),
             "rf_qidx": _c(qidx, np.intc), "rf_c": _c(rf_c),
