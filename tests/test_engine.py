@@ -143,3 +143,15 @@ def test_reference_rollouts_on_the_engine(monkeypatch):
     np.testing.assert_allclose(fast.fitness, slow.fitness, rtol=1e-9)
     np.testing.assert_allclose(fast.errors, slow.errors, rtol=0, atol=1e-12)
     assert fast.reasons == slow.reasons and fast.projections == slow.projections
+
+
+def test_a_model_changed_in_place_is_loaded_again():
+    """The engine keeps a C++ copy of the model; changing the Python model must reach it."""
+    system = coopid.load_system("paper", base="floating", visual=False)
+    ctrl = coopid.CooperativeController(system, kp=16.0, kd=10.0)
+    before = coopid.simulate(system, ctrl, t_final=0.05, engine="compiled")
+    system.model.inertias[system.model.getJointId("object_root_joint")].mass *= 2.0
+    after = coopid.simulate(system, ctrl, t_final=0.05, engine="compiled")
+    python = coopid.simulate(system, ctrl, t_final=0.05, engine="python")
+    assert np.abs(after.joint_torque - before.joint_torque).max() > 1e-3
+    np.testing.assert_allclose(after.joint_torque, python.joint_torque, rtol=0, atol=1e-9)

@@ -20,6 +20,12 @@ added). Baumgarte stabilisation is available too (``baumgarte=(kp, kd)``, off by
 The controller is sampled once per ``control_period`` and held (zero-order hold, the paper's
 Table 1: controller once per step, then the Runge-Kutta step), or evaluated at every stage
 (``control_period=None``, a continuous-time input).
+
+This module's loop (``_run_python`` with :func:`project` and :func:`rkmk4_step`) runs any
+controller callable, and it is the specification of the compiled engine
+(:mod:`coopid.engine`), which :func:`simulate` takes for a
+:class:`~coopid.CooperativeController`: the same step in C++, about 25 times faster, every
+recorded array equal to about 1e-13 (``tests/test_engine.py``).
 """
 
 from __future__ import annotations

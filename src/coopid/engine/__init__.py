@@ -99,17 +99,21 @@ def use_compiled(engine: str, controller: Any) -> bool:
     return KERNEL.use()
 
 
-# The C++ model and index sets of a system, built once per system and dropped with it.
+# The C++ model and index sets of a system, built once per system and dropped with it. The
+# model's text is compared at every use, so a model changed in place after a first run (its
+# gravity, an inertia) is loaded again rather than simulated stale (about 1 ms for two Pandas).
 _systems: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
 
 
 def _prepared(system: Any) -> tuple[CModel, SystemPlan]:
+    text = system.model.saveToString()
     with _lock:
         cached = _systems.get(system)
-        if cached is None:
-            cached = _systems[system] = (CModel(KERNEL, system.model, "coopid_engine_model"), SystemPlan(system))
-        return cached
+        if cached is None or cached[0] != text:
+            cached = _systems[system] = (text, CModel(KERNEL, system.model, "coopid_engine_model"),
+                                         SystemPlan(system))
+        return cached[1], cached[2]
 
 
 class CompiledRun(NamedTuple):
