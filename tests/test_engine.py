@@ -19,7 +19,6 @@ from coopid import engine
 from coopid.exceptions import InvalidArgument, UnknownName
 
 
-
 @pytest.fixture(autouse=True, scope="module")
 def _compiled_engine():
     """Build the engine when these tests run (not at collection); skip where it cannot be built."""

@@ -18,8 +18,8 @@ import pytest
 
 from coopid.cli import main
 from coopid.exceptions import KernelBuildError
-from coopid.tuning import native
 from coopid.native import builder, toolchain
+from coopid.tuning import native
 
 GXX = shutil.which("g++")
 pytestmark = pytest.mark.skipif(GXX is None, reason="no g++")
