@@ -1,7 +1,8 @@
 """The compiled closed loop of :func:`coopid.simulate` (optional, used by default when built).
 
-``engine.cpp`` computes, with Pinocchio's C++ API and Eigen, exactly what the Python closed
-loop computes for a :class:`~coopid.CooperativeController`: the same constraint rows (LOCAL
+``engine.cpp`` computes, with Pinocchio's C++ API and Eigen, what the Python closed loop
+computes for a :class:`~coopid.CooperativeController`, to rounding (its dense factorisations
+are Eigen's, not LAPACK's): the same constraint rows (LOCAL
 frame welds), drift, projection, RKMK4 stages on :mod:`coopid.lie`'s exact maps, the
 controller's affine map with its internal rows, station keeping, posture task and saturation,
 Baumgarte correction, held or continuous control, and the recording of every array of a
@@ -61,7 +62,7 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
 
 #: The simulation engine (:class:`coopid.native.kernel.Kernel`).
 KERNEL = Kernel(Path(__file__).with_name("engine.cpp"), "engine", "simulation engine",
-                "the Python closed loop, ten to thirty times slower", _bind, "about 1.5 minutes and 3.9 GB of memory")
+                "the Python closed loop, 14 to 25 times slower", _bind, "about 1.5 minutes and 3.9 GB of memory")
 
 
 def compiled_reason(controller: Any) -> str | None:
