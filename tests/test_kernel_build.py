@@ -67,6 +67,26 @@ print(json.dumps({"t0": t0, "answer": lib.answer()}))
 """
 
 
+def test_two_kernels_compile_one_after_the_other(cxx, tmp_path, monkeypatch):
+    """Two different kernels asked for at once (reproduce's thread and simulate): one compiler at a time."""
+    import threading
+
+    monkeypatch.setenv("CXX_DELAY", "1")
+    recipes = []
+    for name in ("one", "two"):
+        src = tmp_path / f"{name}.cpp"
+        src.write_text(f'extern "C" int {name}(void) {{ return 1; }}\n')
+        recipes.append(builder.Recipe(sources=(src,), name=name))
+    threads = [threading.Thread(target=builder.load, args=(r,)) for r in recipes]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    times = [(line.split()[0], float(line.split()[1])) for line in cxx.read_text().splitlines()]
+    assert [k for k, _ in times] == ["start", "end", "start", "end"]  # never two at once
+    assert (tmp_path / "cache" / builder.COMPILE_LOCK).is_file()
+
+
 def test_two_processes_building_at_once_compile_once(cxx, tiny, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(SRC), "CXX_DELAY": "3"}
     procs = [subprocess.Popen([sys.executable, "-c", CHILD, str(tiny.sources[0])], env=env,
