@@ -154,3 +154,13 @@ def test_a_model_changed_in_place_is_loaded_again():
     python = coopid.simulate(system, ctrl, t_final=0.05, engine="python")
     assert np.abs(after.joint_torque - before.joint_torque).max() > 1e-3
     np.testing.assert_allclose(after.joint_torque, python.joint_torque, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("path", ["compiled", "python"])
+def test_cli_engine_option(tmp_path, capsys, path):
+    from coopid.cli import main
+
+    assert main(["simulate", "--base", "fixed", "--t-final", "0.05", "--engine", path,
+                 "--out", str(tmp_path / "run")]) == 0
+    assert f"({path} loop)" in capsys.readouterr().out
+    assert coopid.SimulationResult.load(tmp_path / "run").meta["engine"] == path

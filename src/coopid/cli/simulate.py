@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
+from ..engine import ENGINES
 from ..trajectories import TRAJECTORY_KINDS
 from .options import add_system_options, control_period, finite, nonnegative, positive, refuse_existing
 
@@ -47,6 +48,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     sim.add_argument("--dt", type=positive, default=SIM_DT, help=f"RKMK4 step [s] ({SIM_DT:g})")
     sim.add_argument("--control-period", type=control_period, default="step",
                      help="'step' (controller once per step, held), 'continuous', or a period [s]")
+    sim.add_argument("--engine", choices=ENGINES, default="auto",
+                     help="the compiled closed loop or the Python one (auto: compiled when it can be built)")
     sim.add_argument("--out", required=True, help="result folder to create")
     sim.add_argument("--force", action="store_true", help="replace --out if it exists")
     sim.set_defaults(func=run)
@@ -70,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
-                      control_period=args.control_period)
+                      control_period=args.control_period, engine=args.engine)
     result.save(out, force=args.force)
     print(format_summary(result, out))
     return 1 if result.diverged else 0
@@ -102,7 +105,8 @@ def format_summary(result, out) -> str:
         lines.append(f"  max |input| {name:<8}{value:.3f} {unit}")
     lines.append(f"  saturated samples   {100 * s['saturated_fraction']:.1f} %")
     lines.append(f"  max grasp residual  {s['max_constraint_residual']:.3e}")
-    lines.append(f"  wall time           {s['wall_time']:.2f} s")
+    engine = result.meta.get("engine")
+    lines.append(f"  wall time           {s['wall_time']:.2f} s" + (f" ({engine} loop)" if engine else ""))
     if s["diverged"]:
         lines.append(f"  DIVERGED: {s['reason']}")
     return "\n".join(lines)
