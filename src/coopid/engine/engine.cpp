@@ -3,7 +3,8 @@
 // The Python modules are the specification, one function here per function there:
 //
 //   constraint_terms / full_terms   coopid.dynamics.constraint_terms / compute_terms
-//   forward_dynamics                coopid.dynamics.forward_dynamics (the KKT system by LU)
+//   factor / kkt_solve / forward    coopid.dynamics.kkt_solve / forward_dynamics (the KKT
+//                                   system by its Schur complement, LU when singular)
 //   controller                      coopid.controller.CooperativeController.command/_task
 //   solve_task                      coopid.controller.solve_task
 //   integrate / dexp_inv            coopid.lie (exact SE(2) with series near zero; Pinocchio's
@@ -15,9 +16,10 @@
 // The same Pinocchio quantities (M, h and the bias accelerations of computeAllTerms, from crba
 // and nonLinearEffects; frame Jacobians and accelerations in LOCAL and
 // LOCAL_WORLD_ALIGNED axes, log6, computeCentroidalMomentum, computeKineticEnergy, rnea with
-// external forces), the same formulas and the same order of operations; the dense linear
-// algebra is Eigen's (LU with partial pivoting, SVD, complete orthogonal decomposition)
-// rather than LAPACK's, so the two paths agree to rounding level, not bit for bit. Any
+// external forces), the same formulas and the same order of operations; the linear algebra is
+// Pinocchio's sparse Cholesky of M and Eigen's factorisations (Cholesky, LU with partial
+// pivoting, column-pivoted QR, SVD, complete orthogonal decomposition) rather than LAPACK's,
+// so the two paths agree to rounding level, not bit for bit. Any
 // number of arms and joints, planar (d = 3 rows per grasp) and spatial (d = 6) systems and
 // every base mode share one code path: sizes are run-time.
 #include <pinocchio/algorithm/centroidal.hpp>
