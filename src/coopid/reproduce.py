@@ -75,6 +75,11 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
               progress: Callable[[str], None] | None = print) -> Path:
     """Reproduce the paper into folder ``out`` (refused if it exists, unless ``force``).
 
+    The figures are drawn by a spawned process (:mod:`multiprocessing`'s ``spawn``, safe
+    beside the threads that build the kernels), which imports the calling script again: a
+    script that calls this must do so under ``if __name__ == "__main__":``, as
+    ``scripts/reproduce_paper.py`` does.
+
     Returns:
         The folder, holding ``report.md``, ``report.json``, ``runs/``, ``tuning/``,
         ``figures/`` and ``replay.html``.
