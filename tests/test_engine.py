@@ -164,3 +164,19 @@ def test_cli_engine_option(tmp_path, capsys, path):
                  "--out", str(tmp_path / "run")]) == 0
     assert f"({path} loop)" in capsys.readouterr().out
     assert coopid.SimulationResult.load(tmp_path / "run").meta["engine"] == path
+
+
+def test_reference_rollouts_see_an_in_place_limit_change(monkeypatch):
+    """The ablation's switch changes ``rollout.input_limit`` in place; the engine must saturate at it too."""
+    from coopid.tuning.rollout import BatchRollout
+
+    system = coopid.load_system("panda-pair", base="fixed", visual=False)
+    rollout = BatchRollout(system, t_final=0.05)
+    kp, kd = np.array([3000.0]), np.array([100.0])
+    before = rollout.run(kp, kd).fitness
+    rollout.input_limit[:] = 0.5  # saturating
+    fast = rollout.run(kp, kd).fitness
+    monkeypatch.setenv("COOPID_NATIVE", "0")
+    slow = rollout.run(kp, kd).fitness
+    assert not np.allclose(fast, before)
+    np.testing.assert_allclose(fast, slow, rtol=1e-9)

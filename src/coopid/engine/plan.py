@@ -69,6 +69,12 @@ def _floats(a: Any) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(a, dtype=np.float64).ravel())
 
 
+def _live(a: np.ndarray) -> np.ndarray:
+    """``a`` itself when the engine can read it in place (so that changing it in place, as the
+    ablation's torque-limit switch does, reaches every run), else a copy."""
+    return a if isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous else _floats(a)
+
+
 def _ptr(a: np.ndarray, kind: Any) -> Any:
     return a.ctypes.data_as(kind)
 
@@ -146,7 +152,7 @@ class RunPlan:
         pose, vel, acc = (_floats(a) for a in samples)
         self._keep = keep = {
             "q0": _floats(q0), "v0": _floats(v0), "kp": _floats(g.kp), "kd": _floats(g.kd),
-            "base_kp": _floats(g.base_kp), "base_kd": _floats(g.base_kd), "limit": _floats(controller.input_limit),
+            "base_kp": _floats(g.base_kp), "base_kd": _floats(g.base_kd), "limit": _live(controller.input_limit),
             "base_hold": _floats(controller.base_pose), "internal": _floats(controller.internal_object),
             "posture_q": _floats(controller.posture), "pose": pose, "vel": vel, "acc": acc,
         }
