@@ -71,7 +71,8 @@ def _floats(a: Any) -> np.ndarray:
 
 def _live(a: np.ndarray) -> np.ndarray:
     """``a`` itself when the engine can read it in place (so that changing it in place, as the
-    ablation's torque-limit switch does, reaches every run), else a copy."""
+    ablation's torque-limit switch does, reaches every run), else a copy.
+    """
     return a if isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous else _floats(a)
 
 
