@@ -70,8 +70,9 @@ def _floats(a: Any) -> np.ndarray:
 
 
 def _live(a: np.ndarray) -> np.ndarray:
-    """``a`` itself when the engine can read it in place (so that changing it in place, as the
-    ablation's torque-limit switch does, reaches every run), else a copy.
+    """``a`` itself when the engine can read it in place, else a copy.
+
+    Changing it in place (the ablation's torque-limit switch) then reaches every run.
     """
     return a if isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous else _floats(a)
 
