@@ -21,7 +21,7 @@ The controller is sampled once per ``control_period`` and held (zero-order hold,
 Table 1: controller once per step, then the Runge-Kutta step), or evaluated at every stage
 (``control_period=None``, a continuous-time input).
 
-This module's loop (``_run_python`` with :func:`project` and :func:`rkmk4_step`) runs any
+This module's loop (:func:`closed_loop`, with :func:`project` and :func:`rkmk4_step`) runs any
 controller callable, and it is the specification of the compiled engine
 (:mod:`coopid.engine`), which :func:`simulate` takes for a
 :class:`~coopid.CooperativeController`: the same step in C++, about 25 times faster, every
@@ -48,7 +48,7 @@ from .results import SimulationResult
 from .system import System
 from .trajectory_base import sample_points
 
-__all__ = ["STEP", "SimulationConfig", "State", "project", "rkmk4_step", "simulate"]
+__all__ = ["STEP", "SimulationConfig", "State", "closed_loop", "project", "rkmk4_step", "simulate"]
 
 #: ``control_period`` default: sample the controller once per integration step.
 STEP = CONTROL_PERIOD
@@ -214,7 +214,10 @@ def simulate(
     if compiled:
         n_rows, diverged, reason, projections = _run_compiled(system, controller, config, trajectory, q, v, rec)
     else:
-        n_rows, diverged, reason, projections = _run_python(system, controller, config, trajectory, q, v, rec)
+        def record(k: int, terms: Terms, u: np.ndarray, u_cmd: np.ndarray, vdot: np.ndarray, lam: np.ndarray) -> None:
+            _record(rec, k, system, terms, trajectory, u, u_cmd, vdot, lam)
+
+        n_rows, diverged, reason, projections = closed_loop(system, controller, config, q, v, record)
     wall = time.perf_counter() - start
     return rec.finish(
         n_rows,
@@ -226,9 +229,26 @@ def simulate(
     )
 
 
-def _run_python(system: System, controller: Callable, config: SimulationConfig, trajectory: Any,
-                q: np.ndarray, v: np.ndarray, rec: SimulationResult) -> tuple[int, bool, str, int]:
-    """Simulate's Python closed loop, recording into ``rec``: (rows, diverged, reason, projections)."""
+def closed_loop(system: System, controller: Callable, config: SimulationConfig, q: np.ndarray, v: np.ndarray,
+                record: Callable[[int, Terms, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
+                ) -> tuple[int, bool, str, int]:
+    """Simulate's Python closed loop from (q, v), handing every sample to ``record``.
+
+    The loop :func:`simulate` runs for any controller (and the specification of the compiled
+    engine); the reference fitness rollouts run it too, with a ``record`` that keeps only
+    the errors.
+
+    Args:
+        system: The system.
+        controller: ``controller(t, state)``, or an object with ``command(t, state)``.
+        config: The integrator's settings.
+        q: Initial configuration (on the grasps).
+        v: Initial velocity.
+        record: ``record(k, terms, u, u_cmd, vdot, lam)`` at every sample k reached.
+
+    Returns:
+        ``(rows, diverged, reason, projections)``: the samples recorded and why it stopped.
+    """
     plan = integration_plan(system)
     nu, n, dt = system.nu, config.n_steps + 1, config.dt
     command = getattr(controller, "command", None)
@@ -268,7 +288,7 @@ def _run_python(system: System, controller: Callable, config: SimulationConfig, 
                     diverged, reason = True, f"non-finite controller output at t = {t:.4f} s"
                     break
             vdot, lam = forward_dynamics(terms, u, bg)
-            _record(rec, k, system, terms, trajectory, u, u_cmd, vdot, lam)
+            record(k, terms, u, u_cmd, vdot, lam)
             if k == n - 1:
                 break
             q, v = rkmk4_step(system, plan, state, vdot, dt, u, None if hold is not None else control, bg)

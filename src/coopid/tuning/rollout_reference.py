@@ -1,6 +1,6 @@
 """Fitness rollouts of any system through the reference closed loop (coopid.simulate's).
 
-The NumPy batch (:mod:`coopid.tuning.rollout_numpy`) and the compiled kernel are planar-only.
+The NumPy batch (:mod:`coopid.tuning.rollout_numpy`) and the planar rollout kernel are planar-only.
 This module computes the same fitness rollouts for **any** system, planar or spatial, one
 individual at a time, with the closed loop of :func:`coopid.simulate` and a
 :class:`coopid.CooperativeController` (the controller sampled once per step and held, the
@@ -26,13 +26,14 @@ orientation errors in rad (for a spatial system the components of ``(p_d - p, lo
 R^T))``, :mod:`coopid.poses`), as the planar fitness sums x, y in m and gamma in rad. For a
 planar system it agrees with the NumPy batch to about 1e-9 (tests/test_spatial_tuning.py).
 
-The loop is :func:`coopid.simulate`'s without its recording (wrench splits, momentum, energy:
-about a fifth of its cost): the same projection (:func:`coopid.simulator.project`) and the
-same RKMK4 step (:func:`coopid.simulator.rkmk4_step`), with the trajectory sampled once per rollout configuration
-rather than twice per step per individual, and one controller built per configuration whose
-gains are set per individual; tests/test_spatial_gain_spaces.py checks that it gives
-:func:`coopid.simulate`'s errors. A population runs in parallel through the tuning's
-``workers`` (:class:`~coopid.tuning.evaluate.ProcessEvaluator`).
+The loop is :func:`coopid.simulate`'s without its recording (wrench splits, momentum,
+energy): on the compiled engine (:func:`coopid.engine.run_many`, individuals split over two
+threads) when it is available, else :func:`coopid.simulator.closed_loop` itself with a
+recorder that keeps only the errors. The trajectory is sampled once per rollout
+configuration, and one controller is built per configuration whose gains are set per
+individual; tests/test_spatial_gain_spaces.py checks that it gives :func:`coopid.simulate`'s
+errors and tests/test_engine.py that both paths agree. A population runs in parallel through
+the tuning's ``workers`` (:class:`~coopid.tuning.evaluate.ProcessEvaluator`).
 """
 
 from __future__ import annotations
@@ -212,7 +213,7 @@ def _rollouts(rollout: Any, plan: Any, kp: np.ndarray, kd: np.ndarray, bkp: np.n
     """(errors of the samples reached, why it stopped, projections) of every individual.
 
     On the compiled engine (:mod:`coopid.engine`, individuals split over threads) when it is
-    available, else through :func:`_closed_loop`; both compute the same rollouts.
+    available, else on simulate's Python loop; both compute the same rollouts.
     """
     from .. import engine
     from ..controller import Gains
@@ -233,48 +234,24 @@ def _rollouts(rollout: Any, plan: Any, kp: np.ndarray, kd: np.ndarray, bkp: np.n
     for i in range(len(kp)):
         one = copy.copy(ctrl)
         one.gains = Gains(kp[i], kd[i], bkp[i], bkd[i])
-        out.append(_closed_loop(rollout.system, plan, one))
+        out.append(_python_rollout(rollout.system, plan, one))
     return out
 
 
-def _closed_loop(s: Any, rplan: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
-    """One rollout: the absolute errors of the samples reached, why it stopped, projections."""
-    from ..dynamics import compute_terms, forward_dynamics
-    from ..lie import integration_plan
+def _python_rollout(s: Any, plan: Any, ctrl: Any) -> tuple[np.ndarray, str, int]:
+    """One rollout on simulate's Python loop (:func:`coopid.simulator.closed_loop`), keeping the errors."""
     from ..poses import pose_error
-    from ..simulator import State, project, rkmk4_step
+    from ..simulator import SimulationConfig, closed_loop
 
-    dt, n = rplan.dt, rplan.n_steps
-    plan = integration_plan(s)
-    q, v = rplan.q0.copy(), rplan.v0.copy()
-    tol = rplan.projection_tolerance
-    keep_station = rplan.station_keeping
-    err = np.full((n + 1, rplan.n_vars), np.nan)
-    projections, k = 0, 0
-    try:
-        for k in range(n + 1):
-            t = k * dt
-            terms = compute_terms(s, q, v)
-            if max(np.abs(terms.perr).max(), np.abs(terms.vrel).max()) > tol:
-                q, v = project(s, plan, q, v, tol)
-                terms = compute_terms(s, q, v)
-                projections += 1
-                residual = np.abs(terms.perr).max()
-                if not residual <= rplan.divergence_residual:
-                    return err[:k], f"grasp residual {residual:.2e} at t = {t:.4f} s after projection", projections
-            out = ctrl.command(t, State(t, q, v, terms))
-            u = out.applied
-            if not np.all(np.isfinite(u)):
-                return err[:k], f"non-finite controller output at t = {t:.4f} s", projections
-            err[k, : s.d] = np.abs(out.error)
-            if keep_station:
-                err[k, s.d :] = np.abs(pose_error(rplan.base_pose, terms.base_pose))
-            if k == n:
-                break
-            vdot, _ = forward_dynamics(terms, u)
-            q, v = rkmk4_step(s, plan, State(t, q, v, terms), vdot, dt, u)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > rplan.max_state:
-                return err[: k + 1], f"state diverged in the step from t = {t:.4f} s", projections
-    except np.linalg.LinAlgError as exc:
-        return err[:k], f"singular dynamics at t = {k * dt:.4f} s ({exc})", projections
-    return err, "", projections
+    config = SimulationConfig(t_final=plan.n_steps * plan.dt, dt=plan.dt, control_period=plan.dt,
+                              projection_tolerance=plan.projection_tolerance,
+                              divergence_residual=plan.divergence_residual, max_state=plan.max_state)
+    err = np.full((plan.n_steps + 1, plan.n_vars), np.nan)
+
+    def record(k: int, terms: Any, *_: Any) -> None:  # the controller's error there, as the engine keeps it
+        err[k, : s.d] = np.abs(pose_error(plan.pose[k], terms.object_pose))
+        if plan.station_keeping:
+            err[k, s.d :] = np.abs(pose_error(plan.base_pose, terms.base_pose))
+
+    rows, _, reason, projections = closed_loop(s, ctrl, config, plan.q0.copy(), plan.v0.copy(), record)
+    return err[:rows], reason, projections
