@@ -35,7 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..exceptions import InvalidArgument, KernelBuildError, UnknownName
-from ..native.kernel import CModel, Kernel
+from ..native.kernel import CModel, Kernel, bind_model_functions
 from .plan import OUT_ARRAYS, EngineOut, EngineRun, EngineSystem, RunPlan, SystemPlan, sample_times
 
 __all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "RunPlan", "compiled_reason", "reason_text", "run",
@@ -48,12 +48,7 @@ _P, _I = ctypes.c_void_p, ctypes.c_int
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
-    lib.coopid_engine_model_load.restype = _P
-    lib.coopid_engine_model_load.argtypes = [ctypes.c_char_p, ctypes.c_long, ctypes.c_char_p, _I]
-    lib.coopid_engine_model_free.restype = None
-    lib.coopid_engine_model_free.argtypes = [_P]
-    lib.coopid_engine_model_dims.restype = _I
-    lib.coopid_engine_model_dims.argtypes = [_P, _P]
+    bind_model_functions(lib, "coopid_engine_model")
     lib.coopid_engine_run.restype = _I
     lib.coopid_engine_run.argtypes = [_P, ctypes.POINTER(EngineSystem), ctypes.POINTER(EngineRun),
                                       ctypes.POINTER(EngineOut), ctypes.c_char_p, _I]

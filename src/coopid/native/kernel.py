@@ -21,7 +21,7 @@ from ..exceptions import KernelBuildError
 from . import builder
 from .toolchain import recipe
 
-__all__ = ["CModel", "Kernel"]
+__all__ = ["CModel", "Kernel", "bind_model_functions"]
 
 
 class Kernel:
@@ -153,6 +153,15 @@ class Kernel:
                     print(f"coopid: the compiled {self.what} is unavailable ({first}); using {self.fallback} "
                           "(`coopid build-kernel` says why)", file=sys.stderr)
             return False
+
+
+def bind_model_functions(lib: ctypes.CDLL, prefix: str) -> None:
+    """Set the ctypes types of a kernel's ``<prefix>_load``, ``_free`` and ``_dims`` (see :class:`CModel`)."""
+    ptr, i = ctypes.c_void_p, ctypes.c_int
+    load, free, dims = (getattr(lib, f"{prefix}_{name}") for name in ("load", "free", "dims"))
+    load.restype, load.argtypes = ptr, [ctypes.c_char_p, ctypes.c_long, ctypes.c_char_p, i]
+    free.restype, free.argtypes = None, [ptr]
+    dims.restype, dims.argtypes = i, [ptr, ptr]
 
 
 class CModel:

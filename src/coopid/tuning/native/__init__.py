@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ...exceptions import KernelBuildError
-from ...native.kernel import CModel, Kernel
+from ...native.kernel import CModel, Kernel, bind_model_functions
 
 __all__ = ["KERNEL", "SOURCE", "available", "build", "can_build", "kernel_recipe", "library_path", "native_run",
            "needs_build", "plan_arrays", "unavailable_reason", "use_kernel"]
@@ -49,12 +49,7 @@ _lock = threading.RLock()
 
 
 def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
-    lib.coopid_model_load.restype = _P
-    lib.coopid_model_load.argtypes = [ctypes.c_char_p, ctypes.c_long, ctypes.c_char_p, _I]
-    lib.coopid_model_free.restype = None
-    lib.coopid_model_free.argtypes = [_P]
-    lib.coopid_model_dims.restype = _I
-    lib.coopid_model_dims.argtypes = [_P, _P]
+    bind_model_functions(lib, "coopid_model")
     lib.coopid_rollout.restype = _I
     lib.coopid_rollout.argtypes = [_P, _I, _I] + [_P] * 26 + [ctypes.c_char_p, _I]
     return lib
