@@ -316,7 +316,7 @@ def _run_compiled(system: System, controller: Any, config: SimulationConfig, tra
     out = engine.run(system, plan, {name: getattr(rec, name) for name in engine.OUT_ARRAYS})
     controller.rank_deficient_calls += out.rank_deficient
     if trajectory is controller.trajectory:
-        rec.desired_pose[:] = samples[0][:: 1 if hold else 3]
+        rec.desired_pose[:] = samples[0][:: engine.samples_per_step(hold is None)]
     elif trajectory is not None:
         rec.desired_pose[:] = sample_points(trajectory, rec.t.tolist())[0]
     reason = engine.reason_text(out.status, out.fail_step * config.dt, out.residual)

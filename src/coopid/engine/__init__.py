@@ -36,10 +36,10 @@ import numpy as np
 
 from ..exceptions import InvalidArgument, KernelBuildError, UnknownName
 from ..native.kernel import CModel, Kernel, bind_model_functions
-from .plan import OUT_ARRAYS, EngineOut, EngineRun, EngineSystem, RunPlan, SystemPlan, sample_times
+from .plan import OUT_ARRAYS, EngineOut, EngineRun, EngineSystem, RunPlan, SystemPlan, sample_times, samples_per_step
 
 __all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "RunPlan", "compiled_reason", "reason_text", "run",
-           "run_many", "sample_times", "use_compiled"]
+           "run_many", "sample_times", "samples_per_step", "use_compiled"]
 
 #: What ``simulate(engine=...)`` accepts.
 ENGINES = ("auto", "compiled", "python")

@@ -21,7 +21,7 @@ import numpy as np
 from ..lie import integration_plan
 from ..system import System
 
-__all__ = ["EngineOut", "EngineRun", "EngineSystem", "RunPlan", "SystemPlan", "sample_times"]
+__all__ = ["EngineOut", "EngineRun", "EngineSystem", "RunPlan", "SystemPlan", "sample_times", "samples_per_step"]
 
 _I, _D = ctypes.c_int, ctypes.c_double
 _PI, _PD = ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_double)
@@ -111,6 +111,11 @@ class SystemPlan:
             len(lie.planar_q), _ptr(keep["planar"], _PI), len(lie.other), _ptr(keep["other"], _PI))
 
 
+def samples_per_step(continuous: bool) -> int:
+    """Trajectory samples per step in :func:`sample_times`: 1 held, 3 continuous."""
+    return 3 if continuous else 1
+
+
 def sample_times(n_steps: int, dt: float, continuous: bool) -> list[float]:
     """The times the closed loop samples the trajectory at, in the engine's order.
 
@@ -165,7 +170,7 @@ class RunPlan:
             p["q0"], p["v0"], p["kp"], p["kd"], p["base_kp"], p["base_kd"], p["limit"], p["base_hold"],
             int(squeeze is not None), float(squeeze or 0.0), p["internal"], int(controller.wrench_split == "equal"),
             int(posture is not None), float(posture[0]) if posture else 0.0, float(posture[1]) if posture else 0.0,
-            p["posture_q"], 1 if hold else 3, p["pose"], p["vel"], p["acc"])
+            p["posture_q"], samples_per_step(not hold), p["pose"], p["vel"], p["acc"])
 
     def with_gains(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray, base_kd: np.ndarray) -> EngineRun:
         """A copy of the structure with other gains (a fitness rollout of one individual).
