@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from scipy.linalg import expm
 
 import coopid
 
 OMEGA = 1e-9  # [rad/s]
+T = 1.0  # [s]
 V_COM = np.array([0.1, -0.05, 0.0])  # [m/s]
 
 
@@ -44,9 +46,8 @@ def rigid_velocity(system, xi: pin.Motion) -> np.ndarray:
     return v
 
 
-def test_tiny_rotation_drift_is_exact(floating_system):
-    """Every joint frame within 1e-9 m (and 1e-9 in the rotation) of the exact motion after 1 s."""
-    system = floating_system
+def drift_run(system, engine):
+    """The drifting closed chain for 1 s, torques off, on ``engine``; its largest frame error."""
     model, data = system.model, system.model.createData()
     c0 = pin.centerOfMass(model, data, system.q0)
     omega = np.array([0.0, 0.0, OMEGA])
@@ -55,9 +56,12 @@ def test_tiny_rotation_drift_is_exact(floating_system):
     terms = coopid.compute_terms(system, system.q0, v0)
     assert np.abs(terms.vrel).max() < 1e-15  # consistent with the grasps
 
-    T = 1.0
-    result = coopid.simulate(system, lambda t, state: np.zeros(system.nu), t_final=T, dt=1e-3, v0=v0)
-    assert not result.diverged
+    if engine == "python":
+        controller = lambda t, state: np.zeros(system.nu)  # noqa: E731
+    else:  # the engine runs coopid's controller: saturated to +-1e-300 N m, the torques are off
+        controller = coopid.CooperativeController(system, kp=0.0, kd=0.0, torque_limit=1e-300)
+    result = coopid.simulate(system, controller, t_final=T, dt=1e-3, v0=v0, engine=engine)
+    assert not result.diverged and result.meta["engine"] == engine
 
     X = np.zeros((4, 4))
     X[:3, :3], X[:3, 3] = pin.skew(xi_c.angular), xi_c.linear
@@ -67,6 +71,18 @@ def test_tiny_rotation_drift_is_exact(floating_system):
     exact = [motion @ data.oMi[j].homogeneous for j in range(1, model.njoints)]
     pin.forwardKinematics(model, data, result.q[-1])
     error = max(np.abs(data.oMi[j].homogeneous - exact[j - 1]).max() for j in range(1, model.njoints))
+    return result, error
+
+
+@pytest.mark.parametrize("engine", ["python", "compiled"])
+def test_tiny_rotation_drift_is_exact(floating_system, engine):
+    """Every joint frame within 1e-9 m (and 1e-9 in the rotation) of the exact motion after 1 s."""
+    if engine == "compiled":
+        from coopid.engine import KERNEL
+
+        if not KERNEL.use():
+            pytest.skip(f"the compiled engine cannot be built here: {KERNEL.reason}")
+    result, error = drift_run(floating_system, engine)
     assert error < 1e-9, error
     # the drift itself is resolved: the bodies moved 0.11 m and turned 1e-9 rad
     assert np.linalg.norm(result.object_pose[-1, :2] - result.object_pose[0, :2]) > 0.1
