@@ -10,9 +10,11 @@ import pytest
 import coopid
 from coopid.dynamics import compute_terms
 from coopid.grasp import equal_share_map, internal_rows, split_wrench, squeeze_wrench
-from coopid.tuning.ablation import settling_time
+from coopid.exceptions import InvalidArgument
+from coopid.tuning.ablation import run_ablation, settling_time
 from coopid.tuning.fitness import FitnessConfig, FitnessProblem, fitness
 from coopid.tuning.rollout import BatchRollout
+from coopid.tuning.tune import tune_gains
 
 QUIET = (4.0, 4.0)  # gains whose torques stay under 13 N m: never saturate
 LOUD = (200.0, 30.0)  # saturate the 50 N m limit at the start
@@ -116,3 +118,12 @@ def test_batched_validation_settles_like_simulate(fixed_system):
             assert settling_time(rec.errors[i].max(axis=1), 0.001) == r.settling_time()
     assert settling_time(rec.errors[0].max(axis=1), 0.001) is not None  # kp 2000 without limit settles
     assert settling_time(np.array([1.0, np.nan]), 0.1) is None
+
+
+@pytest.mark.parametrize("key, settings", [(("baseline", 1), {}), (("baseline", 0), {"generations": 3}),
+                                           (("no_such_switch", 0), {})])
+def test_a_reused_tuning_must_be_the_one_it_replaces(fixed_system, tmp_path, key, settings):
+    t = tune_gains(fixed_system, "hea", popsize=4, generations=2, seed=0, validate=False)
+    with pytest.raises(InvalidArgument, match="reuse"):
+        run_ablation(tmp_path / "a", fixed_system, seeds=(0,), popsize=4, **{"generations": 2, **settings},
+                     reuse={key: t})

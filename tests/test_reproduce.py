@@ -17,7 +17,7 @@ from coopid.tuning.tune import TuningResult
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro") / "results"
-    assert main(["reproduce", "--out", str(out), "--quick"]) == 0
+    assert main(["reproduce", "--out", str(out), "--quick", "--format", "png", "svg"]) == 0
     return out
 
 
@@ -27,6 +27,7 @@ def test_everything_is_written(folder):
     for run in ("hand-fixed", "hand-floating", "tuned-fixed", "tuned-floating", "paper-gains-fixed"):
         assert (folder / "runs" / run / "result.npz").is_file()
         assert (folder / "figures" / run / "object_pose.png").stat().st_size > 10_000
+        assert (folder / "figures" / run / "object_pose.svg").read_text().startswith("<?xml")  # --format png svg
     assert (folder / "figures" / "hand-floating" / "base_motion.png").is_file()
     assert (folder / "figures" / "tuning-fixed" / "fitness_history.png").is_file()
     assert not list(folder.parent.glob(".results.*"))  # no temporary folder left
@@ -79,6 +80,11 @@ def test_ablation_section_recomputed_from_the_files(folder):
         e = a[name][1]  # the fitness is the fitness of the switch it names
         assert e["fitness"] == pytest.approx(fitness(system, e["kp"], e["kd"], **opts), rel=1e-12)
     assert set(a["no_torque_limit"][0]) >= {"seed", "kp", "kd", "fitness"}
+    main_tuning = TuningResult.load(folder / "tuning" / "fixed")  # reused as the baseline's seed 0, not rerun
+    reused = TuningResult.load(folder / "ablation" / "baseline" / "seed-0")
+    assert reused.best_gains == main_tuning.best_gains and reused.best_fitness == main_tuning.best_fitness
+    assert reused.validation is None and main_tuning.validation is not None
+    np.testing.assert_array_equal(reused.history.best_f, main_tuning.history.best_f)
     land = np.load(folder / "ablation" / "landscape.npz")
     paper_kp, paper_kd = 42950.816466, 312.897062
     assert land["kp"][0] <= 16 and land["kp"][-1] >= paper_kp
@@ -87,3 +93,14 @@ def test_ablation_section_recomputed_from_the_files(folder):
     assert a["landscape"]["unlimited"]["min_fitness"] == float(f[np.isfinite(f)].min())
     assert report_numbers(folder)["ablation"] == json.loads(json.dumps(a))  # reproducible from the files
 
+
+
+def test_figures_are_png_unless_asked(capsys):
+    from coopid.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["reproduce", "--out", "x"]).format == ["png"]
+    assert parser.parse_args(["reproduce", "--out", "x", "--format", "png", "pdf"]).format == ["png", "pdf"]
+    with pytest.raises(SystemExit):
+        parser.parse_args(["reproduce", "--out", "x", "--format", "bmp"])
+    assert "invalid choice: 'bmp'" in capsys.readouterr().err

@@ -50,7 +50,10 @@ class ReproduceConfig:
         popsize, generations, seed: HEA settings (20, 30, 0).
         t_final, dt: Duration and step of the shown runs (4 s, 1 ms).
         workers: Local processes for the tuning's rollouts.
-        formats: Figure file formats.
+        formats: Figure file formats, from :data:`coopid.viz.plots.files.FORMATS`. PNG only by
+            default: the formats ``report.md`` shows. Vector copies cost about 0.8 s of drawing a
+            run (``("png", "svg")``, or later ``coopid plot runs/<run> --out DIR``, whose default
+            is PNG and SVG).
         ablation_seeds: HEA seeds of the ablation (each tuned under every fitness variant).
         landscape_points: Grid points per axis of the fitness landscape.
     """
@@ -61,7 +64,7 @@ class ReproduceConfig:
     t_final: float = SIM_T_FINAL  # [s]
     dt: float = SIM_DT  # [s]
     workers: int = 1
-    formats: tuple[str, ...] = ("png", "svg")
+    formats: tuple[str, ...] = ("png",)
     ablation_seeds: tuple[int, ...] = (0, 1, 2)
     landscape_points: int = 31
 
@@ -126,13 +129,14 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
             if kernel.is_alive():
                 _log(progress, t0, "waiting for the compiled rollout kernel (built once per Python environment)")
             kernel.join()
-            paper_fitness = {}
+            paper_fitness, tunings = {}, {}
             for base, system in systems.items():
                 _log(progress, t0, f"HEA tuning, {base} base ({cfg.popsize} x {cfg.generations}, seed {cfg.seed})")
                 tuned = tune_gains(system, "hea", popsize=cfg.popsize, generations=cfg.generations, seed=cfg.seed,
                                    workers=cfg.workers, progress=progress is not None,
                                    validation_t_final=cfg.t_final, validation_dt=cfg.dt)
                 tuned.save(tmp / "tuning" / base)
+                tunings[base] = tuned
                 tuned.validation.save(tmp / "runs" / f"tuned-{base}")
                 draw(_run_figures, tmp / "runs" / f"tuned-{base}", tmp / "figures" / f"tuned-{base}", cfg.formats)
                 draw(_tuning_figures, tmp, base, cfg.formats)
@@ -143,7 +147,8 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
 
             run_ablation(tmp / "ablation", systems["fixed"], seeds=cfg.ablation_seeds, popsize=cfg.popsize,
                          generations=cfg.generations, t_final=cfg.t_final, dt=cfg.dt, workers=cfg.workers,
-                         landscape_points=cfg.landscape_points, log=lambda text: _log(progress, t0, text))
+                         landscape_points=cfg.landscape_points, log=lambda text: _log(progress, t0, text),
+                         reuse={("baseline", cfg.seed): tunings["fixed"]})  # the same HEA run: not run twice
             draw(_landscape_figure, tmp, cfg.formats)
 
             _log(progress, t0, "HTML replay of fixed against floating")

@@ -21,15 +21,20 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..exceptions import InvalidArgument
 from ..results import SETTLING_TOLERANCE
 from ..system import System
 from .fitness import FitnessConfig, batch_fitness
+
+if TYPE_CHECKING:
+    from .tune import TuningResult
 
 __all__ = ["VARIANTS", "REFERENCE_GAINS", "run_ablation", "ablation_numbers", "render_ablation",
            "settling_time"]
@@ -80,7 +85,8 @@ def _grid(points: int, gains: Sequence[tuple[float, float]]) -> tuple[np.ndarray
 
 def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 1, 2), popsize: int = 20,
                  generations: int = 30, t_final: float = 4.0, dt: float = 0.001, workers: int = 1,
-                 landscape_points: int = 31, log: Callable[[str], None] | None = None) -> Path:
+                 landscape_points: int = 31, log: Callable[[str], None] | None = None,
+                 reuse: Mapping[tuple[str, int], TuningResult] | None = None) -> Path:
     """Tune, validate and map the fitness variants into ``folder`` (created).
 
     Writes ``<variant>/seed-<s>/`` (tuning records, no validation run), ``validation.npz``
@@ -99,22 +105,43 @@ def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 
         workers: Local processes for the tunings' rollouts.
         landscape_points: Grid points per axis of the landscape.
         log: Progress messages.
+        reuse: Tunings already run, by ``(variant, seed)``, written instead of tuning again:
+            :func:`coopid.reproduce` passes its fixed-base tuning as ``("baseline", seed)``,
+            the same HEA run on the same fitness. Their optimiser, population, generations and
+            seed are checked against these arguments; the caller vouches for the fitness.
 
     Returns:
         The folder.
+
+    Raises:
+        InvalidArgument: A tuning in ``reuse`` names an unknown variant, or was run with other
+            HEA settings or another seed.
     """
     from .rollout import BatchRollout
     from .tune import tune_gains
 
     folder = Path(folder)
-    folder.mkdir(parents=True)
     say = log or (lambda text: None)
+    reuse = dict(reuse or {})
+    for (name, seed), t in reuse.items():
+        c = t.meta.get("config", {})
+        got = (c.get("optimizer"), c.get("popsize"), c.get("generations"), t.meta.get("seed"))
+        if name not in VARIANTS or got != ("hea", popsize, generations, seed):
+            raise InvalidArgument("reuse", {(name, seed): got},
+                                  f"tunings keyed by (variant, seed), variant one of {list(VARIANTS)}, run by "
+                                  f"the HEA with popsize {popsize}, {generations} generations and that seed")
+    folder.mkdir(parents=True)
     rows: list[tuple[str, float, float, str]] = []  # label, kp, kd, wrench split
     for name, (_, options) in VARIANTS.items():
-        say(f"ablation: HEA tunings, {name} ({popsize} x {generations}, seeds {', '.join(map(str, seeds))})")
+        again = [s for s in seeds if (name, int(s)) in reuse]
+        say(f"ablation: HEA tunings, {name} ({popsize} x {generations}, seeds {', '.join(map(str, seeds))}"
+            + (f"; seed {', '.join(map(str, again))} already run" if again else "") + ")")
         for seed in seeds:
-            t = tune_gains(system, "hea", popsize=popsize, generations=generations, seed=int(seed),
-                           workers=workers, fitness_options=options, validate=False)
+            t = reuse.get((name, int(seed)))
+            if t is None:
+                t = tune_gains(system, "hea", popsize=popsize, generations=generations, seed=int(seed),
+                               workers=workers, fitness_options=options, validate=False)
+            t = replace(t, validation=None)  # the validations are the batched runs below
             t.save(folder / name / f"seed-{seed}")
             rows.append((f"{name}/seed-{seed}", t.best_gains["kp"], t.best_gains["kd"],
                          FitnessConfig(**options).wrench_split))

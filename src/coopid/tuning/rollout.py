@@ -6,7 +6,9 @@ around small matrices. :class:`BatchRollout` runs P individuals together: per Ru
 stage it makes three Pinocchio calls per individual (``crba``, ``nonLinearEffects``,
 ``computeJointJacobiansTimeVariation``) and does all the rest, the closed-chain KKT solves,
 the controller and the manifold integration, as stacked NumPy operations across the
-population.
+population. The compiled kernel computes the same step with two calls (``crba`` in the
+WORLD convention and ``nonLinearEffects``, the Jacobians' drift read from the bias
+accelerations).
 
 It computes what :func:`coopid.simulate` with a :class:`coopid.CooperativeController`
 computes (tests compare the two), in a formulation chosen for batching. Spatial systems (and

@@ -1,8 +1,9 @@
 // Compiled kernel of coopid.tuning.rollout.BatchRollout.run.
 //
 // It computes, individual by individual, the step the NumPy batch computes (rollout_numpy.py
-// is the specification): the three Pinocchio calls per Runge-Kutta stage (crba,
-// nonLinearEffects, computeJointJacobiansTimeVariation), the closed-chain KKT solves, the
+// is the specification): two Pinocchio calls per Runge-Kutta stage (crba in the WORLD
+// convention for M, the joint placements and the world-frame joint Jacobians, and
+// nonLinearEffects for h and the bias accelerations, as coopid.engine), the closed-chain KKT solves, the
 // controller's task rows, projection of grasp drift, divergence checks and the RKMK4 step on
 // SE(2) x R^k. It uses plain, well-conditioned arithmetic of its own (std::complex, Cholesky
 // by Schur complement, Eigen's PartialPivLU), not NumPy's formulas, so both agree to rounding
@@ -13,7 +14,6 @@
 // serialization/model.hpp)
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/crba.hpp>
-#include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/serialization.hpp>
 
@@ -153,7 +153,11 @@ struct Worker : Dims<NV_, NC_, NU_> {
   const Problem& pb;
   pinocchio::Data data;
   MatVV M, U;  // U: upper Cholesky factor of M (M = U^T U)
-  Mat6V J, dJ;
+  Mat6V J;
+  // world-frame bias acceleration of every joint (zero joint accelerations, no gravity), 6 x njoints:
+  // column i is sum over the support of i of dJ_j v_j, the drift of the world-frame Jacobian
+  Eigen::Matrix<double, 6, Eigen::Dynamic> oa;
+  std::vector<int> rf_joint;  // the joint of each root frame (0: the world)
   MatCV Jc;
   MatVC Y;   // U^{-T} Jc^T
   MatCC schur;  // Schur complement Jc M^{-1} Jc^T = Y^T Y, factored in place (row-major storage in schur_rm)
@@ -170,7 +174,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
   double pin_time = 0;
 
   explicit Worker(const Problem& p)
-      : Base(p), pb(p), data(*p.model), M(nv, nv), U(nv, nv), J(6, nv), dJ(6, nv), Jc(nc, nv),
+      : Base(p), pb(p), data(*p.model), M(nv, nv), U(nv, nv), J(6, nv), oa(6, p.model->njoints), Jc(nc, nv),
         Y(nv, nc), schur(nc, nc), K(RowMat::Zero(n, n)), rhs(n, nu + 1), MiJt(nv, nc), JJ(nc, nc),
         Sx(p.Sx), h(nv), dq(nv), invd(nv), zv(nv), wv(nv), drift(nc), perr(nc), vres(nc),
         lam(nc), rl(nc), invs(nc), ui(nu), a1(nv), tmp(n), vd(nv), schur_rm(nc * nc), ee_rot(p.ng), ee_pos(p.ng),
@@ -182,15 +186,18 @@ struct Worker : Dims<NV_, NC_, NU_> {
     const pinocchio::Model& model = *pb.model;
     vd = v;
     const auto t0 = std::chrono::steady_clock::now();
-    pinocchio::crba(model, data, q, pinocchio::Convention::LOCAL);
-    pinocchio::nonLinearEffects(model, data, q, vd);
-    pinocchio::computeJointJacobiansTimeVariation(model, data, q, vd);
+    pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);  // WORLD: also oMi and J
+    pinocchio::nonLinearEffects(model, data, q, vd);  // h, and a_gf: bias accelerations with gravity
     pin_time += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     for (int j = 0; j < nv; ++j)
       for (int i = 0; i <= j; ++i) M(i, j) = M(j, i) = data.M(i, j);
     h = data.nle;
     J = data.J;
-    dJ = data.dJ;
+    // a_gf_i = a_i + oMi^-1 (-g) (a_gf_0 = -g): the world-frame bias acceleration is
+    // oMi a_gf_i + g, gravity being a pure linear acceleration of the world frame
+    oa.col(0).setZero();
+    for (int i = 1; i < model.njoints; ++i)
+      oa.col(i) = (data.oMi[i].act(data.a_gf[i]) + model.gravity).toVector();
     if (with_ee) {
       for (int g = 0; g < pb.ng; ++g) {
         const auto& oMi = data.oMi[pb.ee_joint[g]];
@@ -205,18 +212,13 @@ struct Worker : Dims<NV_, NC_, NU_> {
 
   static constexpr int AX[3] = {0, 1, 5};
 
-  template <class V>
-  void terms(const V& v) {
+  // constraint rows Jc = D J (planar rows) and their drift D dJ v = oa_ee - oa_object
+  void terms() {
     const double* D = pb.D;
     for (int k = 0; k < pb.ng; ++k)
       for (int a = 0; a < 3; ++a) {
-        double s = 0;
-        for (int j = 0; j < nv; ++j) {
-          const double d = D[k * nv + j];
-          Jc(3 * k + a, j) = J(AX[a], j) * d;
-          s += dJ(AX[a], j) * d * v[j];
-        }
-        drift[3 * k + a] = s;
+        for (int j = 0; j < nv; ++j) Jc(3 * k + a, j) = J(AX[a], j) * D[k * nv + j];
+        drift[3 * k + a] = oa(AX[a], pb.ee_joint[k]) - oa(AX[a], rf_joint[2 + k]);
       }
   }
 
@@ -298,6 +300,12 @@ struct Worker : Dims<NV_, NC_, NU_> {
     for (int u = 0; u < nu; ++u)
       for (int i = nv - 1; i >= 0; --i)
         if (Sx(i, u) != 0) sxstart[u] = i;
+    // the joint of a root frame: the deepest joint of its support mask (supports are ancestors,
+    // numbered before their children)
+    rf_joint.assign(pb.rf.size(), 0);
+    for (size_t f = 0; f < pb.rf.size(); ++f)
+      for (int j = 1; j < model.njoints; ++j)
+        if (model.nvs[j] > 0 && pb.rf[f].mask[model.idx_vs[j]] != 0) rf_joint[f] = j;
     U.setZero();
     Y.setZero();
     Zm.assign(nv * (nu + 1), 0.0);
@@ -514,7 +522,8 @@ struct Worker : Dims<NV_, NC_, NU_> {
   }
 
   // task Jacobian (3 x nv), velocity and drift of a frame's point and angle
-  void point_task(const VecV& v, const double* mask, Cx p, Mat3V& Tt, double* vel, double* drf) {
+  void point_task(const VecV& v, int f, Cx p, Mat3V& Tt, double* vel, double* drf) {
+    const double* mask = pb.rf[f].mask;
     const double px = p.real(), py = p.imag();
     double a0[3] = {0, 0, 0};
     for (int j = 0; j < nv; ++j) {
@@ -528,9 +537,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
       double s = 0;
       for (int j = 0; j < nv; ++j) s += Tt(a, j) * v[j];
       vel[a] = s;
-      double s0 = 0;
-      for (int j = 0; j < nv; ++j) s0 += (dJ(AX[a], j) * mask[j]) * v[j];
-      a0[a] = s0;
+      a0[a] = oa(AX[a], rf_joint[f]);
     }
     const double w = vel[2];
     drf[0] = a0[0] - a0[2] * py - w * vel[1];
@@ -606,7 +613,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
     for (int step = 0; step < n_samples; ++step) {
       const double* ref = P.traj + 9 * step;  // pose, velocity, acceleration
       round(q, v, true);
-      terms(v);
+      terms();
       grasp_error(q, perr);
       vres.noalias() = Jc * v;
       const double mres = std::max(max_abs(perr.data(), nc), max_abs(vres.data(), nc));
@@ -647,7 +654,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
           v[k] -= s;
         }
         round(q, v, true);
-        terms(v);
+        terms();
         grasp_error(q, perr);
         res = max_abs(perr.data(), nc);
         ++projections;
@@ -656,7 +663,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
       Cx zo, po;
       P.rf[0].pose(q, zo, po);
       double vo[3], ao[3];
-      point_task(v, P.rf[0].mask, po, To, vo, ao);
+      point_task(v, 0, po, To, vo, ao);
       const double e[3] = {ref[0] - po.real(), ref[1] - po.imag(), wrap(ref[2] - std::arg(zo))};
       double a[3];
       for (int k = 0; k < 3; ++k) a[k] = ref[6 + k] + kd[k] * (ref[3 + k] - vo[k]) + kp[k] * e[k];
@@ -773,7 +780,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
         Cx zb, pbp;
         P.rf[1].pose(q, zb, pbp);
         double vb[3], ab[3];
-        point_task(v, P.rf[1].mask, pbp, Tb, vb, ab);
+        point_task(v, 1, pbp, Tb, vb, ab);
         eb[0] = P.base_pose[0] - pbp.real();
         eb[1] = P.base_pose[1] - pbp.imag();
         eb[2] = wrap(P.base_pose[2] - std::arg(zb));
@@ -832,7 +839,7 @@ struct Worker : Dims<NV_, NC_, NU_> {
         integrate(q, theta, qi);
         vi = v + cdt * kv[s];
         round(qi, vi, false);
-        terms(vi);
+        terms();
         for (int j = 0; j < nv; ++j) {  // u @ Sx.T - h
           double su = 0;
           for (int u = 0; u < nu; ++u) su += Sx(j, u) * ui[u];
