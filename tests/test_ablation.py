@@ -9,8 +9,8 @@ import pytest
 
 import coopid
 from coopid.dynamics import compute_terms
-from coopid.grasp import equal_share_map, internal_rows, split_wrench, squeeze_wrench
 from coopid.exceptions import InvalidArgument
+from coopid.grasp import equal_share_map, internal_rows, split_wrench, squeeze_wrench
 from coopid.tuning.ablation import run_ablation, settling_time
 from coopid.tuning.fitness import FitnessConfig, FitnessProblem, fitness
 from coopid.tuning.rollout import BatchRollout
