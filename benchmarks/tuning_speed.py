@@ -29,6 +29,12 @@ from coopid.tuning import native  # noqa: E402
 from coopid.tuning.tune import tune_gains  # noqa: E402
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished worker processes."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--backends", nargs="+", default=["native", "python"], choices=("native", "python"))
@@ -50,18 +56,18 @@ def main() -> None:
     threads = int(os.environ.get("COOPID_NATIVE_THREADS", min(2, os.cpu_count() or 1)))
     print(f"paper tuning: HEA {args.popsize} x {args.generations} generations, {args.base} base, seed 0, "
           f"{os.cpu_count()} CPUs")
-    print(f"{'backend':>8} {'workers':>7} {'cores':>5} {'rollouts':>8} {'wall [s]':>9} {'pin CPU [s]':>11} "
+    print(f"{'backend':>8} {'workers':>7} {'cores':>5} {'rollouts':>8} {'wall [s]':>9} {'CPU [s]':>8} {'pin CPU [s]':>11} "
           f"{'pin/core [s]':>12} {'ratio':>6} {'rollouts/s':>10} {'best fitness':>13}")
     for backend in args.backends:
         os.environ["COOPID_NATIVE"] = "1" if backend == "native" else "0"
         for w in args.workers:
             cores = min(os.cpu_count() or 1, w * (threads if backend == "native" else 1))
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu()
             r = tune_gains(system, "hea", popsize=args.popsize, generations=args.generations, seed=0,
                            workers=w, validate=False)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, _cpu() - c0
             pin_core = r.meta["pinocchio_time"] / cores
-            print(f"{backend:>8} {w:>7} {cores:>5} {r.meta['rollouts']:>8} {wall:>9.2f} "
+            print(f"{backend:>8} {w:>7} {cores:>5} {r.meta['rollouts']:>8} {wall:>9.2f} {cpu:>8.2f} "
                   f"{r.meta['pinocchio_time']:>11.2f} {pin_core:>12.2f} {wall / pin_core:>6.2f} "
                   f"{r.meta['rollouts'] / wall:>10.0f} {r.best_fitness:>13.9f}")
     print("targets: wall <= 1.0 s, ratio < 2 (paper: about 72 hours on a 350 MHz Pentium II)")
