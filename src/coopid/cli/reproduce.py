@@ -31,7 +31,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help=f"duration of the shown runs [s] ({SIM_T_FINAL:g})")
     rep.add_argument("--format", nargs="+", choices=FORMATS, default=["png"], metavar="FMT",
                      help=f"figure file formats, from {', '.join(FORMATS)} (default: png, the report's; "
-                          "svg adds about 5 s)")
+                          "svg adds about 2 s)")
     rep.add_argument("--quick", action="store_true",
                      help="a small version for smoke tests (6 x 3 HEA, 1 s runs, a 15 x 15 landscape)")
     rep.set_defaults(func=run)
