@@ -215,6 +215,20 @@ def test_pinocchio_exported_definitions_are_read_from_its_cmake_targets():
     assert not any("$<" in d for d in defines)
 
 
+def test_both_kernels_include_the_shared_model_functions_and_key_them():
+    if toolchain.prefix() is None:
+        pytest.skip("no cmeel.prefix")
+    from coopid import engine
+
+    for kernel in (native.KERNEL, engine.KERNEL):
+        recipe = kernel.recipe()
+        assert toolchain.SHIMS in recipe.key_files  # a change of the header rebuilds the kernel
+        source = recipe.sources[0]
+        include = next(line for line in source.read_text().splitlines() if "model_shims.hpp" in line)
+        assert (source.parent / include.split('"')[1]).resolve() == toolchain.SHIMS.resolve()
+        assert "COOPID_MODEL_SHIMS(" in source.read_text() and "loadFromString" not in source.read_text()
+
+
 def test_definitions_fall_back_without_cmake_files(tmp_path):
     assert toolchain.compile_definitions(tmp_path / "empty") == (toolchain.FALLBACK_DEFINES, "fallback")
     cm = tmp_path / "lib" / "cmake"

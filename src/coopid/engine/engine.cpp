@@ -34,6 +34,8 @@
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/spatial.hpp>
 
+#include "../native/model_shims.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -821,37 +823,11 @@ struct Worker {
   }
 };
 
-void copy_error(char* err, int errlen, const char* what) {
-  if (errlen <= 0) return;
-  std::strncpy(err, what, static_cast<size_t>(errlen - 1));
-  err[errlen - 1] = 0;
-}
-
 }  // namespace
 
+COOPID_MODEL_SHIMS(coopid_engine_model)
+
 extern "C" {
-
-void* coopid_engine_model_load(const char* text, long len, char* err, int errlen) {
-  try {
-    auto* model = new pinocchio::Model();
-    model->loadFromString(std::string(text, static_cast<size_t>(len)));
-    return model;
-  } catch (const std::exception& e) {
-    copy_error(err, errlen, e.what());
-    return nullptr;
-  }
-}
-
-void coopid_engine_model_free(void* model) { delete static_cast<pinocchio::Model*>(model); }
-
-int coopid_engine_model_dims(const void* model, int* out) {
-  const auto* m = static_cast<const pinocchio::Model*>(model);
-  out[0] = m->nq;
-  out[1] = m->nv;
-  out[2] = m->njoints;
-  out[3] = static_cast<int>(m->frames.size());
-  return 0;
-}
 
 // One closed-loop run. Thread-safe: every call has its own pinocchio::Data (the model is only
 // read), so Python threads may run several at once (ctypes releases the GIL).
@@ -860,14 +836,14 @@ int coopid_engine_run(const void* model, const CoopidEngineSystem* sys, const Co
   try {
     Problem p{static_cast<const pinocchio::Model*>(model), *sys, *run, sys->d * sys->ng, sys->spatial ? 7 : 3};
     if (p.model->nq != sys->nq || p.model->nv != sys->nv) {
-      copy_error(err, errlen, "the system's sizes do not match the model");
+      coopid_native::copy_error(err, errlen, "the system's sizes do not match the model");
       return 1;
     }
     Worker w(p);
     w.run(*out);
     return 0;
   } catch (const std::exception& e) {
-    copy_error(err, errlen, e.what());
+    coopid_native::copy_error(err, errlen, e.what());
     return 1;
   }
 }

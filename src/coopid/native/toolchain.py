@@ -20,7 +20,7 @@ from pathlib import Path
 from ..exceptions import KernelBuildError
 from .builder import Recipe
 
-__all__ = ["FALLBACK_DEFINES", "FLAGS", "compile_definitions", "prefix", "recipe"]
+__all__ = ["FALLBACK_DEFINES", "FLAGS", "SHIMS", "compile_definitions", "prefix", "recipe"]
 
 #: Used when Pinocchio's CMake targets file cannot be read.
 FALLBACK_DEFINES = (
@@ -33,6 +33,8 @@ FALLBACK_DEFINES = (
 FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared", "-pthread", "-DNDEBUG", "-fno-math-errno")
 #: The targets whose exported definitions the kernel is compiled with (it links pinocchio_default).
 _TARGETS = ("pinocchio::pinocchio_headers", "pinocchio::pinocchio_default")
+#: coopid's header of the model functions every kernel exports (included by their sources).
+SHIMS = Path(__file__).with_name("model_shims.hpp")
 #: Headers whose contents name the versions of the libraries the kernel is built against.
 _VERSION_HEADERS = ("pinocchio/config.hpp", "eigen3/Eigen/src/Core/util/Macros.h", "boost/version.hpp")
 
@@ -117,7 +119,8 @@ def recipe(source: Path, name: str) -> Recipe:
 
     Returns:
         The recipe: the wheel's definitions, :data:`FLAGS`, its include folders and libraries,
-        with its Pinocchio, Eigen and Boost version headers in the cache key.
+        with its Pinocchio, Eigen and Boost version headers and coopid's :data:`SHIMS` in the
+        cache key.
 
     Raises:
         KernelBuildError: Pinocchio's or Eigen's headers are not installed.
@@ -132,4 +135,4 @@ def recipe(source: Path, name: str) -> Recipe:
     defines, _ = compile_definitions(root)
     return Recipe(sources=(Path(source),), defines=defines, options=FLAGS, include_dirs=(inc, inc / "eigen3"),
                   link_args=(f"-L{lib}", f"-Wl,-rpath,{lib}", "-lpinocchio_default", "-lboost_serialization"),
-                  key_files=tuple(inc / h for h in _VERSION_HEADERS if (inc / h).is_file()), name=name)
+                  key_files=(*(inc / h for h in _VERSION_HEADERS if (inc / h).is_file()), SHIMS), name=name)

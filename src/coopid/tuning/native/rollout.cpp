@@ -17,6 +17,8 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/serialization.hpp>
 
+#include "../../native/model_shims.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -903,30 +905,9 @@ thread_local std::string g_error;
 
 }  // namespace
 
+COOPID_MODEL_SHIMS(coopid_model)
+
 extern "C" {
-
-void* coopid_model_load(const char* text, long len, char* err, int errlen) {
-  try {
-    auto* model = new pinocchio::Model();
-    model->loadFromString(std::string(text, static_cast<size_t>(len)));
-    return model;
-  } catch (const std::exception& e) {
-    std::strncpy(err, e.what(), static_cast<size_t>(errlen - 1));
-    err[errlen - 1] = 0;
-    return nullptr;
-  }
-}
-
-void coopid_model_free(void* model) { delete static_cast<pinocchio::Model*>(model); }
-
-int coopid_model_dims(const void* model, int* out) {
-  const auto* m = static_cast<const pinocchio::Model*>(model);
-  out[0] = m->nq;
-  out[1] = m->nv;
-  out[2] = m->njoints;
-  out[3] = static_cast<int>(m->frames.size());
-  return 0;
-}
 
 // dims: nq, nv, nc, nu, ng, n_steps, flying, station_keeping, n_planar, n_scalar,
 //       error_sample (0 start, 1 after), wrench_split (0 min-norm, 1 equal)
@@ -1005,8 +986,7 @@ int coopid_rollout(const void* model, int P, int n_threads, const int* dims, con
       run_all<0, 0, 0>(pb, P, n_threads, kp, kd, bkp, bkd, fitness, status, fail_step, projections, pin_time);
     return 0;
   } catch (const std::exception& e) {
-    std::strncpy(err, e.what(), static_cast<size_t>(errlen - 1));
-    err[errlen - 1] = 0;
+    coopid_native::copy_error(err, errlen, e.what());
     return 1;
   }
 }
