@@ -56,8 +56,8 @@ def main() -> None:
     threads = int(os.environ.get("COOPID_NATIVE_THREADS", min(2, os.cpu_count() or 1)))
     print(f"paper tuning: HEA {args.popsize} x {args.generations} generations, {args.base} base, seed 0, "
           f"{os.cpu_count()} CPUs")
-    print(f"{'backend':>8} {'workers':>7} {'cores':>5} {'rollouts':>8} {'wall [s]':>9} {'CPU [s]':>8} {'pin CPU [s]':>11} "
-          f"{'pin/core [s]':>12} {'ratio':>6} {'rollouts/s':>10} {'best fitness':>13}")
+    print(f"{'backend':>8} {'workers':>7} {'cores':>5} {'rollouts':>8} {'wall [s]':>9} {'CPU [s]':>8} "
+          f"{'pin CPU [s]':>11} {'pin/core [s]':>12} {'ratio':>6} {'rollouts/s':>10} {'best fitness':>13}")
     for backend in args.backends:
         os.environ["COOPID_NATIVE"] = "1" if backend == "native" else "0"
         for w in args.workers:

@@ -45,6 +45,7 @@ import csv
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -169,7 +170,7 @@ def plot_ecdf(runs: list[dict], out: Path, budget_factor: int) -> None:
     dims = sorted({r["dim"] for r in runs})
     fig, axes = plt.subplots(1, len(dims), figsize=(5.2 * len(dims), 4.2), squeeze=False)
     colors = {"hea": "C3", "hea+10": "C1", "cmaes": "C0", "de": "C2", "random": "C7"}
-    for ax, dim in zip(axes.flat, dims):
+    for ax, dim in zip(axes.flat, dims, strict=True):
         grid = np.unique(np.round(np.logspace(0, math.log10(budget_factor * dim), 200)).astype(int))
         for m in METHODS:
             rr = [r for r in runs if r["dim"] == dim and r["method"] == m]
@@ -204,6 +205,12 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="dimensions 2 5, 2 instances, 50 x dim")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
     a = ap.parse_args(argv)
+    try:
+        import cocoex  # noqa: F401  (the benchmark suite; imported by the workers)
+    except ImportError:
+        print("bbob_comparison.py needs COCO's benchmark suite (cocoex): pip install coco-experiment",
+              file=sys.stderr)
+        return 2
     if a.quick:
         a.dimensions, a.instances, a.budget_factor = [2, 5], 2, 50
     a.out.mkdir(parents=True, exist_ok=True)

@@ -174,7 +174,7 @@ def summarise(runs: list[dict], refs: dict, optimum: dict, budget: int) -> dict:
                 "q25": float(np.quantile(finals, 0.25)), "q75": float(np.quantile(finals, 0.75)),
                 "evals_to_1pct_median": med_hit if math.isfinite(med_hit) else None,
                 "never_within_1pct": int(np.sum(~np.isfinite(hits))), "seeds": len(mr),
-                "best_x": dict(zip(best_run["genes"], best_run["best_x"])),
+                "best_x": dict(zip(best_run["genes"], best_run["best_x"], strict=True)),
                 "gap_best_pct": None if opt is None else 100 * (finals.min() / opt - 1),
                 "gap_median_pct": None if opt is None else 100 * (float(np.median(finals)) / opt - 1),
                 "wall_time_median": float(np.median([r["wall_time"] for r in mr])),
@@ -227,7 +227,7 @@ def plot(runs: list[dict], table: dict, out: Path, budget: int) -> list[list]:
     colors = {"hea": "C3", "cmaes": "C0", "de": "C2", "random": "C7"}
     rows = []
     ev = np.arange(1, budget + 1)
-    for ax, problem in zip(axes.flat, problems):
+    for ax, problem in zip(axes.flat[: len(problems)], problems, strict=True):  # an odd count leaves one empty
         t = table[problem]
         for m in METHODS:
             curves = np.array([r["curve"] for r in runs if r["problem"] == problem and r["method"] == m])
@@ -237,7 +237,8 @@ def plot(runs: list[dict], table: dict, out: Path, budget: int) -> list[list]:
                 q25, med, q75 = np.quantile(curves, [0.25, 0.5, 0.75], axis=0)
             ax.plot(ev, med, color=colors[m], label=f"{LABELS[m]} (median, n={len(curves)})")
             ax.fill_between(ev, q25, q75, color=colors[m], alpha=0.2, linewidth=0)
-            rows += [[problem, m, int(e), float(a), float(b), float(c)] for e, a, b, c in zip(ev, q25, med, q75)]
+            rows += [[problem, m, int(e), float(a), float(b), float(c)]
+                     for e, a, b, c in zip(ev, q25, med, q75, strict=True)]
         refs = t["references"]
         ax.axhline(refs["hand-tuned"], color="k", ls=":", lw=1, label=f"hand-tuned (16, 10): {refs['hand-tuned']:.2f}")
         ax.axhline(refs["paper gains"], color="m", ls="-.", lw=1, label=f"paper's gains: {refs['paper gains']:.2f}")
@@ -273,7 +274,7 @@ def plot_landscape(grids: dict, optimum: dict, table: dict, out: Path) -> None:
     if not grids:
         return
     fig, axes = plt.subplots(1, len(grids), figsize=(6.2 * len(grids), 4.8), squeeze=False)
-    for ax, (problem, (kp, kd, F)) in zip(axes.flat, grids.items()):
+    for ax, (problem, (kp, kd, F)) in zip(axes.flat, grids.items(), strict=True):
         opt = optimum[problem]["f"]
         R = np.where(np.isfinite(F), F / opt, np.nan)
         lv = [1.0, 1.01, 1.05, 1.1, 1.25, 1.5, 2, 3, 5, 10, 30]
@@ -376,7 +377,7 @@ def main(argv=None) -> int:
         for p, (_, _, F) in grids.items():
             # starts: the 3 best grid points (the valley is long and flat) and the best run's gains
             order = np.argsort(np.where(np.isfinite(F), F, np.inf), axis=None)[:3]
-            starts = [("grid", [kp[i], kd[j]]) for i, j in zip(*np.unravel_index(order, F.shape))]
+            starts = [("grid", [kp[i], kd[j]]) for i, j in zip(*np.unravel_index(order, F.shape), strict=True)]
             best_run = min((r for r in runs if r["problem"] == p), key=lambda r: r["best_f"], default=None)
             if best_run is not None:
                 starts.append((f"best {LABELS[best_run['method']]} run", best_run["best_x"]))
