@@ -211,6 +211,12 @@ struct Worker {
   MatrixXd Jdi;
   VectorXd q0, v0, kth[4], kv[4], theta, qi, vi, ui, uc, lami;  // the RKMK4 stages
   int rank_deficient = 0;
+  // The frames whose placements the step reads (welds, object, base): updated alone, not all
+  // of the model's frames (63 for the Panda pair; 7 of them are read)
+  std::vector<pinocchio::FrameIndex> step_frames;
+  // The base's task terms are read by a flying base's controller, station keeping and the
+  // recording only
+  bool base_task = true;
 
   explicit Worker(const Problem& prob)
       : p(prob), model(*prob.model), data(*prob.model), nv(prob.s.nv), nu(prob.s.nu), nc(prob.nc),
@@ -221,6 +227,17 @@ struct Worker {
     K.setZero(nv + nc, nv + nc);
     qtmp.resize(prob.s.nq);
     Jdi.setZero(nv, nv);
+    auto add = [this](int f) {
+      const auto fi = static_cast<pinocchio::FrameIndex>(f);
+      if (std::find(step_frames.begin(), step_frames.end(), fi) == step_frames.end()) step_frames.push_back(fi);
+    };
+    for (int k = 0; k < ng; ++k) {
+      add(prob.s.ee_frame[k]);
+      add(prob.s.obj_frame[k]);
+    }
+    add(prob.s.object_frame);
+    add(prob.s.base_frame);
+    base_task = prob.r.record || prob.s.flying || prob.r.station_keeping;
   }
 
   // ---- coopid.lie.integrate / dexp_inv ------------------------------------------------
@@ -288,7 +305,7 @@ struct Worker {
     data.a[0].setZero();
     for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
       data.a[i] = data.a_gf[i] - data.oMi[i].actInv(minus_g);
-    pinocchio::updateFramePlacements(model, data);
+    for (const auto f : step_frames) pinocchio::updateFramePlacement(model, data, f);
     t.M = data.M;
     t.M.triangularView<Eigen::StrictlyLower>() = t.M.transpose();  // crba fills the upper part
     t.h = data.nle;
@@ -374,7 +391,7 @@ struct Worker {
     }
     t.Ro = oMo.rotation();
     task_frame(p.s.object_frame, v, t.opose, t.ovel, t.Jo, t.oacc);
-    task_frame(p.s.base_frame, v, t.bpose, t.bvel, t.Jb, t.bacc);
+    if (base_task) task_frame(p.s.base_frame, v, t.bpose, t.bvel, t.Jb, t.bacc);
   }
 
   // The KKT matrix [[M, -Jc^T], [Jc, 0]] of coopid.dynamics.kkt_matrix, factored by its Schur
