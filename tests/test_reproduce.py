@@ -104,3 +104,18 @@ def test_figures_are_png_unless_asked(capsys):
     with pytest.raises(SystemExit):
         parser.parse_args(["reproduce", "--out", "x", "--format", "bmp"])
     assert "invalid choice: 'bmp'" in capsys.readouterr().err
+
+
+def test_formats_are_checked_before_any_work(tmp_path, capsys):
+    from coopid.exceptions import InvalidArgument, UnknownName
+    from coopid.reproduce import ReproduceConfig
+
+    assert ReproduceConfig(formats=("PNG", ".svg")).formats == ("png", "svg")
+    assert ReproduceConfig(formats="png").formats == ("png",)  # one format, not its letters
+    with pytest.raises(UnknownName):
+        ReproduceConfig(formats=("png", "jpg"))
+    with pytest.raises(InvalidArgument, match="formats"):
+        ReproduceConfig(formats=("svg",))  # report.md shows PNG
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--format", "svg"]) == 2
+    err = capsys.readouterr().err
+    assert "png" in err and len(err.strip().splitlines()) == 1 and not (tmp_path / "r").exists()

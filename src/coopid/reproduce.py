@@ -35,6 +35,7 @@ from .defaults import (
     SIM_DT,
     SIM_T_FINAL,
 )
+from .exceptions import InvalidArgument
 from .report import BASES, PAPER_CLAIMS, render_report, report_numbers
 from .results import atomic_directory, versions
 
@@ -67,6 +68,20 @@ class ReproduceConfig:
     formats: tuple[str, ...] = ("png",)
     ablation_seeds: tuple[int, ...] = (0, 1, 2)
     landscape_points: int = 31
+
+    def __post_init__(self) -> None:
+        """Check ``formats`` before any work: a bad one would fail only in the figure process, at the end.
+
+        Raises:
+            UnknownName: A format coopid cannot write.
+            InvalidArgument: No format, or none of them PNG (the format ``report.md`` shows).
+        """
+        from .viz.plots.files import check_formats
+
+        formats = check_formats(self.formats)
+        if "png" not in formats:
+            raise InvalidArgument("formats", self.formats, "formats that include 'png', the format report.md shows")
+        object.__setattr__(self, "formats", formats)
 
 
 def _log(progress: Callable[[str], None] | None, t0: float, text: str) -> None:
@@ -185,23 +200,23 @@ def _run_figures(run: Path, folder: Path, formats: tuple[str, ...]) -> None:
 def _tuning_figures(folder: Path, base: str, formats: tuple[str, ...]) -> None:
     """figures/tuning-<base>/: the best gains and the fitness per generation of a saved tuning."""
     from .viz.plots import fitness_history, gain_history
+    from .viz.plots.files import save_figure
 
     hist = np.load(folder / "tuning" / base / "history.npz")
     out = folder / "figures" / f"tuning-{base}"
-    out.mkdir(parents=True)
     for name, fig in (("gain_history", gain_history(hist["best_x"], names=("kp", "kd"), log=True,
                                                     title=f"HEA best gains per generation, {base} base")),
                       ("fitness_history", fitness_history(hist["best_f"], hist["mean_f"],
                                                           title=f"HEA fitness per generation, {base} base"))):
-        for fmt in formats:
-            fig.savefig(out / f"{name}.{fmt}", dpi=150)
+        save_figure(fig, out / name, formats)
         _close(fig)
 
 
 def _landscape_figure(folder: Path, formats: tuple[str, ...]) -> None:
     """figures/landscape/fitness_landscape.*: the saved landscape with the gains marked."""
     from .tuning.ablation import REFERENCE_GAINS, ablation_numbers
-    from .viz.plots.landscape import fitness_landscape, save_figure
+    from .viz.plots.files import save_figure
+    from .viz.plots.landscape import fitness_landscape
 
     a = ablation_numbers(folder / "ablation")
     with np.load(folder / "ablation" / "landscape.npz", allow_pickle=False) as d:

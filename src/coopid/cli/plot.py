@@ -41,7 +41,7 @@ def write_tuning_figures(tuning: Any, out_dir: Path, formats: tuple[str, ...], d
     Returns:
         The paths written.
     """
-    from ..viz.plots.files import save_atomic
+    from ..viz.plots.files import save_figure
     from ..viz.plots.style import PYPLOT
     from ..viz.plots.tuning_figures import fitness_history, gain_history
 
@@ -56,9 +56,7 @@ def write_tuning_figures(tuning: Any, out_dir: Path, formats: tuple[str, ...], d
         PYPLOT.reset(token)
     paths = []
     for name, fig in figs.items():
-        for fmt in formats:
-            paths.append(out_dir / f"{name}.{fmt}")
-            save_atomic(fig, paths[-1], fmt, dpi)
+        paths += save_figure(fig, out_dir / name, formats, dpi)
     if tuning.validation is not None:
         paths += write_figures(as_result(tuning.validation), out_dir, formats, prefix=_VALIDATION, dpi=dpi)
     return paths

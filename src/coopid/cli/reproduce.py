@@ -30,8 +30,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     rep.add_argument("--t-final", type=positive, default=SIM_T_FINAL,
                      help=f"duration of the shown runs [s] ({SIM_T_FINAL:g})")
     rep.add_argument("--format", nargs="+", choices=FORMATS, default=["png"], metavar="FMT",
-                     help=f"figure file formats, from {', '.join(FORMATS)} (default: png, the report's; "
-                          "svg adds about 2 s)")
+                     help=f"figure file formats, from {', '.join(FORMATS)}, png among them (default: png, the "
+                          "report's; svg adds about 2 s)")
     rep.add_argument("--quick", action="store_true",
                      help="a small version for smoke tests (6 x 3 HEA, 1 s runs, a 15 x 15 landscape)")
     rep.set_defaults(func=run)
@@ -41,16 +41,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Run ``coopid reproduce``; 130 when interrupted (nothing is written then)."""
     from ..reproduce import ReproduceConfig, reproduce
-    from ..viz.plots.files import check_formats
 
     out = Path(args.out)
     refuse_existing(out, args.force)
     if args.quick:
         cfg = ReproduceConfig(popsize=6, generations=3, seed=args.seed, t_final=1.0, workers=args.workers,
-                              formats=check_formats(args.format), landscape_points=15)
+                              formats=tuple(args.format), landscape_points=15)
     else:
         cfg = ReproduceConfig(popsize=args.popsize, generations=args.generations, seed=args.seed,
-                              t_final=args.t_final, workers=args.workers, formats=check_formats(args.format))
+                              t_final=args.t_final, workers=args.workers, formats=tuple(args.format))
     try:
         path = reproduce(out, cfg, force=args.force, progress=lambda text: print(text, flush=True))
     except KeyboardInterrupt:

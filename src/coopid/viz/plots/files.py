@@ -19,7 +19,7 @@ from .style import PYPLOT
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURES", "FORMATS", "check_formats", "figures", "save_atomic", "write_figures"]
+__all__ = ["FIGURES", "FORMATS", "check_formats", "figures", "save_atomic", "save_figure", "write_figures"]
 
 #: File formats :func:`write_figures` and ``coopid plot`` write.
 FORMATS = ("png", "svg", "pdf", "eps", "ps")
@@ -89,6 +89,34 @@ def save_atomic(fig: Figure, path: Path, fmt: str, dpi: float) -> None:
     atomic_file(path, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi, metadata=meta))
 
 
+def save_figure(fig: Figure, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"),
+                dpi: float = 150) -> list[Path]:
+    """Write ``fig`` as ``stem.<format>`` for each format, each file atomically (:func:`save_atomic`).
+
+    The figure's layout is solved for the first format only; the others reuse it (the layout
+    engine is switched off afterwards, so call this once per figure).
+
+    Args:
+        fig: A matplotlib figure.
+        stem: Path without the extension; its folder is created.
+        formats: File formats, from :data:`FORMATS`.
+        dpi: Resolution of raster formats.
+
+    Returns:
+        The files written.
+    """
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for i, fmt in enumerate(formats):
+        path = stem.with_name(f"{stem.name}.{fmt}")
+        save_atomic(fig, path, fmt, dpi)
+        out.append(path)
+        if i == 0:  # the layout is done: the other formats reuse it instead of solving it again
+            fig.set_layout_engine("none")
+    return out
+
+
 def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | os.PathLike,
                   formats: str | Sequence[str] = ("png", "svg"), prefix: str = "",
                   dpi: float = 150, trajectory: Any = None) -> list[Path]:
@@ -130,11 +158,6 @@ def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | o
         PYPLOT.reset(token)
     paths = []
     for name, fig in figs.items():
-        for i, fmt in enumerate(fmts):
-            path = out / f"{prefix}{name}.{fmt}"
-            save_atomic(fig, path, fmt, dpi)
-            paths.append(path)
-            if i == 0:  # the layout is done: the other formats reuse it instead of solving it again
-                fig.set_layout_engine("none")
+        paths += save_figure(fig, out / f"{prefix}{name}", fmts, dpi)
     return paths
 

@@ -5,21 +5,19 @@ with and without the torque limit in the rollouts), with log axes, the log10 of 
 as filled contours, diverged rollouts (+inf) in grey, and marked gain sets (the hand-tuned
 gains, the paper's, coopid's HEA results). It returns a :class:`matplotlib.figure.Figure`
 made without pyplot (nothing is registered with a GUI); pass ``axes`` to draw into axes of
-your own. :func:`save_figure` writes a figure in several formats, each file atomically.
+your own. :func:`~coopid.viz.plots.files.save_figure` writes a figure in several formats, each file atomically.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..._optional import require
 from ...exceptions import InvalidArgument
-from .files import save_atomic
+from .files import save_figure  # re-exported: written here first
 
 __all__ = ["fitness_landscape", "save_figure"]
 
@@ -98,28 +96,3 @@ def fitness_landscape(kp: Sequence[float], kd: Sequence[float], panels: Mapping[
     if title:
         fig.suptitle(title)
     return fig
-
-
-def save_figure(fig: Any, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"),
-                dpi: float = 150) -> list[Path]:
-    """Write ``fig`` as ``stem.<format>`` for each format, each file atomically.
-
-    Each file goes to a temporary file in the same folder and is then renamed.
-
-    Args:
-        fig: A matplotlib figure.
-        stem: Path without the extension; its folder is created.
-        formats: File formats.
-        dpi: Resolution of raster formats.
-
-    Returns:
-        The files written.
-    """
-    stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    out = []
-    for fmt in formats:
-        path = stem.with_name(f"{stem.name}.{fmt}")
-        save_atomic(fig, path, fmt, dpi)
-        out.append(path)
-    return out
