@@ -40,10 +40,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <exception>
 #include <limits>
-#include <string>
 #include <vector>
 
 extern "C" {
@@ -201,7 +199,8 @@ struct Worker {
   pinocchio::Data data;
   int nv, nu, nc, d, ng;
   Mat6X Je, Jg, Jf;
-  MatrixXd K, rhs;
+  MatrixXd K, rhs, St;  // rhs: the controller's [S^T, -h; 0, -drift], its S^T block set once
+  VectorXd fb;  // forward's right-hand side
   Eigen::PartialPivLU<MatrixXd> lu;
   Eigen::LLT<MatrixXd> llt_S;
   MatrixXd Z, Zd, sol, kw, kg, kx;
@@ -227,6 +226,11 @@ struct Worker {
     K.setZero(nv + nc, nv + nc);
     qtmp.resize(prob.s.nq);
     Jdi.setZero(nv, nv);
+    rhs.setZero(nv + nc, nu + 1);
+    rhs.topLeftCorner(nv, nu) =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(prob.s.S, nu, nv).transpose();
+    St = rhs.topLeftCorner(nv, nu);
+    fb.resize(nv + nc);
     auto add = [this](int f) {
       const auto fi = static_cast<pinocchio::FrameIndex>(f);
       if (std::find(step_frames.begin(), step_frames.end(), fi) == step_frames.end()) step_frames.push_back(fi);
@@ -440,14 +444,11 @@ struct Worker {
 
   // coopid.dynamics.forward_dynamics, on the factored KKT matrix
   void forward(const Terms& t, const VectorXd& u, VectorXd& vdot, VectorXd& lam) {
-    VectorXd b(nv + nc);
-    const auto& s = p.s;
-    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> S(s.S, nu, nv);
-    b.head(nv) = S.transpose() * u - t.h;
-    VectorXd bias = t.drift;
-    if (p.r.bg_kp != 0.0 || p.r.bg_kd != 0.0) bias = bias + p.r.bg_kd * t.vrel + p.r.bg_kp * t.perr;
-    b.tail(nc) = -bias;
-    kkt_solve(b, fx);
+    fb.head(nv).noalias() = St * u;
+    fb.head(nv) -= t.h;
+    fb.tail(nc) = -t.drift;
+    if (p.r.bg_kp != 0.0 || p.r.bg_kd != 0.0) fb.tail(nc) -= p.r.bg_kd * t.vrel + p.r.bg_kp * t.perr;
+    kkt_solve(fb, fx);
     vdot = fx.head(nv);
     lam = fx.tail(nc);
   }
@@ -615,9 +616,6 @@ struct Worker {
     for (int i = 0; i < d; ++i) a[i] = acc_d[i] + r.kd[i] * (vel_d[i] - t.ovel[i]) + r.kp[i] * e[i];
     if (err_out) *err_out = e;
 
-    rhs.setZero(nv + nc, nu + 1);
-    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> S(s.S, nu, nv);
-    rhs.topLeftCorner(nv, nu) = S.transpose();
     rhs.col(nu).head(nv) = -t.h;
     rhs.col(nu).tail(nc) = -t.drift;
     kkt_solve(rhs, sol);
@@ -668,14 +666,17 @@ struct Worker {
   void project(VectorXd& q, VectorXd& v, Terms& t) {
     const double tol = p.r.projection_tolerance;
     const VectorXd zero = VectorXd::Zero(nv);
+    bool current = true;  // t's q-only terms (M, Jc, perr) are at q: full_terms(q, v) on entry
     for (int it = 0; it < 20; ++it) {
-      constraint_terms(q, zero, t);
+      if (!current) constraint_terms(q, zero, t);
+      current = true;
       if (max_abs(t.perr) <= 0.01 * tol) break;
       const VectorXd dq = -min_norm_lstsq(t.Jc, t.perr);
       const VectorXd q_old = q;
       integrate(q_old, dq, q);
+      current = false;
     }
-    constraint_terms(q, v, t);
+    if (!current) constraint_terms(q, zero, t);
     const MatrixXd MinvJt = t.M.partialPivLu().solve(t.Jc.transpose());
     v = v - MinvJt * (t.Jc * MinvJt).partialPivLu().solve(t.Jc * v);
   }
@@ -684,7 +685,7 @@ struct Worker {
   void base_wrenches(const VectorXd& q, const VectorXd& v, const VectorXd& vdot, const VectorXd& lam,
                      double* out) {
     const auto& s = p.s;
-    pinocchio::framesForwardKinematics(model, data, q);
+    // data holds oMi (crba) and oMf of the step frames at q (constraint_terms)
     std::vector<Force> fext(static_cast<size_t>(model.njoints), Force::Zero());
     for (int k = 0; k < ng; ++k) {
       Vec6 l6 = Vec6::Zero();
@@ -725,7 +726,7 @@ struct Worker {
     base_wrenches(q, v, vdot, lam, o.base_wrench + static_cast<long>(k) * s.na * d);
     o.constraint_residual[k] = max_abs(t.perr);
     o.velocity_residual[k] = max_abs(t.vrel);
-    const Force& hg = pinocchio::computeCentroidalMomentum(model, data, q, v);
+    const Force& hg = pinocchio::computeCentroidalMomentum(model, data);  // data.v, liMi: rnea's at (q, v)
     const Eigen::Vector3d c = data.com[0];
     const Eigen::Vector3d lin = hg.linear(), ang = hg.angular();
     double* mom = o.momentum + static_cast<long>(k) * d;
@@ -740,7 +741,7 @@ struct Worker {
       mom[1] = lin[1];
       mom[2] = ang[2] + c[0] * lin[1] - c[1] * lin[0];
     }
-    o.kinetic_energy[k] = pinocchio::computeKineticEnergy(model, data, q, v);
+    o.kinetic_energy[k] = pinocchio::computeKineticEnergy(model, data);
   }
 
   // coopid.simulator.simulate's loop

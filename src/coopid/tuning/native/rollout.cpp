@@ -26,7 +26,6 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
-#include <cstring>
 #include <exception>
 #include <limits>
 #include <string>
@@ -900,8 +899,6 @@ void run_all(const Problem& pb, int P, int n_threads, const double* kp, const do
   for (const auto& e : errors)
     if (!e.empty()) throw std::runtime_error(e);
 }
-
-thread_local std::string g_error;
 
 }  // namespace
 
