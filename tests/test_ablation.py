@@ -121,9 +121,13 @@ def test_batched_validation_settles_like_simulate(fixed_system):
 
 
 @pytest.mark.parametrize("key, settings", [(("baseline", 1), {}), (("baseline", 0), {"generations": 3}),
-                                           (("no_such_switch", 0), {})])
+                                           (("no_such_switch", 0), {}), (("baseline", 0), {"seeds": (1,)})])
 def test_a_reused_tuning_must_be_the_one_it_replaces(fixed_system, tmp_path, key, settings):
     t = tune_gains(fixed_system, "hea", popsize=4, generations=2, seed=0, validate=False)
     with pytest.raises(InvalidArgument, match="reuse"):
-        run_ablation(tmp_path / "a", fixed_system, seeds=(0,), popsize=4, **{"generations": 2, **settings},
+        run_ablation(tmp_path / "a", fixed_system, popsize=4, **{"seeds": (0,), "generations": 2, **settings},
                      reuse={key: t})
+    with pytest.raises(InvalidArgument, match="reuse"):
+        run_ablation(tmp_path / "b", fixed_system, seeds=(0,), popsize=4, generations=2,
+                     reuse={("baseline", 0): t.best_gains})  # not a tuning
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()  # refused before any work

@@ -257,3 +257,24 @@ def test_build_kernel_when_up_to_date_compiles_nothing(capsys):
     assert "building" not in out
     for kernel in kernels():
         assert f"{kernel.what} up to date: {kernel.library_path()}" in out
+
+
+@pytest.mark.parametrize("raw", ["x", "0", "-1", "1.5"])
+def test_a_bad_thread_count_is_named(monkeypatch, raw):
+    from coopid.exceptions import InvalidArgument
+    from coopid.native.kernel import default_threads
+
+    monkeypatch.setenv("COOPID_NATIVE_THREADS", raw)
+    with pytest.raises(InvalidArgument, match="COOPID_NATIVE_THREADS"):
+        default_threads()
+    monkeypatch.setenv("COOPID_NATIVE_THREADS", "3")
+    assert default_threads() == 3
+    monkeypatch.delenv("COOPID_NATIVE_THREADS")
+    assert 1 <= default_threads() <= 2
+
+
+def test_switched_off_kernels_are_not_used_unless_asked_for(monkeypatch):
+    from coopid import engine
+
+    monkeypatch.setenv("COOPID_NATIVE", "0")
+    assert not native.KERNEL.use() and not engine.KERNEL.use()

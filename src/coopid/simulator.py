@@ -40,7 +40,7 @@ import numpy as np
 
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
-from .engine import use_compiled
+from .engine import reason_text, use_compiled
 from .exceptions import InvalidArgument
 from .grasp import base_wrenches, split_wrench
 from .lie import IntegrationPlan, dexp_inv, integrate, integration_plan
@@ -276,7 +276,7 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
                 projections += 1
                 residual = np.abs(terms.perr).max()
                 if not residual <= config.divergence_residual:
-                    diverged, reason = True, f"grasp residual {residual:.2e} at t = {t:.4f} s after projection"
+                    diverged, reason = True, reason_text(1, t, residual)
                     break
             state = State(t, q, v, terms)
             if hold is None or k % hold == 0:
@@ -285,7 +285,7 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
                     raise InvalidArgument("controller", f"output of shape {u.shape}",
                                           f"{nu} inputs ({', '.join(system.input_names)})")
                 if not np.all(np.isfinite(u)):
-                    diverged, reason = True, f"non-finite controller output at t = {t:.4f} s"
+                    diverged, reason = True, reason_text(2, t)
                     break
             vdot, lam = forward_dynamics(terms, u, bg)
             record(k, terms, u, u_cmd, vdot, lam)
@@ -293,7 +293,7 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
                 break
             q, v = rkmk4_step(system, plan, state, vdot, dt, u, None if hold is not None else control, bg)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > config.max_state:
-                diverged, reason = True, f"state diverged in the step from t = {t:.4f} s"
+                diverged, reason = True, reason_text(3, t)
                 k += 1
                 break
     except np.linalg.LinAlgError as exc:

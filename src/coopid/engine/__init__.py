@@ -25,7 +25,6 @@ environment, by ``coopid build-kernel`` or on first use, under a file lock.
 from __future__ import annotations
 
 import ctypes
-import os
 import threading
 import weakref
 from concurrent.futures import ThreadPoolExecutor
@@ -35,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..exceptions import InvalidArgument, KernelBuildError, UnknownName
-from ..native.kernel import CModel, Kernel, bind_model_functions
+from ..native.kernel import CModel, Kernel, bind_model_functions, default_threads
 from .plan import OUT_ARRAYS, EngineOut, EngineRun, EngineSystem, RunPlan, SystemPlan, sample_times, samples_per_step
 
 __all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "RunPlan", "compiled_reason", "reason_text", "run",
@@ -90,9 +89,7 @@ def use_compiled(engine: str, controller: Any) -> bool:
         if why:
             raise InvalidArgument("engine", engine, f"'auto' or 'python' ({why})")
         return KERNEL.use(required=True)
-    if why or os.environ.get("COOPID_NATIVE", "1") == "0":
-        return False
-    return KERNEL.use()
+    return not why and KERNEL.use()
 
 
 # The C++ model and index sets of a system, built once per system and dropped with it. The
@@ -125,8 +122,15 @@ class CompiledRun(NamedTuple):
     residual: float  # status 1: the grasp residual after projection
 
 
-def reason_text(status: int, t: float, residual: float) -> str:
-    """Why a run stopped, in :func:`coopid.simulate`'s words ("" for status 0)."""
+def reason_text(status: int, t: float, residual: float = 0.0) -> str:
+    """Why a run stopped ("" for status 0): the words of both of simulate's loops, written once.
+
+    Args:
+        status: 0 ran to the end, 1 grasp residual after projection, 2 non-finite controller
+            output, 3 the state diverged in the step from ``t``.
+        t: Time of the sample where it stopped [s].
+        residual: Status 1: the grasp residual after projection.
+    """
     return {0: "", 1: f"grasp residual {residual:.2e} at t = {t:.4f} s after projection",
             2: f"non-finite controller output at t = {t:.4f} s",
             3: f"state diverged in the step from t = {t:.4f} s"}[status]
@@ -186,7 +190,7 @@ def run_many(system: Any, plan: RunPlan, gains: list[tuple[np.ndarray, ...]], n_
     model, splan = _prepared(system)
     n = plan.struct.n_steps + 1
     if threads is None:
-        threads = int(os.environ.get("COOPID_NATIVE_THREADS", min(2, os.cpu_count() or 1)))
+        threads = default_threads()
 
     def one(g: tuple[np.ndarray, ...]) -> CompiledRun:
         g = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in g)

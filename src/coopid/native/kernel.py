@@ -12,16 +12,40 @@ caller takes its Python path.
 from __future__ import annotations
 
 import ctypes
+import os
 import sys
 import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from ..exceptions import KernelBuildError
+from ..exceptions import InvalidArgument, KernelBuildError
 from . import builder
 from .toolchain import recipe
 
-__all__ = ["CModel", "Kernel", "bind_model_functions"]
+__all__ = ["CModel", "Kernel", "bind_model_functions", "default_threads", "switched_off"]
+
+
+def switched_off() -> bool:
+    """Whether ``$COOPID_NATIVE`` is ``0``: the kernels are not used unless asked for by name."""
+    return os.environ.get("COOPID_NATIVE", "1") == "0"
+
+
+def default_threads() -> int:
+    """The kernels' threads over individuals: ``$COOPID_NATIVE_THREADS``, else the CPUs (at most 2).
+
+    Raises:
+        InvalidArgument: ``$COOPID_NATIVE_THREADS`` is not a positive integer.
+    """
+    raw = os.environ.get("COOPID_NATIVE_THREADS")
+    if raw is None:
+        return min(2, os.cpu_count() or 1)
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise InvalidArgument("COOPID_NATIVE_THREADS", raw, "a positive integer (unset: the CPUs, at most 2)")
+    return n
 
 
 class Kernel:
@@ -135,11 +159,14 @@ class Kernel:
 
         Args:
             required: It was asked for by name: failing to build or load it raises. Otherwise
-                the caller's Python path is used, with one notice on stderr per process.
+                the caller's Python path is used, with one notice on stderr per process, and
+                always when ``$COOPID_NATIVE`` is ``0`` (:func:`switched_off`).
 
         Raises:
             KernelBuildError: ``required`` and it cannot be built or loaded.
         """
+        if not required and switched_off():
+            return False
         try:
             self.load(auto_build=True)
             return True

@@ -114,8 +114,8 @@ def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 
         The folder.
 
     Raises:
-        InvalidArgument: A tuning in ``reuse`` names an unknown variant, or was run with other
-            HEA settings or another seed.
+        InvalidArgument: An entry of ``reuse`` is not a tuning, names an unknown variant or a
+            seed not in ``seeds``, or was run with other HEA settings or another seed.
     """
     from .rollout import BatchRollout
     from .tune import tune_gains
@@ -124,12 +124,14 @@ def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 
     say = log or (lambda text: None)
     reuse = dict(reuse or {})
     for (name, seed), t in reuse.items():
-        c = t.meta.get("config", {})
-        got = (c.get("optimizer"), c.get("popsize"), c.get("generations"), t.meta.get("seed"))
-        if name not in VARIANTS or got != ("hea", popsize, generations, seed):
+        meta = getattr(t, "meta", None)
+        c = meta.get("config", {}) if isinstance(meta, dict) else {}
+        got = (c.get("optimizer"), c.get("popsize"), c.get("generations"), meta.get("seed") if c else None)
+        if name not in VARIANTS or seed not in seeds or got != ("hea", popsize, generations, seed):
             raise InvalidArgument("reuse", {(name, seed): got},
-                                  f"tunings keyed by (variant, seed), variant one of {list(VARIANTS)}, run by "
-                                  f"the HEA with popsize {popsize}, {generations} generations and that seed")
+                                  f"TuningResults keyed by (variant, seed), variant one of {list(VARIANTS)}, seed "
+                                  f"one of {list(seeds)}, run by the HEA with popsize {popsize}, {generations} "
+                                  "generations and that seed")
     folder.mkdir(parents=True)
     rows: list[tuple[str, float, float, str]] = []  # label, kp, kd, wrench split
     for name, (_, options) in VARIANTS.items():

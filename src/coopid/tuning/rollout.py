@@ -39,7 +39,6 @@ after projection counts as diverged (fitness +inf), as do non-finite states and
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -202,7 +201,7 @@ class BatchRollout:
 
         if self.backend == "native":
             return native.use_kernel(required=True)  # builds it once, or raises KernelBuildError
-        return os.environ.get("COOPID_NATIVE", "1") != "0" and native.use_kernel()
+        return native.use_kernel()  # False when $COOPID_NATIVE is 0
 
     def rollout_path(self) -> str:
         """Which code runs :meth:`run` here (recorded with a tuning as ``rollout_path``).

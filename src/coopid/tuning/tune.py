@@ -229,11 +229,7 @@ def tune_gains(
             memo = _read_checkpoint(ckpt, config)
     elif resume:
         raise InvalidArgument("resume", True, "used with checkpoint_dir")
-    problem.rollout.uses_native()  # compile the kernel here once, not in every worker
-    if problem.rollout.backend == "reference":
-        from .rollout_reference import uses_engine
-
-        uses_engine(problem.rollout)  # the same for the simulation engine of the reference rollouts
+    rollout_path = problem.rollout.rollout_path()  # builds the kernel it names here once, not in every worker
     evaluator = make_evaluator(workers, scheduler, executor)
     bar = None
     if progress:
@@ -266,5 +262,5 @@ def tune_gains(
             "seed": int(seed), "wall_time": wall, "rollouts": rec.rollouts, "replayed": len(memo),
             "evaluations": int(len(hist.evaluated_f)), "pinocchio_time": rec.pin_time,
             "workers": getattr(evaluator, "workers", workers), "diverged": rec.reasons,
-            "rollout_path": problem.rollout.rollout_path()}
+            "rollout_path": rollout_path}
     return TuningResult(best, best_f, hist, validation, meta)

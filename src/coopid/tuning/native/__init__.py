@@ -5,8 +5,8 @@ Pinocchio's C++ API and Eigen, and is called through ctypes. Its arithmetic is i
 (``std::complex``, Cholesky by Schur complement, Eigen's LU), not a copy of NumPy's, so the
 two backends agree to rounding level (about 1e-13 relative on the fitness), not bit for bit.
 It is compiled with the C++ compiler (``$CXX`` or ``g++``) against the installed ``pin`` wheel
-(:mod:`.toolchain`) into a cache folder (``$COOPID_NATIVE_CACHE`` or ``~/.cache/coopid``),
-under a file lock so that parallel processes compile it once (:mod:`.builder`).
+(:mod:`coopid.native.toolchain`) into a cache folder (``$COOPID_NATIVE_CACHE`` or ``~/.cache/coopid``),
+under a file lock so that parallel processes compile it once (:mod:`coopid.native.builder`).
 
 Nothing compiles at import or in a check: :func:`available` says whether an up-to-date,
 loadable kernel is cached, :func:`can_build` whether it could be compiled here, and
@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 import threading
 import weakref
 from collections.abc import Callable
@@ -35,9 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from ...exceptions import KernelBuildError
-from ...native.kernel import CModel, Kernel, bind_model_functions
+from ...native.kernel import CModel, Kernel, bind_model_functions, default_threads
 
-__all__ = ["KERNEL", "SOURCE", "available", "build", "can_build", "kernel_recipe", "library_path", "native_run",
+__all__ = ["KERNEL", "SOURCE", "available", "build", "can_build", "library_path", "native_run",
            "needs_build", "plan_arrays", "unavailable_reason", "use_kernel"]
 
 #: The kernel's source.
@@ -58,11 +57,6 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
 #: The rollout kernel (:class:`coopid.native.kernel.Kernel`); the functions below are its methods.
 KERNEL = Kernel(SOURCE, "native", "rollout kernel", "the NumPy rollout, several times slower", _bind,
                 "about 1.5 minutes and 3.4 GB of memory")
-
-
-def kernel_recipe():
-    """The recipe of the rollout kernel (``rollout.cpp``), :func:`coopid.native.toolchain.recipe`."""
-    return KERNEL.recipe()
 
 
 def _load(auto_build: bool = True) -> ctypes.CDLL:
@@ -102,7 +96,7 @@ def needs_build() -> bool:
     """Whether first use will compile the kernel: it is not cached yet but can be built.
 
     Returns:
-        True when :func:`use_kernel` would compile (one to two minutes, about 3.5 GB of memory).
+        True when :func:`use_kernel` would compile (about 1.5 minutes and 3.4 GB of memory).
     """
     return KERNEL.needs_build()
 
@@ -217,7 +211,7 @@ def native_run(rollout, kp, kd, base_kp=None, base_kd=None, threads: int | None 
     st = plan_arrays(plan, rollout.system.model)
     n_steps = plan.n_steps
     if threads is None:
-        threads = int(os.environ.get("COOPID_NATIVE_THREADS", min(2, os.cpu_count() or 1)))
+        threads = default_threads()
     fitness = np.zeros(P)
     status = np.zeros(P, np.intc)
     fail = np.full(P, -1, np.intc)
