@@ -45,14 +45,16 @@ def main() -> None:
     os.environ["COOPID_NATIVE_THREADS"] = str(args.threads)
     if args.kernel == "engine":
         from coopid.engine import KERNEL, _bind
+        from coopid.engine import _systems as cached  # C++ models made by the library loaded last
     else:
         from coopid.tuning.native import KERNEL, _bind
-    kwargs = {"visual": False} if args.system != "paper" else {}
-    system = coopid.load_system(args.system, base=args.base, **kwargs)
+        from coopid.tuning.native import _plan_arrays as cached
+    system = coopid.load_system(args.system, base=args.base, visual=False)
     cpu: dict[str, list[float]] = {lib: [] for lib in args.libraries}
     best: dict[str, float] = {}
     for _ in range(args.repeats):
         for lib in args.libraries:
+            cached.clear()  # each build makes (and frees) its own C++ models
             KERNEL._lib = _bind(ctypes.CDLL(lib))  # this build, for the tuning below
             start = time.process_time()
             r = tune_gains(system, "hea", popsize=args.popsize, generations=args.generations, seed=0,

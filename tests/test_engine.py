@@ -1,9 +1,11 @@
 """The compiled closed loop (coopid.engine) against simulate's Python loop, its specification.
 
-Both paths make the same Pinocchio calls and the same formulas; only the dense linear algebra
-differs (Eigen's factorisations against LAPACK's), so every recorded array must agree to
-rounding level. The tolerance asserted is 1e-9 relative to each array's largest entry; the
-agreement measured is about 1e-13 (``python benchmarks/simulate_speed.py`` prints it too).
+Both paths compute the same Pinocchio quantities with the same formulas (the engine from
+`crba` and `nonLinearEffects`, Python from `computeAllTerms`); the dense linear algebra differs
+(Eigen's factorisations and a QR where the rank is proven, against LAPACK's and an SVD), so
+every recorded array must agree to rounding level. The tolerance asserted is 1e-9 relative to
+each array's largest entry; the agreement measured is about 1e-13 (``python
+benchmarks/simulate_speed.py`` prints it too).
 """
 
 from __future__ import annotations

@@ -117,8 +117,9 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         from .tuning.fitness import fitness
         from .tuning.tune import tune_gains
 
-        # The compiled rollout kernel builds (about 1.5 minutes, once per Python environment) on the other
-        # core while the runs that do not need it are simulated and drawn.
+        # The compiled rollout kernel is built (once per Python environment, about 1.5 minutes) by a
+        # thread while the runs are simulated and drawn; the runs need the engine, whose build goes
+        # first (one compiler at a time, compile.lock), so the tunings find the kernel ready or nearly.
         kernel = threading.Thread(target=native.use_kernel, daemon=True)
         kernel.start()
         # Figures are drawn from the saved files by a second process while this one computes: drawing is
