@@ -38,7 +38,7 @@ def test_errors_after_each_step_are_the_start_errors_shifted_by_one_sample(fixed
     assert start == pytest.approx(e[:-1].sum(), rel=1e-11)
     assert after == pytest.approx(e[1:].sum(), rel=1e-11)
     assert after - start == pytest.approx(e[-1].sum() - e[0].sum(), rel=1e-9)
-    out = BatchRollout(fixed_system, backend="python").run_python([16.0], [10.0], record=True)
+    out = BatchRollout(fixed_system, backend="python").run([16.0], [10.0], record=True)
     np.testing.assert_allclose(out.errors[0], e, rtol=0, atol=1e-9)  # measured 4e-11
 
 

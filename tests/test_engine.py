@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from conftest import three_arm_spec
 
@@ -131,21 +132,6 @@ def test_which_path_runs(fixed_system, monkeypatch):
     assert coopid.simulate(fixed_system, ctrl, t_final=0.01).meta["engine"] == "python"
 
 
-def test_reference_rollouts_on_the_engine(monkeypatch):
-    """The spatial tuning's fitness rollouts: engine (two threads) against the Python loop."""
-    from coopid.tuning.rollout import BatchRollout
-
-    system = coopid.load_system("panda-pair", base="flying", visual=False)
-    rollout = BatchRollout(system, t_final=0.05)
-    kp, kd = np.array([16.0, 100.0, 3000.0]), np.array([10.0, 20.0, 5.0])
-    fast = rollout.run(kp, kd, record=True)
-    monkeypatch.setenv("COOPID_NATIVE", "0")
-    slow = rollout.run(kp, kd, record=True)
-    np.testing.assert_allclose(fast.fitness, slow.fitness, rtol=1e-9)
-    np.testing.assert_allclose(fast.errors, slow.errors, rtol=0, atol=1e-12)
-    assert fast.reasons == slow.reasons and fast.projections == slow.projections
-
-
 def test_a_model_changed_in_place_is_loaded_again():
     """The engine keeps a C++ copy of the model; changing the Python model must reach it."""
     system = coopid.load_system("paper", base="floating", visual=False)
@@ -168,17 +154,48 @@ def test_cli_engine_option(tmp_path, capsys, path):
     assert coopid.SimulationResult.load(tmp_path / "run").meta["engine"] == path
 
 
-def test_reference_rollouts_see_an_in_place_limit_change(monkeypatch):
-    """The ablation's switch changes ``rollout.input_limit`` in place; the engine must saturate at it too."""
-    from coopid.tuning.rollout import BatchRollout
+def _heavier(system, what):
+    """The plant: ``system`` with its held object 50 % heavier, or the second link of arm 1 twice as heavy."""
+    model = system.model
+    jid = model.getJointId("object_root_joint" if what == "object" else system.spec.arms[0].joints[1])
+    inertia = model.inertias[jid]
+    model.inertias[jid] = pin.Inertia(inertia.mass * (1.5 if what == "object" else 2.0), inertia.lever,
+                                      inertia.inertia * (1.5 if what == "object" else 2.0))
+    return system
 
-    system = coopid.load_system("panda-pair", base="fixed", visual=False)
-    rollout = BatchRollout(system, t_final=0.05)
-    kp, kd = np.array([3000.0]), np.array([100.0])
-    before = rollout.run(kp, kd).fitness
-    rollout.input_limit[:] = 0.5  # saturating
-    fast = rollout.run(kp, kd).fitness
-    monkeypatch.setenv("COOPID_NATIVE", "0")
-    slow = rollout.run(kp, kd).fitness
-    assert not np.allclose(fast, before)
-    np.testing.assert_allclose(fast, slow, rtol=1e-9)
+
+@pytest.mark.parametrize("what", ["object", "link"])
+@pytest.mark.parametrize("name,base", [("paper", b) for b in coopid.BASE_MODES]
+                         + [("panda-pair", b) for b in coopid.BASE_MODES])
+def test_a_controller_on_a_model_that_is_not_the_plant(name, base, what):
+    """The controller computes on its nominal model, the plant moves by its own dynamics: both loops."""
+    model = coopid.load_system(name, base=base, visual=False)
+    plant = _heavier(coopid.load_system(name, base=base, visual=False), what)
+    t_final = 0.5 if name == "paper" else 0.1
+    runs = {}
+    for path in ("python", "compiled"):
+        ctrl = coopid.CooperativeController(model, kp=16.0, kd=10.0)
+        runs[path] = (coopid.simulate(plant, ctrl, engine=path, t_final=t_final, dt=1e-3), ctrl)
+    assert_same(runs)
+    exact = coopid.simulate(model, coopid.CooperativeController(model, kp=16.0, kd=10.0), t_final=t_final, dt=1e-3)
+    # the wrong model shows: an exact-model run differs from the plant's
+    assert np.abs(runs["compiled"][0].object_pose - exact.object_pose).max() > 1e-6
+
+
+def test_a_model_with_other_joints_is_refused(fixed_system, floating_system):
+    ctrl = coopid.CooperativeController(floating_system)
+    with pytest.raises(InvalidArgument, match="the plant's"):
+        coopid.simulate(fixed_system, ctrl, t_final=0.01)
+
+
+def test_the_status_codes_are_the_engines():
+    """coopid.status.Status and the engine's CoopidStatus enum have the same names and values."""
+    import re
+    from pathlib import Path
+
+    from coopid.status import Status
+
+    header = (Path(engine.__file__).with_name("cpp") / "coopid_engine.h").read_text()
+    body = header[header.index("enum CoopidStatus"):].split("};")[0]
+    found = {m[0]: int(m[1]) for m in re.findall(r"COOPID_(\w+) = (\d+)", body)}
+    assert found == {s.name: s.value for s in Status}

@@ -1,8 +1,8 @@
-"""Building the compiled kernel: cache key, file lock, stale files, no compiler, build-kernel.
+"""Building the compiled engine: cache key, file lock, parallel units, stale files, no compiler, build-kernel.
 
-The lock and cache tests compile a one-function C++ file (a fraction of a second) through a
+The lock and cache tests compile one-function C++ files (a fraction of a second) through a
 ``$CXX`` wrapper that logs every compilation, into an empty ``$COOPID_NATIVE_CACHE``; only the
-tests marked as needing the real kernel use it, and only when it is cached already.
+tests marked as needing the real engine use it, and only when it is cached already.
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 
+from coopid import engine
 from coopid.cli import main
+from coopid.engine import builder, toolchain
 from coopid.exceptions import KernelBuildError
-from coopid.native import builder, toolchain
-from coopid.tuning import native
 
 GXX = shutil.which("g++")
 pytestmark = pytest.mark.skipif(GXX is None, reason="no g++")
@@ -59,7 +59,7 @@ def tiny(tmp_path) -> builder.Recipe:
 CHILD = """
 import json, sys, time
 from pathlib import Path
-from coopid.native.builder import Recipe, load
+from coopid.engine.builder import Recipe, load
 recipe = Recipe(sources=(Path(sys.argv[1]),), name="tiny")
 t0 = time.time()
 lib = load(recipe)
@@ -67,11 +67,12 @@ print(json.dumps({"t0": t0, "answer": lib.answer()}))
 """
 
 
-def test_two_kernels_compile_one_after_the_other(cxx, tmp_path, monkeypatch):
-    """Two different kernels asked for at once (reproduce's thread and simulate): one compiler at a time."""
+def test_two_libraries_build_one_after_the_other(cxx, tmp_path, monkeypatch):
+    """Two different libraries asked for at once: one build at a time in the cache folder."""
     import threading
 
     monkeypatch.setenv("CXX_DELAY", "1")
+    monkeypatch.setenv("COOPID_BUILD_JOBS", "1")
     recipes = []
     for name in ("one", "two"):
         src = tmp_path / f"{name}.cpp"
@@ -82,9 +83,35 @@ def test_two_kernels_compile_one_after_the_other(cxx, tmp_path, monkeypatch):
         t.start()
     for t in threads:
         t.join()
-    times = [(line.split()[0], float(line.split()[1])) for line in cxx.read_text().splitlines()]
-    assert [k for k, _ in times] == ["start", "end", "start", "end"]  # never two at once
+    kinds = [line.split()[0] for line in cxx.read_text().splitlines()]
+    # each build: its unit, the key stub, the link; never two builds interleaved
+    assert kinds == ["start", "end"] * 6
     assert (tmp_path / "cache" / builder.COMPILE_LOCK).is_file()
+
+
+def test_the_units_of_one_library_compile_in_parallel(cxx, tmp_path, monkeypatch):
+    monkeypatch.setenv("CXX_DELAY", "1")
+    monkeypatch.setenv("COOPID_BUILD_JOBS", "2")
+    sources = []
+    for name in ("a", "b"):
+        src = tmp_path / f"{name}.cpp"
+        src.write_text(f'extern "C" int {name}(void) {{ return {len(sources) + 1}; }}\n')
+        sources.append(src)
+    lib = builder.load(builder.Recipe(sources=tuple(sources), name="two-units"))
+    assert (lib.a(), lib.b()) == (1, 2)
+    events = sorted((float(t), k) for k, t in (line.split() for line in cxx.read_text().splitlines()))
+    running = peak = 0
+    for _, kind in events:
+        running += 1 if kind == "start" else -1
+        peak = max(peak, running)
+    assert peak == 2 and compilations(cxx) == 4  # two units at once, then the stub, then the link
+
+
+@pytest.mark.parametrize("raw", ["x", "0", "-2"])
+def test_a_bad_build_job_count_is_named(monkeypatch, raw):
+    monkeypatch.setenv("COOPID_BUILD_JOBS", raw)
+    with pytest.raises(KernelBuildError, match="COOPID_BUILD_JOBS"):
+        builder.build_jobs()
 
 
 def test_two_processes_building_at_once_compile_once(cxx, tiny, tmp_path):
@@ -95,7 +122,7 @@ def test_two_processes_building_at_once_compile_once(cxx, tiny, tmp_path):
     assert [p.returncode for p in procs] == [0, 0], outs
     results = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
     assert [r["answer"] for r in results] == [42, 42]
-    assert compilations(cxx) == 1
+    assert compilations(cxx) == 3  # the unit, the key stub, the link: once
     end = float(cxx.read_text().split("end ")[1].split()[0])
     assert all(r["t0"] < end for r in results)  # both asked while it compiled: one waited
     lib_files = sorted(p.name for p in (tmp_path / "cache").iterdir() if p.suffix == ".so")
@@ -107,19 +134,19 @@ def test_checks_do_not_compile(cxx, tiny):
     with pytest.raises(KernelBuildError, match="not built"):
         builder.load(tiny, auto_build=False)
     assert compilations(cxx) == 0
-    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 1
-    assert builder.load(tiny).answer() == 42 and builder.build(tiny) and compilations(cxx) == 1
+    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 3
+    assert builder.load(tiny).answer() == 42 and builder.build(tiny) and compilations(cxx) == 3
     builder.build(tiny, force=True)
-    assert compilations(cxx) == 2
+    assert compilations(cxx) == 6
 
 
 def test_import_availability_and_test_collection_never_compile(cxx, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(SRC)}
-    check = ("from coopid.tuning import native; import coopid.tuning.rollout; "
-             "print(native.available(), native.can_build(), native.needs_build())")
+    check = ("from coopid.engine import KERNEL; import coopid.tuning.rollout; "
+             "print(KERNEL.available(), KERNEL.can_build(), KERNEL.needs_build())")
     out = subprocess.run([sys.executable, "-c", check], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "True", "True"]
-    test_file = Path(__file__).with_name("test_native_rollout.py")
+    test_file = Path(__file__).with_name("test_rollout_conformance.py")
     subprocess.run([sys.executable, "-m", "pytest", "-q", "--collect-only", "-p", "no:cacheprovider",
                     str(test_file)], env=env, capture_output=True, text=True, check=True, cwd=tmp_path)
     assert compilations(cxx) == 0
@@ -153,7 +180,7 @@ def test_a_truncated_library_is_rebuilt(cxx, tiny):
     out.write_bytes(b"\x7fELF\x02\x01\x01" + b"\0" * 40)  # the start of a shared library, cut off
     with pytest.raises(KernelBuildError, match="does not load"):
         builder.load(tiny, auto_build=False)
-    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 1
+    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 3
 
 
 def test_a_library_with_another_key_is_stale_and_rebuilt(cxx, tiny, tmp_path):
@@ -163,7 +190,7 @@ def test_a_library_with_another_key_is_stale_and_rebuilt(cxx, tiny, tmp_path):
     shutil.copy(tmp_path / "foreign.so", out)
     with pytest.raises(KernelBuildError, match="stale"):
         builder.load(tiny, auto_build=False)
-    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 2
+    assert builder.load(tiny).answer() == 42 and compilations(cxx) == 6
     assert builder.load(tiny, auto_build=False).answer() == 42
 
 
@@ -172,34 +199,34 @@ def test_a_failed_build_is_reported_and_retried_only_when_asked(cxx, tmp_path):
     bad.write_text("this is not C++\n")
     recipe = builder.Recipe(sources=(bad,), name="bad")
     for _ in range(2):
-        with pytest.raises(KernelBuildError, match="compiling bad-.* failed"):
+        with pytest.raises(KernelBuildError, match="compiling bad-.* failed at bad.cpp"):
             builder.load(recipe)
-    assert compilations(cxx) == 1  # the second automatic build did not compile again
+    assert compilations(cxx) == 2  # the unit and the stub; the second automatic build did not compile again
     with pytest.raises(KernelBuildError, match="not C"):
         builder.build(recipe)
-    assert compilations(cxx) == 2
+    assert compilations(cxx) == 4
 
 
 @pytest.fixture
 def no_compiler(monkeypatch, tmp_path):
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-compiler"))
     monkeypatch.setenv("COOPID_NATIVE_CACHE", str(tmp_path / "cache"))
-    native.KERNEL.reset()
+    engine.KERNEL.reset()
     yield
-    native.KERNEL.reset()
+    engine.KERNEL.reset()
 
 
-def test_without_a_compiler_one_notice_and_the_numpy_path(no_compiler, fixed_system, capsys):
+def test_without_a_compiler_one_notice_and_the_python_loop(no_compiler, fixed_system, capsys):
     from coopid.tuning.rollout import BatchRollout
 
-    assert not native.can_build() and "no C++ compiler" in native.unavailable_reason()
-    assert not native.available() and not native.needs_build()
-    rollout = BatchRollout(fixed_system)
-    assert not rollout.uses_native() and not rollout.uses_native()
+    assert not engine.KERNEL.can_build() and "no C++ compiler" in engine.KERNEL.reason
+    assert not engine.KERNEL.available() and not engine.KERNEL.needs_build()
+    assert BatchRollout(fixed_system).rollout_path() == "python"
+    assert BatchRollout(fixed_system).rollout_path() == "python"
     err = capsys.readouterr().err
-    assert err.count("coopid: the compiled rollout kernel is unavailable") == 1 and "NumPy" in err
+    assert err.count("coopid: the compiled engine is unavailable") == 1 and "Python closed loop" in err
     with pytest.raises(KernelBuildError, match="no C\\+\\+ compiler"):
-        BatchRollout(fixed_system, backend="native").uses_native()
+        BatchRollout(fixed_system, backend="engine").rollout_path()
     assert main(["build-kernel"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no C++ compiler" in err
@@ -215,18 +242,17 @@ def test_pinocchio_exported_definitions_are_read_from_its_cmake_targets():
     assert not any("$<" in d for d in defines)
 
 
-def test_both_kernels_include_the_shared_model_functions_and_key_them():
+def test_one_library_of_every_source_keyed_by_every_header():
     if toolchain.prefix() is None:
         pytest.skip("no cmeel.prefix")
-    from coopid import engine
-
-    for kernel in (native.KERNEL, engine.KERNEL):
-        recipe = kernel.recipe()
-        assert toolchain.SHIMS in recipe.key_files  # a change of the header rebuilds the kernel
-        source = recipe.sources[0]
-        include = next(line for line in source.read_text().splitlines() if "model_shims.hpp" in line)
-        assert (source.parent / include.split('"')[1]).resolve() == toolchain.SHIMS.resolve()
-        assert "COOPID_MODEL_SHIMS(" in source.read_text() and "loadFromString" not in source.read_text()
+    recipe = engine.KERNEL.recipe()
+    folder = Path(engine.__file__).with_name("cpp")
+    assert set(recipe.sources) == set(folder.glob("*.cpp")) and len(recipe.sources) > 1
+    assert set(folder.glob("*.h*")) <= set(recipe.key_files)  # a change of a header rebuilds it
+    assert not any(d.startswith(("PINOCCHIO_WITH_COLLISION", "COAL_")) for d in recipe.defines)
+    assert "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION" in recipe.defines
+    for src in (*recipe.sources, *folder.glob("*.h*")):  # Pinocchio's models arrive as descriptions
+        assert "serialization" not in src.read_text()
 
 
 def test_definitions_fall_back_without_cmake_files(tmp_path):
@@ -261,8 +287,8 @@ def test_build_kernel_when_up_to_date_compiles_nothing(capsys):
 
 @pytest.mark.parametrize("raw", ["x", "0", "-1", "1.5"])
 def test_a_bad_thread_count_is_named(monkeypatch, raw):
+    from coopid.engine.library import default_threads
     from coopid.exceptions import InvalidArgument
-    from coopid.native.kernel import default_threads
 
     monkeypatch.setenv("COOPID_NATIVE_THREADS", raw)
     with pytest.raises(InvalidArgument, match="COOPID_NATIVE_THREADS"):
@@ -273,8 +299,9 @@ def test_a_bad_thread_count_is_named(monkeypatch, raw):
     assert 1 <= default_threads() <= 2
 
 
-def test_switched_off_kernels_are_not_used_unless_asked_for(monkeypatch):
-    from coopid import engine
+def test_a_switched_off_engine_is_not_used_unless_asked_for(monkeypatch, fixed_system):
+    from coopid.tuning.rollout import BatchRollout
 
     monkeypatch.setenv("COOPID_NATIVE", "0")
-    assert not native.KERNEL.use() and not engine.KERNEL.use()
+    assert not engine.KERNEL.use()
+    assert BatchRollout(fixed_system).rollout_path() == "python"

@@ -93,7 +93,7 @@ def test_model_integration_matches_pinocchio_at_moderate_steps(name, base):
     """On coopid's models (planar, 1-DoF, free-flyer joints) with steps of order 1, where
     Pinocchio's integrate is exact: integrate and dexp_inv agree with it, single and stacked."""
     system = coopid.load_system(name, base=base, visual=False)
-    model, plan = system.model, lie.integration_plan(system)
+    model, plan = system.model, lie.joint_layout(system)
     q, theta, v = _random_states(model, np.random.default_rng(0), 4)
     single = np.array([lie.integrate(plan, a, b) for a, b in zip(q, theta, strict=True)])
     ref = np.array([pin.integrate(model, a, b) for a, b in zip(q, theta, strict=True)])
@@ -108,11 +108,11 @@ def test_model_integration_matches_pinocchio_at_moderate_steps(name, base):
 
 def test_plan_from_model_or_system_and_bad_shapes(floating_system):
     """A plan is built from a model, a system or a plan; wrong sizes are refused."""
-    plan = lie.integration_plan(floating_system)
-    assert lie.integration_plan(plan) is plan
-    assert list(plan.planar_q) == list(lie.integration_plan(floating_system.model).planar_q)
+    plan = lie.joint_layout(floating_system)
+    assert lie.joint_layout(plan) is plan
+    assert list(plan.planar_q) == list(lie.joint_layout(floating_system.model).planar_q)
     assert len(plan.planar_q) == 2 and len(plan.vector_q) == 6 and not plan.other
     with pytest.raises(coopid.CoopidError):
         lie.integrate(plan, np.zeros(3), np.zeros(floating_system.model.nv))
     with pytest.raises(coopid.CoopidError):
-        lie.integration_plan("not a model")
+        lie.joint_layout("not a model")

@@ -1,5 +1,5 @@
-"""The batched rollout (coopid.tuning.rollout): a second implementation of the closed loop,
-checked against coopid.simulate and against Pinocchio's SE(2) integration."""
+"""The fitness rollouts (coopid.tuning.rollout) against coopid.simulate, and coopid.lie's SE(2)
+maps, which both loops integrate with, against Pinocchio's and the matrix exponential."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import coopid
 from coopid.tuning.rollout import BatchRollout
 
 
-def test_batched_rollout_matches_the_simulator(any_system):
-    """The batched rollout is a second implementation (world-frame constraint form,
-    closed-form SE(2)); it agrees with coopid.simulate, saturated gains included."""
+def test_rollouts_match_the_simulator(any_system):
+    """A fitness rollout is simulate's closed loop at the fitness's settings; its errors sum to
+    what a saved simulation gives, saturated gains included."""
     system = any_system
     gains = [(16.0, 10.0), (200.0, 30.0), (42950.816466, 312.897062)]
     out = BatchRollout(system).run(np.array([g[0] for g in gains]), np.array([g[1] for g in gains]), record=True)
@@ -42,25 +42,27 @@ def _random_configurations(model, rng, n):
 
 
 def test_se2_closed_forms_match_pinocchio(floating_system):
-    """The batched rollout's SE(2) exponential and inverse right Jacobian against
+    """coopid.lie's SE(2) exponential and inverse right Jacobian against
     pinocchio.integrate / dIntegrate, and, for rotations near zero, against the matrix
     exponential (Pinocchio 4.1's integrate loses up to ~2e-7 at rotation steps of 1e-9 rad,
     measured; coopid's series branch does not)."""
     from scipy.linalg import expm
 
-    br = BatchRollout(floating_system)
+    from coopid import lie
+
+    layout = floating_system.joint_layout
     rng = np.random.default_rng(0)
     model = floating_system.model
     q = _random_configurations(model, rng, 5)
     th = rng.standard_normal((5, model.nv))
     v = rng.standard_normal((5, model.nv))
     ref = np.stack([pin.integrate(model, q[i], th[i]) for i in range(5)])
-    np.testing.assert_allclose(br._integrate(q, th), ref, atol=1e-12)
-    dexp = br._dexp_inv(th, v)
+    np.testing.assert_allclose(lie.integrate(layout, q, th), ref, atol=1e-12)
+    dexp = lie.dexp_inv(layout, th, v)
     for i in range(5):
         Jr = pin.dIntegrate(model, q[i], th[i], pin.ArgumentPosition.ARG1)
         np.testing.assert_allclose(Jr @ dexp[i], v[i], atol=1e-10)
-    iq, iv = br._planar_joints[0]
+    iq, iv = int(layout.planar_q[0]), int(layout.planar_v[0])
     for phi in (0.0, 1e-12, 1e-9, 1e-7, 1e-5):
         t = th[:1].copy()
         t[0, iv + 2] = phi
@@ -70,7 +72,7 @@ def test_se2_closed_forms_match_pinocchio(floating_system):
         E = expm(A)
         exact_p = start[:2] + R0 @ E[:2, 2]
         exact_z = R0 @ E[:2, 0]
-        ours = br._integrate(q[:1], t)[0, iq : iq + 4]
+        ours = lie.integrate(layout, q[:1], t)[0, iq : iq + 4]
         np.testing.assert_allclose(ours, [*exact_p, *exact_z], atol=2e-12)
         Jr = pin.dIntegrate(model, q[0], t[0], pin.ArgumentPosition.ARG1)
-        np.testing.assert_allclose(Jr @ br._dexp_inv(t, v[:1])[0], v[0], atol=1e-9)
+        np.testing.assert_allclose(Jr @ lie.dexp_inv(layout, t, v[:1])[0], v[0], atol=1e-9)

@@ -1,5 +1,5 @@
-"""The reference fitness rollout (any system through coopid.simulate), HEA tuning of the Panda
-pair, spatial results on disk, and ``coopid simulate --system panda-pair``."""
+"""Spatial fitness rollouts, HEA tuning of the Panda pair, spatial results on disk, and
+``coopid simulate --system panda-pair``."""
 
 from __future__ import annotations
 
@@ -14,27 +14,15 @@ from coopid.cli import main
 from coopid.tuning.rollout import BatchRollout
 
 
-@pytest.mark.parametrize("base", ["fixed", "flying"])
-def test_reference_backend_agrees_with_the_numpy_batch(base):
-    s = coopid.load_system("paper", base=base)
-    kp, kd = np.array([16.0, 200.0]), np.array([10.0, 30.0])
-    for sample in ("start", "after"):
-        a = BatchRollout(s, backend="python", error_sample=sample).run(kp, kd)
-        b = BatchRollout(s, backend="reference", error_sample=sample).run(kp, kd)
-        np.testing.assert_allclose(b.fitness, a.fitness, rtol=1e-9)
-    rec = BatchRollout(s, backend="reference").run_recorded(kp[:1], kd[:1])
-    assert rec.errors.shape == (1, 101, 6 if base == "flying" else 3)
-
-
-def test_spatial_systems_take_the_reference_rollout():
+def test_spatial_rollouts_count_twelve_errors_with_station_keeping():
     s = coopid.load_system("panda-pair", base="flying", visual=False)
     br = BatchRollout(s, t_final=0.05)
-    assert br.backend == "reference" and br.n_vars == 12
+    assert br.n_vars == 12
     out = br.run(np.array([25.0, 1e9]), np.array([10.0, 1e5]))
     assert math.isfinite(out.fitness[0]) and out.fitness[0] > 0
     assert not out.diverged[0]
-    with pytest.raises(coopid.InvalidArgument):
-        BatchRollout(s, backend="python")
+    with pytest.raises(coopid.InvalidArgument, match="one per error component: x, y, z, rx, ry, rz"):
+        br.run(np.ones((1, 3)), np.ones((1, 3)))
 
 
 def test_hea_tunes_the_panda_pair():

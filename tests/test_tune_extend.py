@@ -1,6 +1,6 @@
 """Extending a tuning: `coopid tune --resume --generations N` continues a finished (or
 interrupted) run up to N generations, with the history of a run that asked for N at once,
-on the compiled and the NumPy rollout backends."""
+on the compiled engine and on the Python loop."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from coopid.tuning.tune import TuningResult, tune_gains, write_checkpoint_from
 ARGS = ["tune", "--popsize", "4", "--seed", "3", "--no-progress"]
 
 
-@pytest.mark.parametrize("native", ["1", "0"], ids=["native", "numpy"])
+@pytest.mark.parametrize("native", ["1", "0"], ids=["engine", "python"])
 def test_cli_extends_a_finished_tuning(tmp_path, capsys, monkeypatch, native):
     monkeypatch.setenv("COOPID_NATIVE", native)
     extended, direct = tmp_path / "extended", tmp_path / "direct"

@@ -20,6 +20,7 @@ import pytest
 from conftest import reference_fitness
 
 import coopid
+import coopid.engine
 from coopid.cli import main
 from coopid.trajectories import CircleTrajectory, ConstantPose, QuinticTrajectory, parse_trajectory
 from coopid.tuning.fitness import FitnessConfig, batch_fitness, fitness
@@ -110,11 +111,11 @@ def test_resume_refuses_another_trajectory(own, tmp_path):
 
 
 def test_rollouts_from_a_given_initial_state_match_the_simulator(own):
-    """From a moving state, the batched rollout (NumPy and kernel) is what simulate computes."""
+    """From a moving state, the fitness rollouts (either backend) are what simulate computes."""
     q1, v1 = moving_state(own)
     task = parse_trajectory("default", own)
     gains = [(16.0, 10.0), (60.0, 20.0)]
-    python = BatchRollout(own, task, q0=q1, v0=v1, backend="python").run_python(*np.array(gains).T)
+    python = BatchRollout(own, task, q0=q1, v0=v1, backend="python").run(*np.array(gains).T)
     for i, (kp, kd) in enumerate(gains):
         ctrl = coopid.CooperativeController(own, task, kp=kp, kd=kd)
         ref = reference_fitness(coopid.simulate(own, ctrl, t_final=0.5, dt=0.005, q0=q1, v0=v1))
@@ -122,10 +123,8 @@ def test_rollouts_from_a_given_initial_state_match_the_simulator(own):
     assert fitness(own, 16.0, 10.0, q0=q1, v0=v1) == pytest.approx(python.fitness[0], rel=1e-9)  # either backend
     # a moving start costs more than a start at rest, on the same task
     assert fitness(own, 16.0, 10.0, trajectory="hold", q0=q1, v0=v1) > 1e-3
-    from coopid.tuning import native
-
-    if native.available():
-        out = native.native_run(BatchRollout(own, task, q0=q1, v0=v1), *np.array(gains).T)
+    if coopid.engine.KERNEL.use():
+        out = BatchRollout(own, task, q0=q1, v0=v1, backend="engine").run(*np.array(gains).T)
         np.testing.assert_allclose(out.fitness, python.fitness, rtol=1e-9)
 
 

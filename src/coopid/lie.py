@@ -29,8 +29,9 @@ integrate ``theta``). For SE(2), with ``h cot h`` and ``d = (h cot h - 1) / phi`
 truncation below 1e-15) is used. For 1-DoF joints ``Jr = 1``; for the others
 ``Jr = pinocchio.dIntegrate(..., ARG1)`` (independent of q for Lie group joints), solved.
 
-A :class:`IntegrationPlan` holds the joint index sets of one model; build it once with
-:func:`integration_plan` and pass it to :func:`integrate` and :func:`dexp_inv`. Both accept
+A :class:`JointLayout` holds the joint index sets of one model (a :class:`coopid.System` keeps
+its own as ``system.joint_layout``); build it once with :func:`joint_layout` and pass it to
+:func:`integrate` and :func:`dexp_inv`. Both accept
 single states ``(nq,)`` / ``(nv,)`` and stacks ``(..., nq)`` / ``(..., nv)``.
 """
 
@@ -45,7 +46,7 @@ import pinocchio as pin
 
 from .exceptions import InvalidArgument
 
-__all__ = ["IntegrationPlan", "dexp_inv", "integrate", "integration_plan", "se2_dexp_inv", "se2_exp"]
+__all__ = ["JointLayout", "dexp_inv", "integrate", "joint_layout", "se2_dexp_inv", "se2_exp"]
 
 #: |h| (half the rotation step) below which sinc(h) is evaluated by its Taylor series [rad].
 SINC_SERIES_BELOW = 1e-3
@@ -133,7 +134,7 @@ def se2_dexp_inv(rx, ry, phi, ux, uy, uz):
 
 
 @dataclass(frozen=True, eq=False)
-class IntegrationPlan:
+class JointLayout:
     """Joint index sets of one model for :func:`integrate` and :func:`dexp_inv`.
 
     Attributes:
@@ -157,24 +158,27 @@ class IntegrationPlan:
         object.__setattr__(self, "_planar", tuple(zip(self.planar_q.tolist(), self.planar_v.tolist(), strict=True)))
 
 
-def integration_plan(source: Any) -> IntegrationPlan:
-    """The :class:`IntegrationPlan` of a model.
+def joint_layout(source: Any) -> JointLayout:
+    """The :class:`JointLayout` of a model.
 
     Args:
         source: A ``pinocchio.Model``, anything with a ``.model`` (a :class:`coopid.System`),
-            or a plan (returned as is).
+            or a layout (returned as is).
 
     Returns:
-        The plan.
+        The layout.
 
     Raises:
         InvalidArgument: ``source`` is none of these.
     """
-    if isinstance(source, IntegrationPlan):
+    if isinstance(source, JointLayout):
         return source
+    cached = getattr(source, "joint_layout", None)
+    if isinstance(cached, JointLayout):
+        return cached
     model = getattr(source, "model", source)
     if not isinstance(model, pin.Model):
-        raise InvalidArgument("source", source, "a pinocchio.Model, a coopid System or an IntegrationPlan")
+        raise InvalidArgument("source", source, "a pinocchio.Model, a coopid System or a JointLayout")
     vq, vv, pq, pv, other = [], [], [], [], []
     for j in range(1, model.njoints):
         iq, iv, nq, nv = model.idx_qs[j], model.idx_vs[j], model.nqs[j], model.nvs[j]
@@ -190,10 +194,10 @@ def integration_plan(source: Any) -> IntegrationPlan:
             one.addJoint(0, joint, pin.SE3.Identity(), "joint")
             other.append((iq, nq, iv, nv, one))
     ints = lambda a: np.array(a, dtype=int)  # noqa: E731
-    return IntegrationPlan(model.nq, model.nv, ints(vq), ints(vv), ints(pq), ints(pv), tuple(other))
+    return JointLayout(model.nq, model.nv, ints(vq), ints(vv), ints(pq), ints(pv), tuple(other))
 
 
-def _check(plan: IntegrationPlan, a: np.ndarray, size: int, name: str) -> None:
+def _check(layout: JointLayout, a: np.ndarray, size: int, name: str) -> None:
     if a.ndim == 0 or a.shape[-1] != size:
         raise InvalidArgument(name, a.shape, f"an array whose last axis has {size} entries")
 
@@ -202,27 +206,27 @@ def integrate(source: Any, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """``q (+) theta``: the configuration reached from q by the step theta, exactly.
 
     Args:
-        source: An :class:`IntegrationPlan` (fastest), a model or a system.
+        source: An :class:`JointLayout` (fastest), a model or a system.
         q: Configuration(s), shape (..., nq).
         theta: Step(s) in the tangent space at q, shape (..., nv) [body-frame units].
 
     Returns:
         The new configuration(s), shape of q.
     """
-    plan = integration_plan(source)
+    layout = joint_layout(source)
     q, theta = np.asarray(q, dtype=float), np.asarray(theta, dtype=float)
-    _check(plan, q, plan.nq, "q")
-    _check(plan, theta, plan.nv, "theta")
+    _check(layout, q, layout.nq, "q")
+    _check(layout, theta, layout.nv, "theta")
     if q.ndim == theta.ndim == 1:
-        return _integrate_one(plan, q, theta)
-    out = np.array(np.broadcast_to(q, np.broadcast_shapes(q.shape[:-1], theta.shape[:-1]) + (plan.nq,)))
-    out[..., plan.vector_q] += theta[..., plan.vector_v]
-    if len(plan.planar_q):
-        pq, pv = plan.planar_q, plan.planar_v
+        return _integrate_one(layout, q, theta)
+    out = np.array(np.broadcast_to(q, np.broadcast_shapes(q.shape[:-1], theta.shape[:-1]) + (layout.nq,)))
+    out[..., layout.vector_q] += theta[..., layout.vector_v]
+    if len(layout.planar_q):
+        pq, pv = layout.planar_q, layout.planar_v
         x, y, c, s = se2_exp(q[..., pq], q[..., pq + 1], q[..., pq + 2], q[..., pq + 3],
                              theta[..., pv], theta[..., pv + 1], theta[..., pv + 2])
         out[..., pq], out[..., pq + 1], out[..., pq + 2], out[..., pq + 3] = x, y, c, s
-    for iq, nq, iv, nv, one in plan.other:
+    for iq, nq, iv, nv, one in layout.other:
         qj = out[..., iq : iq + nq].reshape(-1, nq)
         tj = np.broadcast_to(theta[..., iv : iv + nv], out.shape[:-1] + (nv,)).reshape(-1, nv)
         res = np.array([pin.integrate(one, a, b) for a, b in zip(qj, tj, strict=True)])
@@ -234,26 +238,26 @@ def dexp_inv(source: Any, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``Jr(theta)^{-1} v``: the rate of the step theta whose end moves with velocity v.
 
     Args:
-        source: An :class:`IntegrationPlan` (fastest), a model or a system.
+        source: An :class:`JointLayout` (fastest), a model or a system.
         theta: Step(s), shape (..., nv).
         v: Velocity(ies) at ``q (+) theta``, shape (..., nv), in the joints' body frames.
 
     Returns:
         ``theta'``, shape (..., nv).
     """
-    plan = integration_plan(source)
+    layout = joint_layout(source)
     theta, v = np.asarray(theta, dtype=float), np.asarray(v, dtype=float)
-    _check(plan, theta, plan.nv, "theta")
-    _check(plan, v, plan.nv, "v")
+    _check(layout, theta, layout.nv, "theta")
+    _check(layout, v, layout.nv, "v")
     if theta.ndim == v.ndim == 1:
-        return _dexp_inv_one(plan, theta, v)
-    out = np.array(np.broadcast_to(v, np.broadcast_shapes(theta.shape[:-1], v.shape[:-1]) + (plan.nv,)))
-    if len(plan.planar_v):
-        pv = plan.planar_v
+        return _dexp_inv_one(layout, theta, v)
+    out = np.array(np.broadcast_to(v, np.broadcast_shapes(theta.shape[:-1], v.shape[:-1]) + (layout.nv,)))
+    if len(layout.planar_v):
+        pv = layout.planar_v
         dx, dy, dz = se2_dexp_inv(theta[..., pv], theta[..., pv + 1], theta[..., pv + 2],
                                   v[..., pv], v[..., pv + 1], v[..., pv + 2])
         out[..., pv], out[..., pv + 1], out[..., pv + 2] = dx, dy, dz
-    for _, _, iv, nv, one in plan.other:
+    for _, _, iv, nv, one in layout.other:
         q0 = pin.neutral(one)
         tj = np.broadcast_to(theta[..., iv : iv + nv], out.shape[:-1] + (nv,)).reshape(-1, nv)
         vj = out[..., iv : iv + nv].reshape(-1, nv)
@@ -263,26 +267,26 @@ def dexp_inv(source: Any, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-def _integrate_one(plan: IntegrationPlan, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+def _integrate_one(layout: JointLayout, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """:func:`integrate` of one state, on Python floats (a few microseconds)."""
     ql, tl = q.tolist(), theta.tolist()
-    for iq, iv in plan._vector:
+    for iq, iv in layout._vector:
         ql[iq] += tl[iv]
-    for iq, iv in plan._planar:
+    for iq, iv in layout._planar:
         ql[iq : iq + 4] = se2_exp(*ql[iq : iq + 4], *tl[iv : iv + 3])
     out = np.array(ql)
-    for iq, nq, iv, nv, one in plan.other:
+    for iq, nq, iv, nv, one in layout.other:
         out[iq : iq + nq] = pin.integrate(one, q[iq : iq + nq], theta[iv : iv + nv])
     return out
 
 
-def _dexp_inv_one(plan: IntegrationPlan, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
+def _dexp_inv_one(layout: JointLayout, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
     """:func:`dexp_inv` of one state, on Python floats."""
     tl, vl = theta.tolist(), v.tolist()
-    for _, iv in plan._planar:
+    for _, iv in layout._planar:
         vl[iv : iv + 3] = se2_dexp_inv(*tl[iv : iv + 3], *vl[iv : iv + 3])
     out = np.array(vl)
-    for _, _, iv, nv, one in plan.other:
+    for _, _, iv, nv, one in layout.other:
         J = pin.dIntegrate(one, pin.neutral(one), theta[iv : iv + nv], _ARG1)
         out[iv : iv + nv] = np.linalg.solve(J, v[iv : iv + nv])
     return out

@@ -94,7 +94,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
     """Reproduce the paper into folder ``out`` (refused if it exists, unless ``force``).
 
     The figures are drawn by a spawned process (:mod:`multiprocessing`'s ``spawn``, safe
-    beside the threads that build the kernels), which imports the calling script again: a
+    beside the engine's threads), which imports the calling script again: a
     script that calls this must do so under ``if __name__ == "__main__":``, as
     ``scripts/reproduce_paper.py`` does.
 
@@ -107,21 +107,14 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
 
     def write(tmp: Path) -> None:
         import multiprocessing
-        import threading
         from concurrent.futures import ProcessPoolExecutor
 
         from .controller import CooperativeController
         from .models import load_system
         from .simulator import simulate
-        from .tuning import native
         from .tuning.fitness import fitness
         from .tuning.tune import tune_gains
 
-        # The compiled rollout kernel is built (once per Python environment, about 1.5 minutes) by a
-        # thread while the runs are simulated and drawn; the runs need the engine, whose build goes
-        # first (one compiler at a time, compile.lock), so the tunings find the kernel ready or nearly.
-        kernel = threading.Thread(target=native.use_kernel, daemon=True)
-        kernel.start()
         # Figures are drawn from the saved files by a second process while this one computes: drawing is
         # about half of the work and needs nothing that comes later.
         pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
@@ -142,9 +135,6 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
                     run.save(tmp / "runs" / f"{name}-{base}")
                     draw(_run_figures, tmp / "runs" / f"{name}-{base}", tmp / "figures" / f"{name}-{base}",
                          cfg.formats)
-            if kernel.is_alive():
-                _log(progress, t0, "waiting for the compiled rollout kernel (built once per Python environment)")
-            kernel.join()
             paper_fitness, tunings = {}, {}
             for base, system in systems.items():
                 _log(progress, t0, f"HEA tuning, {base} base ({cfg.popsize} x {cfg.generations}, seed {cfg.seed})")

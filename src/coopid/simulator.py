@@ -30,25 +30,26 @@ recorded array equal to about 1e-13 (``tests/test_engine.py``).
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
-from .engine import reason_text, use_compiled
+from .engine import use_compiled
 from .exceptions import InvalidArgument
 from .grasp import base_wrenches, split_wrench
-from .lie import IntegrationPlan, dexp_inv, integrate, integration_plan
+from .lie import dexp_inv, integrate
+from .plan import RunPlan, SimulationConfig
 from .results import SimulationResult
+from .status import Status, reason
 from .system import System
 from .trajectory_base import sample_points
 
-__all__ = ["STEP", "SimulationConfig", "State", "closed_loop", "project", "rkmk4_step", "simulate"]
+__all__ = ["STEP", "SimulationConfig", "State", "check_model", "closed_loop", "project", "rkmk4_step", "simulate"]
 
 #: ``control_period`` default: sample the controller once per integration step.
 STEP = CONTROL_PERIOD
@@ -63,61 +64,7 @@ class State(NamedTuple):
     terms: Terms
 
 
-@dataclass(frozen=True)
-class SimulationConfig:
-    """Settings of one simulation (stored with its result).
-
-    Attributes:
-        t_final: Duration [s].
-        dt: Integration step [s].
-        control_period: Controller sampling period [s], a multiple of ``dt``; ``None`` for
-            a continuous-time input evaluated at every stage.
-        baumgarte: Gains (kp [1/s^2], kd [1/s]) of Baumgarte drift correction.
-        projection_tolerance: Grasp residual that triggers a projection [m, rad, m/s].
-        divergence_residual: Grasp residual after projection that stops the run.
-        max_state: Largest |v| entry before a run counts as diverged.
-    """
-
-    t_final: float = SIM_T_FINAL  # [s]
-    dt: float = SIM_DT  # [s]
-    control_period: float | None = SIM_DT  # [s]: once per step, as simulate's "step"
-    baumgarte: tuple[float, float] = (0.0, 0.0)
-    projection_tolerance: float = 1e-10
-    divergence_residual: float = 1e-6
-    max_state: float = 1e6
-
-    def __post_init__(self) -> None:
-        for name in ("t_final", "dt"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InvalidArgument(name, value, "a positive finite number of seconds")
-        if self.dt > self.t_final:
-            raise InvalidArgument("dt", self.dt, f"at most t_final = {self.t_final}")
-        cp = self.control_period
-        if cp is not None:
-            ratio = cp / self.dt if isinstance(cp, (int, float)) and cp > 0 else float("nan")
-            if not (math.isfinite(ratio) and abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1):
-                raise InvalidArgument("control_period", cp,
-                                      f"None or a positive multiple of dt = {self.dt}")
-        if not (isinstance(self.projection_tolerance, (int, float)) and 0 < self.projection_tolerance < math.inf):
-            raise InvalidArgument("projection_tolerance", self.projection_tolerance, "a positive finite residual")
-        kp, kd = self.baumgarte
-        if not (kp >= 0 and kd >= 0 and math.isfinite(kp) and math.isfinite(kd)):
-            raise InvalidArgument("baumgarte", self.baumgarte, "two non-negative finite gains")
-
-    @property
-    def n_steps(self) -> int:
-        """Number of integration steps, ``t_final / dt``."""
-        return int(round(self.t_final / self.dt))
-
-    @property
-    def hold_steps(self) -> int | None:
-        """Steps between controller samples (None: continuous)."""
-        return None if self.control_period is None else int(round(self.control_period / self.dt))
-
-
-def project(system: System, plan: IntegrationPlan, q: np.ndarray, v: np.ndarray,
-            tol: float) -> tuple[np.ndarray, np.ndarray]:
+def project(system: System, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Project (q, v) onto the grasp manifold and its tangent space.
 
     The pose by Gauss-Newton steps on the grasp errors (until they are below ``tol / 100``,
@@ -125,24 +72,48 @@ def project(system: System, plan: IntegrationPlan, q: np.ndarray, v: np.ndarray,
 
     Args:
         system: The system.
-        plan: Its :func:`coopid.lie.integration_plan`.
         q: Configuration.
         v: Velocity.
         tol: The projection tolerance.
 
     Returns:
         The projected (q, v).
+
+    Raises:
+        numpy.linalg.LinAlgError: M or the constraint's metric is singular.
     """
+    layout = system.joint_layout
     zero = np.zeros_like(v)
     for _ in range(20):
         terms = compute_terms(system, q, zero)
         if np.abs(terms.perr).max() <= 0.01 * tol:
             break
-        q = integrate(plan, q, -np.linalg.lstsq(terms.Jc, terms.perr, rcond=None)[0])
+        q = integrate(layout, q, -np.linalg.lstsq(terms.Jc, terms.perr, rcond=None)[0])
     terms = compute_terms(system, q, v)
     Minv_Jt = np.linalg.solve(terms.M, terms.Jc.T)
     v = v - Minv_Jt @ np.linalg.solve(terms.Jc @ Minv_Jt, terms.Jc @ v)
     return q, v
+
+
+def check_model(system: System, controller: Any) -> None:
+    """Refuse a controller whose nominal model cannot drive the plant ``system``.
+
+    A controller with a ``system`` of its own (a :class:`~coopid.CooperativeController`) computes
+    its terms on that model at the plant's state (q, v); the model may differ from the plant in
+    its inertias, gravity or geometry, but not in its joints, inputs or grasps.
+
+    Raises:
+        InvalidArgument: A model with other configuration or velocity sizes, inputs, grasps or
+            base mode than the plant.
+    """
+    model = getattr(controller, "system", None)
+    if not isinstance(model, System) or model is system:
+        return
+    ours = (model.model.nq, model.model.nv, model.nu, model.d, len(model.grasps), model.base)
+    theirs = (system.model.nq, system.model.nv, system.nu, system.d, len(system.grasps), system.base)
+    if ours != theirs:
+        raise InvalidArgument("controller", f"a controller of a model with (nq, nv, nu, d, grasps, base) {ours}",
+                              f"one whose model has the plant's {theirs}")
 
 
 def simulate(
@@ -163,12 +134,15 @@ def simulate(
     """Simulate a cooperative system under a controller.
 
     Args:
-        system: From :func:`coopid.load_system`.
+        system: The plant, from :func:`coopid.load_system`: the system whose dynamics move.
         controller: ``controller(t, state) -> inputs`` (``state`` has ``.q``, ``.v``, ``.t``
-            and ``.terms``); inputs in the order of ``system.input_names``. Controllers with a
-            ``command(t, state)`` method returning commanded and applied inputs (such as
-            :class:`~coopid.CooperativeController`) have both recorded; otherwise the
-            inputs are applied as given (the simulator does not saturate them).
+            and ``.terms``, the plant's); inputs in the order of ``system.input_names``.
+            Controllers with a ``command(t, state)`` method returning commanded and applied
+            inputs (such as :class:`~coopid.CooperativeController`) have both recorded;
+            otherwise the inputs are applied as given (the simulator does not saturate them).
+            A :class:`~coopid.CooperativeController` computes on its own model
+            (``controller.system``), which may differ from the plant (a heavier object, another
+            link mass) but must have its joints, inputs and grasps.
         t_final: Duration [s].
         dt: RKMK4 step [s].
         control_period: ``"step"`` (default): sample the controller once per step and hold it
@@ -188,13 +162,15 @@ def simulate(
             run (tested to 1e-9); ``meta["engine"]`` says which ran.
 
     Returns:
-        A :class:`~coopid.results.SimulationResult`. A run that diverges stops there, with
-        ``diverged`` set and the reason in ``reason``; its rows stop at the last good sample.
+        A :class:`~coopid.results.SimulationResult`. A run that stops early (it diverged, or
+        the dynamics became singular) stops there, with ``diverged`` set and the reason in
+        ``reason`` (:func:`coopid.status.reason`); its rows stop at the last good sample.
     """
     if not isinstance(system, System):
         raise InvalidArgument("system", system, "a coopid System (from coopid.load_system)")
     if not callable(controller):
         raise InvalidArgument("controller", controller, "a callable controller(t, state) -> inputs")
+    check_model(system, controller)
     cp = dt if isinstance(control_period, str) and control_period == STEP else control_period
     if isinstance(cp, str):
         raise InvalidArgument("control_period", control_period, "'step', None or a multiple of dt")
@@ -209,47 +185,48 @@ def simulate(
     system.check_grasps(q)
     n = config.n_steps + 1
     rec = SimulationResult.allocate(system, n, dt)
-    compiled = use_compiled(engine, controller)
+    compiled = use_compiled(engine, controller, system)
     start = time.perf_counter()
     if compiled:
-        n_rows, diverged, reason, projections = _run_compiled(system, controller, config, trajectory, q, v, rec)
+        n_rows, status, why, projections = _run_compiled(system, controller, config, trajectory, q, v, rec)
     else:
         def record(k: int, terms: Terms, u: np.ndarray, u_cmd: np.ndarray, vdot: np.ndarray, lam: np.ndarray) -> None:
             _record(rec, k, system, terms, trajectory, u, u_cmd, vdot, lam)
 
-        n_rows, diverged, reason, projections = closed_loop(system, controller, config, q, v, record)
+        n_rows, status, why, projections = closed_loop(system, controller, config, q, v, record)
     wall = time.perf_counter() - start
     return rec.finish(
         n_rows,
         config=asdict(config),
         controller=controller.describe() if hasattr(controller, "describe") else repr(controller),
         trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
-        diverged=diverged, reason=reason, wall_time=wall, projections=projections, seed=seed,
+        diverged=status is not Status.OK, reason=why, wall_time=wall, projections=projections, seed=seed,
         engine="compiled" if compiled else "python",
     )
 
 
 def closed_loop(system: System, controller: Callable, config: SimulationConfig, q: np.ndarray, v: np.ndarray,
                 record: Callable[[int, Terms, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
-                ) -> tuple[int, bool, str, int]:
+                ) -> tuple[int, Status, str, int]:
     """Simulate's Python closed loop from (q, v), handing every sample to ``record``.
 
     The loop :func:`simulate` runs for any controller (and the specification of the compiled
-    engine); the reference fitness rollouts run it too, with a ``record`` that keeps only
-    the errors.
+    engine); the fitness rollouts' Python backend runs it too, with a ``record`` that keeps
+    only the errors.
 
     Args:
-        system: The system.
+        system: The plant.
         controller: ``controller(t, state)``, or an object with ``command(t, state)``.
         config: The integrator's settings.
         q: Initial configuration (on the grasps).
         v: Initial velocity.
-        record: ``record(k, terms, u, u_cmd, vdot, lam)`` at every sample k reached.
+        record: ``record(k, terms, u, u_cmd, vdot, lam)`` at every sample k reached, with the
+            plant's terms there.
 
     Returns:
-        ``(rows, diverged, reason, projections)``: the samples recorded and why it stopped.
+        ``(rows, status, reason, projections)``: the samples recorded, how and why it stopped
+        (:class:`coopid.status.Status`, :func:`coopid.status.reason`) and the projections made.
     """
-    plan = integration_plan(system)
     nu, n, dt = system.nu, config.n_steps + 1, config.dt
     command = getattr(controller, "command", None)
 
@@ -263,7 +240,7 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
     hold = config.hold_steps
     bg = config.baumgarte
     projection_tolerance = config.projection_tolerance
-    projections, diverged, reason = 0, False, ""
+    projections, status, residual = 0, Status.OK, 0.0
     u = u_cmd = np.zeros(nu)
     k = 0
     try:
@@ -271,12 +248,12 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
             t = k * dt
             terms = compute_terms(system, q, v)
             if max(np.abs(terms.perr).max(), np.abs(terms.vrel).max()) > projection_tolerance:
-                q, v = project(system, plan, q, v, projection_tolerance)
+                q, v = project(system, q, v, projection_tolerance)
                 terms = compute_terms(system, q, v)
                 projections += 1
                 residual = np.abs(terms.perr).max()
                 if not residual <= config.divergence_residual:
-                    diverged, reason = True, reason_text(1, t, residual)
+                    status = Status.GRASP_RESIDUAL
                     break
             state = State(t, q, v, terms)
             if hold is None or k % hold == 0:
@@ -285,45 +262,41 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
                     raise InvalidArgument("controller", f"output of shape {u.shape}",
                                           f"{nu} inputs ({', '.join(system.input_names)})")
                 if not np.all(np.isfinite(u)):
-                    diverged, reason = True, reason_text(2, t)
+                    status = Status.NONFINITE_INPUT
                     break
             vdot, lam = forward_dynamics(terms, u, bg)
             record(k, terms, u, u_cmd, vdot, lam)
             if k == n - 1:
                 break
-            q, v = rkmk4_step(system, plan, state, vdot, dt, u, None if hold is not None else control, bg)
+            q, v = rkmk4_step(system, state, vdot, dt, u, None if hold is not None else control, bg)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > config.max_state:
-                diverged, reason = True, reason_text(3, t)
+                status = Status.DIVERGED
                 k += 1
                 break
-    except np.linalg.LinAlgError as exc:
-        diverged, reason = True, f"singular dynamics at t = {k * dt:.4f} s ({exc})"
-    return (n if not diverged else k), diverged, reason, projections
+    except np.linalg.LinAlgError:
+        status = Status.SINGULAR
+    if status is Status.OK:
+        return n, status, "", projections
+    t_stop = (k - 1 if status is Status.DIVERGED else k) * dt
+    return k, status, reason(status, t_stop, residual), projections
 
 
 def _run_compiled(system: System, controller: Any, config: SimulationConfig, trajectory: Any,
-                  q: np.ndarray, v: np.ndarray, rec: SimulationResult) -> tuple[int, bool, str, int]:
+                  q: np.ndarray, v: np.ndarray, rec: SimulationResult) -> tuple[int, Status, str, int]:
     """The same closed loop on the compiled engine (:mod:`coopid.engine`), recording into ``rec``."""
     from . import engine
 
-    hold = config.hold_steps
-    times = engine.sample_times(config.n_steps, config.dt, continuous=hold is None)
-    samples = sample_points(controller.trajectory, times)
-    plan = engine.RunPlan(controller, samples, config.n_steps, config.dt, hold or 0, q, v, record=True,
-                          station_keeping=False, projection_tolerance=config.projection_tolerance,
-                          divergence_residual=config.divergence_residual, max_state=config.max_state,
-                          baumgarte=config.baumgarte)
-    out = engine.run(system, plan, {name: getattr(rec, name) for name in engine.OUT_ARRAYS})
+    plan = RunPlan.sample(config, controller.trajectory, q, v)
+    out = engine.run(system, controller, plan, {name: getattr(rec, name) for name in engine.OUT_ARRAYS})
     controller.rank_deficient_calls += out.rank_deficient
     if trajectory is controller.trajectory:
-        rec.desired_pose[:] = samples[0][:: engine.samples_per_step(hold is None)]
+        rec.desired_pose[:] = plan.pose[:: plan.stride]
     elif trajectory is not None:
         rec.desired_pose[:] = sample_points(trajectory, rec.t.tolist())[0]
-    reason = engine.reason_text(out.status, out.fail_step * config.dt, out.residual)
-    return out.rows, out.status != 0, reason, out.projections
+    return out.rows, out.status, reason(out.status, out.fail_step * config.dt, out.residual), out.projections
 
 
-def rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray, dt: float,
+def rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float,
                u: np.ndarray, control: Callable | None = None,
                bg: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """One RKMK4 step from stage 1 (state ``s1``, acceleration ``a1``): the step of :func:`simulate`.
@@ -333,7 +306,6 @@ def rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray,
 
     Args:
         system: The system.
-        plan: Its :func:`coopid.lie.integration_plan`.
         s1: The state at the start of the step.
         a1: The acceleration there.
         dt: The step [s].
@@ -345,11 +317,12 @@ def rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray,
     Returns:
         (q, v) at the end of the step.
     """
+    layout = system.joint_layout
     q0, v0 = s1.q, s1.v
     kth, kv = [v0], [a1]
     for c in (0.5, 0.5, 1.0):
         theta = c * dt * kth[-1]
-        qi = integrate(plan, q0, theta)
+        qi = integrate(layout, q0, theta)
         vi = v0 + c * dt * kv[-1]
         if control is None:  # the held input needs only the dynamics, not the controller's tasks
             terms = constraint_terms(system, qi, vi)
@@ -358,11 +331,11 @@ def rkmk4_step(system: System, plan: IntegrationPlan, s1: State, a1: np.ndarray,
             terms = compute_terms(system, qi, vi)
             ui = control(s1.t + c * dt, State(s1.t + c * dt, qi, vi, terms))[1]
         ai, _ = forward_dynamics(terms, ui, bg)
-        kth.append(dexp_inv(plan, theta, vi))
+        kth.append(dexp_inv(layout, theta, vi))
         kv.append(ai)
     w = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)
     theta = sum(wi * ki for wi, ki in zip(w, kth, strict=True))
-    return integrate(plan, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv, strict=True))
+    return integrate(layout, q0, theta), v0 + sum(wi * ki for wi, ki in zip(w, kv, strict=True))
 
 
 def _record(rec: SimulationResult, k: int, system: System, terms: Terms, trajectory: Any,

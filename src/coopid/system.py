@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import GraspViolation, ModelError, UnknownName
+from .lie import JointLayout, joint_layout
 from .poses import PLANAR_AXES, SPATIAL_AXES, planar_pose, pose_error, pose_vector
 from .spec import BASE_MODES
 
@@ -147,6 +148,14 @@ class System:
         self.check_grasps(self.q0)
 
     # -- sizes and lookups ------------------------------------------------------------------
+    @property
+    def joint_layout(self) -> JointLayout:
+        """The joint index sets :func:`coopid.lie.integrate` and ``dexp_inv`` read (built once)."""
+        layout = self.__dict__.get("_joint_layout")
+        if layout is None:
+            layout = self.__dict__["_joint_layout"] = joint_layout(self.model)
+        return layout
+
     @property
     def nu(self) -> int:
         """Number of inputs."""

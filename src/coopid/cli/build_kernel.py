@@ -1,8 +1,7 @@
-"""``coopid build-kernel``: compile coopid's C++ kernels now, instead of on first use.
+"""``coopid build-kernel``: compile coopid's C++ engine now, instead of on first use.
 
-Two kernels, each built once per Python environment: the simulation engine
-(:mod:`coopid.engine`, the compiled closed loop of ``coopid simulate``) and the tuning's
-rollout kernel (:mod:`coopid.tuning.native`).
+One library, built once per Python environment: the compiled closed loop of ``coopid
+simulate`` and of every fitness rollout (:mod:`coopid.engine`).
 """
 
 from __future__ import annotations
@@ -17,21 +16,21 @@ __all__ = ["add_parser", "kernels", "run"]
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``coopid build-kernel``."""
     cmd = subparsers.add_parser(
-        "build-kernel", help="compile the simulation engine and the rollout kernel (once per Python environment)",
-        description="Compile coopid's C++ kernels, the simulation engine and the tuning's rollout kernel, into "
-                    "the cache folder ($COOPID_NATIVE_CACHE or ~/.cache/coopid), unless up-to-date ones are there. "
-                    "Exit status 0 when both are built or up to date, 2 when one cannot be built.")
-    cmd.add_argument("--force", action="store_true", help="compile even if up-to-date kernels are cached")
+        "build-kernel", help="compile the engine, the simulations' and rollouts' closed loop (once per Python "
+                             "environment)",
+        description="Compile coopid's C++ engine (the compiled closed loop of simulations and fitness rollouts) "
+                    "into the cache folder ($COOPID_NATIVE_CACHE or ~/.cache/coopid), unless an up-to-date one is "
+                    "there. Exit status 0 when it is built or up to date, 2 when it cannot be built.")
+    cmd.add_argument("--force", action="store_true", help="compile even if an up-to-date engine is cached")
     cmd.set_defaults(func=run)
     return cmd
 
 
 def kernels() -> tuple[Any, ...]:
-    """The kernels ``coopid build-kernel`` builds, in order (:class:`coopid.native.kernel.Kernel`)."""
+    """The libraries ``coopid build-kernel`` builds, in order (:class:`coopid.engine.library.Kernel`)."""
     from ..engine import KERNEL as ENGINE
-    from ..tuning.native import KERNEL as ROLLOUT
 
-    return ENGINE, ROLLOUT
+    return (ENGINE,)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,61 +1,89 @@
-"""Batched closed-loop rollouts for gain tuning: a whole population in lock step.
+"""Fitness rollouts of a population: :func:`coopid.simulate`'s closed loop, many gain sets at once.
 
-The fitness of a gain set is a short closed-loop simulation (paper, Table 1). Evaluating a
-population one :func:`coopid.simulate` call at a time spends most of its time in Python
-around small matrices. :class:`BatchRollout` runs P individuals together: per Runge-Kutta
-stage it makes three Pinocchio calls per individual (``crba``, ``nonLinearEffects``,
-``computeJointJacobiansTimeVariation``) and does all the rest, the closed-chain KKT solves,
-the controller and the manifold integration, as stacked NumPy operations across the
-population. The compiled kernel computes the same step with two calls (``crba`` in the
-WORLD convention and ``nonLinearEffects``, the Jacobians' drift read from the bias
-accelerations).
+The fitness of a gain set is a short closed-loop simulation (paper, Table 1): the controller
+sampled once per step and held, the RKMK4 step on :mod:`coopid.lie`'s exact maps, projection
+onto the grasps when the residual exceeds ``projection_tolerance``. :class:`BatchRollout` holds
+what every individual shares, built once at construction: the :class:`~coopid.CooperativeController`
+of the settings (its gains are set per individual), and the :class:`~coopid.plan.RunPlan` (the
+integrator's settings, the initial state, the trajectory sampled at every step). A backend
+(:mod:`coopid.tuning.backends`) runs the individuals: the compiled engine, over threads, or the
+Python loop. Both compute the same rollouts (the conformance suite holds them to 1e-9).
 
-It computes what :func:`coopid.simulate` with a :class:`coopid.CooperativeController`
-computes (tests compare the two), in a formulation chosen for batching. Spatial systems (and
-``backend="reference"``) go through the reference path instead,
-:mod:`coopid.tuning.rollout_reference`, which runs simulate's own step. Every backend reads
-the rollout's :attr:`~BatchRollout.plan`, a frozen :class:`~coopid.tuning.plan.RolloutPlan`
-built once at construction (the settings are fixed then).
+The settings and ablation switches:
 
-- The grasp constraint of end-effector ``e`` and object frame ``g`` is written with the
-  world-frame joint Jacobians (``data.J``): welded bodies have the same spatial velocity, so
-  ``Jc = (J_e - J_g)`` restricted to the supports of the two joints and to the planar rows,
-  and the drift is ``(dJ_e - dJ_g) v`` from ``data.dJ``. ``lam`` is then the wrench (about
-  the world origin, world axes) that the object exerts on the arm.
-- Poses of the object and base frames follow from their planar root joints' configuration;
-  planar rotations and positions are complex numbers.
-- The configuration is integrated with :mod:`coopid.lie`'s exact SE(2) exponential (planar
-  joints) or addition (1-DoF joints), and the RKMK4 stage map uses its inverse right
-  Jacobian of SE(2): the maps :func:`coopid.simulate` uses (the compiled kernel keeps its own
-  closed form of them, equal to rounding away from tiny rotations).
+- **torque limit**: ``torque_limit=None`` (the default) saturates at the system's own limits
+  (50 N m on every joint of a planar system, the paper's; each joint's URDF effort limit for
+  a spatial one); a number saturates every arm joint at it; ``math.inf`` not at all;
+- **gains**: (P,) shared, or (P, d) per error component (d = 3 planar: x, y, gamma; 6
+  spatial: x, y, z, rx, ry, rz), for the object and for a flying base's station keeping
+  (:data:`coopid.defaults.BASE_KP` and ``BASE_KD`` when not given);
+- **error_sample**: ``"start"`` sums the errors at t_0 .. t_{N-1}, ``"after"`` at t_1 .. t_N;
+- **wrench_split**, **internal_force**, **station keeping** (the base pose error counted for
+  a flying base), ``base_pose`` and ``base_wrench_limit`` as the controller takes them;
+- **divergence**: any run that stops early (:class:`coopid.status.Status`: a grasp residual
+  above ``divergence_residual`` after projection, a state that is not finite or above
+  ``max_state``, a non-finite controller output, singular dynamics) has fitness +inf, with its
+  reason (:func:`coopid.status.reason`).
 
-Grasp drift is projected out at the start of a step as in :func:`coopid.simulate` (one
-Gauss-Newton step on q, then v projected in the metric of M) when the residual exceeds
-``projection_tolerance``. A rollout whose residual stays above ``divergence_residual``
-after projection counts as diverged (fitness +inf), as do non-finite states and
-``|v| > max_state``.
+The fitness sums the absolute error components at every sample: position errors in m and
+orientation errors in rad (for a spatial system the components of ``(p_d - p, log3(R_d
+R^T))``, :mod:`coopid.poses`), as the planar fitness sums x, y in m and gamma in rad.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from ..defaults import BASE_KD, BASE_KP
 from ..exceptions import InvalidArgument, UnknownName
 from ..grasp import WRENCH_SPLITS
+from ..plan import RunPlan, SimulationConfig
+from ..status import Status
 from ..system import System
 from ..trajectories import TrajectoryLike
+from .backends import BACKENDS, Rollout, RolloutBackend
 from .outcome import RolloutOutcome
-from .plan import RolloutPlan, build_plan, planar_input_limit
-from .planar_batch import dexp_inv, integrate
 from .task import default_trajectory, initial_state
 
-__all__ = ["ERROR_SAMPLES", "BatchRollout", "RolloutOutcome"]
+__all__ = ["BACKEND_CHOICES", "ERROR_SAMPLES", "BatchRollout", "RolloutOutcome", "SampledTrajectory"]
 
 #: Which samples eq. 14 sums: at the start of each step (Table 1) or after each step.
 ERROR_SAMPLES = ("start", "after")
+#: What ``BatchRollout(backend=...)`` accepts.
+BACKEND_CHOICES = ("auto", *BACKENDS)
+
+
+class SampledTrajectory:
+    """A trajectory whose samples are kept: every rollout of a tuning asks for the same times.
+
+    Args:
+        trajectory: The trajectory (``sample(t)``).
+    """
+
+    def __init__(self, trajectory: Any) -> None:
+        self.trajectory = trajectory
+        self._samples: dict[float, Any] = {}
+
+    def preload(self, plan: RunPlan) -> None:
+        """Keep the plan's samples at its step times t_k = k dt (the numbers every backend reads)."""
+        self._samples.update((k * plan.dt, plan.point(k)) for k in range(plan.n_steps + 1))
+
+    def sample(self, t: float) -> Any:
+        """The trajectory's sample at ``t`` [s], computed once."""
+        point = self._samples.get(t)
+        if point is None:
+            point = self._samples[t] = self.trajectory.sample(t)
+        return point
+
+    def describe(self) -> Any:
+        """The wrapped trajectory's description."""
+        describe = getattr(self.trajectory, "describe", None)
+        return describe() if callable(describe) else repr(self.trajectory)
 
 
 @dataclass
@@ -70,13 +98,9 @@ class BatchRollout:
         t_final: Rollout duration [s] (the paper's t_max = 0.5 s).
         dt: RK4 step [s] (0.005 s); the controller is sampled once per step and held.
         torque_limit: Arm joint torque limit [N m]; None (the default): the system's own
-            limits (50 N m on every joint of a planar system, the paper's; each joint's URDF
-            effort limit for a spatial one); a number: that limit on every arm joint;
-            ``math.inf``: the controller's torques are applied as computed.
+            limits; a number: that limit on every arm joint; ``math.inf``: none.
         internal_force: Squeeze set point [N] between two grasps (0).
-        error_sample: Which samples eq. 14 sums: ``"start"`` (the errors at the start of
-            each step, t_0 .. t_{N-1}, Table 1) or ``"after"`` (after each step,
-            t_1 .. t_N).
+        error_sample: Which samples eq. 14 sums, one of :data:`ERROR_SAMPLES`.
         wrench_split: The controller's split of the end-effector wrenches,
             ``"min-norm"`` or ``"equal"`` (see :mod:`coopid.grasp`).
         station_keeping: Count the base pose errors in the fitness (default: for a
@@ -86,23 +110,21 @@ class BatchRollout:
         projection_tolerance: Grasp residual that triggers a projection (as in simulate).
         divergence_residual: Grasp pose residual after projection that counts as divergence.
         max_state: Largest |v| entry before a rollout counts as diverged.
-        backend: ``"auto"``: the compiled kernel (:mod:`coopid.tuning.native`) when it is
-            available and ``$COOPID_NATIVE`` is not ``0``, else NumPy; ``"native"``;
-            ``"python"`` (NumPy). Both compute the same rollouts (tested to 1e-9).
-            ``"reference"``: through coopid.simulate (:mod:`coopid.tuning.rollout_reference`),
-            the backend of spatial systems, also selectable for planar ones.
+        backend: ``"auto"``: the compiled engine when it is available (built here on first
+            use) and ``$COOPID_NATIVE`` is not ``0``, else the Python loop; ``"engine"``: the
+            engine or :class:`~coopid.exceptions.KernelBuildError`; ``"python"``: the Python
+            loop; or any :class:`~coopid.tuning.backends.RolloutBackend` object.
         q0: Initial configuration of every rollout (the system's by default); it must
             satisfy the grasps.
-        v0: Initial velocity (at rest by default); it must keep the grasps (no relative
-            velocity of a grasped end-effector and its object frame).
+        v0: Initial velocity (at rest by default); it must keep the grasps.
 
     Attributes:
-        plan: The frozen :class:`~coopid.tuning.plan.RolloutPlan` every backend reads.
-        input_limit: Saturation of every input [N m, N]; the plan reads it through a
-            read-only view, so changing it in place (``input_limit[:] = math.inf``) reaches
-            every backend.
+        plan: The frozen :class:`~coopid.plan.RunPlan` every backend reads.
+        controller: The controller every individual shares but its gains.
+        input_limit: Saturation of every input [N m, N], the controller's own array: changing
+            it in place (``input_limit[:] = math.inf``) reaches every backend.
         n_steps: Steps of a rollout.
-        n_vars: Error components per sample.
+        n_vars: Error components per sample (d, and d more with station keeping).
 
     Raises:
         InvalidArgument: A bad setting, an initial state of the wrong shape or a ``v0`` that
@@ -122,18 +144,20 @@ class BatchRollout:
     projection_tolerance: float = 1e-10
     divergence_residual: float = 1e-6
     max_state: float = 1e6
-    backend: str = "auto"
+    backend: Any = "auto"
     error_sample: str = "start"
     wrench_split: str = "min-norm"
     q0: np.ndarray | None = None
     v0: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        from ..controller import CooperativeController
+
         if not isinstance(self.system, System):
             raise InvalidArgument("system", self.system, "a coopid System")
         for name in ("t_final", "dt"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InvalidArgument(name, value, "a positive finite number of seconds")
         if self.torque_limit is not None and not self.torque_limit > 0:
             raise InvalidArgument("torque_limit", self.torque_limit, "None (the system's limits) or positive "
@@ -147,12 +171,10 @@ class BatchRollout:
         self.flying = s.base == "flying"
         if self.station_keeping is None:
             self.station_keeping = self.flying
-        if self.backend not in ("auto", "native", "python", "reference"):
-            raise InvalidArgument("backend", self.backend, "'auto', 'native', 'python' or 'reference'")
-        if s.spatial and self.backend != "reference":  # the batch and the kernel are planar-only
-            if self.backend != "auto":
-                raise InvalidArgument("backend", self.backend, "'auto' or 'reference' for a spatial system")
-            self.backend = "reference"
+        if isinstance(self.backend, str) and self.backend not in BACKEND_CHOICES:
+            raise UnknownName("rollout backend", self.backend, BACKEND_CHOICES)
+        if not isinstance(self.backend, str) and not callable(getattr(self.backend, "run", None)):
+            raise InvalidArgument("backend", self.backend, f"one of {BACKEND_CHOICES} or a RolloutBackend")
         if self.error_sample not in ERROR_SAMPLES:
             raise UnknownName("error sample", self.error_sample, ERROR_SAMPLES)
         if self.wrench_split not in WRENCH_SPLITS:
@@ -160,117 +182,114 @@ class BatchRollout:
         if self.station_keeping and s.base == "fixed":
             raise InvalidArgument("station_keeping", True, "False for a fixed base")
         self.n_steps = int(round(self.t_final / self.dt))
-        if self.backend == "reference":
-            from .rollout_reference import prepare_reference
-
-            self._plan = prepare_reference(self)
-            return
-        self.input_limit = planar_input_limit(s, self.torque_limit, self.base_wrench_limit)
-        if self.base_pose is None:
-            self.base_pose = s.base_pose(self.q0)
-        self.n_vars = 6 if self.station_keeping else 3
-        self._plan = build_plan(self)
+        self.n_vars = 2 * s.d if self.station_keeping else s.d
+        config = SimulationConfig(t_final=self.n_steps * self.dt, dt=self.dt, control_period=self.dt,
+                                  projection_tolerance=self.projection_tolerance,
+                                  divergence_residual=self.divergence_residual, max_state=self.max_state)
+        self._plan = RunPlan.sample(config, self.trajectory, self.q0, self.v0, bool(self.station_keeping))
+        sampled = SampledTrajectory(self.trajectory)
+        sampled.preload(self._plan)  # the controller's own samples (its rank check, the Python loop) are the plan's
+        self._controller = CooperativeController(
+            s, sampled, torque_limit=self.torque_limit, internal_force=self.internal_force, base_pose=self.base_pose,
+            base_wrench_limit=self.base_wrench_limit, wrench_split=self.wrench_split, rank_fallback="damped")
+        self.input_limit = self._controller.input_limit
+        self.base_pose = self._controller.base_pose
+        self._backend: RolloutBackend | None = None if isinstance(self.backend, str) else self.backend
 
     @property
-    def plan(self) -> RolloutPlan:
-        """The frozen :class:`~coopid.tuning.plan.RolloutPlan` every backend reads.
-
-        Built once from the system and the settings at construction (the settings are fixed
-        then: changing a field afterwards does not change the rollouts).
-        """
+    def plan(self) -> RunPlan:
+        """The frozen :class:`~coopid.plan.RunPlan` every backend reads (built at construction)."""
         return self._plan
 
-    # -- batched kinematics (the plan's joint index sets) ------------------------------------
     @property
-    def _planar_joints(self) -> tuple[tuple[int, int], ...]:
-        return self._plan.planar.planar_joints
+    def controller(self) -> Any:
+        """The :class:`~coopid.CooperativeController` the rollouts share (gains set per individual)."""
+        return self._controller
 
-    def _integrate(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        return integrate(self._plan.planar, q, theta)
+    def backend_object(self) -> RolloutBackend:
+        """The backend that runs :meth:`run` here, chosen (and the engine built) on first use.
 
-    def _dexp_inv(self, theta: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Theta' = Jr(theta)^{-1} v for every joint (identity for 1-DoF joints)."""
-        return dexp_inv(self._plan.planar, theta, v)
+        Raises:
+            KernelBuildError: ``backend="engine"`` and the engine cannot be built or loaded.
+        """
+        if self._backend is None:
+            from .. import engine
 
-    # -- the rollout ------------------------------------------------------------------------
-    def uses_native(self, record: bool = False) -> bool:
-        """Whether :meth:`run` goes to the compiled kernel."""
-        if self.backend in ("python", "reference") or record:
-            return False
-        from . import native
-
-        if self.backend == "native":
-            return native.use_kernel(required=True)  # builds it once, or raises KernelBuildError
-        return native.use_kernel()  # False when $COOPID_NATIVE is 0
+            if self.backend == "python":
+                self._backend = BACKENDS["python"]()
+            elif self.backend == "engine":
+                engine.use_compiled("compiled", self._controller, self.system)
+                self._backend = BACKENDS["engine"]()
+            else:
+                use = engine.use_compiled("auto", self._controller, self.system)
+                self._backend = BACKENDS["engine" if use else "python"]()
+        return self._backend
 
     def rollout_path(self) -> str:
-        """Which code runs :meth:`run` here (recorded with a tuning as ``rollout_path``).
+        """Which backend runs :meth:`run` (recorded with a tuning as ``rollout_path``): ``"engine"`` or ``"python"``."""
+        return self.backend_object().name
+
+    def run(self, kp: Any, kd: Any, base_kp: Any = None, base_kd: Any = None, record: bool = False) -> RolloutOutcome:
+        """Roll out P gain sets.
+
+        Args:
+            kp: Proportional gains [1/s^2], (P,) or (P, d).
+            kd: Derivative gains [1/s], like ``kp``.
+            base_kp: Station-keeping proportional gains of a flying base (BASE_KP when None).
+            base_kd: Station-keeping derivative gains (BASE_KD when None).
+            record: Keep the absolute errors of every sample t_0 .. t_N.
 
         Returns:
-            ``"native"`` (the planar rollout kernel), ``"numpy"`` (the NumPy batch),
-            ``"engine"`` (the compiled closed loop of :mod:`coopid.engine`, backend
-            ``"reference"``) or ``"python"`` (simulate's Python loop, backend ``"reference"``).
+            The :class:`RolloutOutcome` (``pinocchio_time``: the wall time of the rollouts).
+
+        Raises:
+            InvalidArgument: Gains of another shape.
         """
-        if self.backend == "reference":
-            from .rollout_reference import uses_engine
+        kp, kd, bkp, bkd = self.gain_sets(kp, kd, base_kp, base_kd)
+        P, n = len(kp), self.n_steps
+        shift = int(self.error_sample == "after")
+        start = time.perf_counter()
+        runs: list[Rollout] = self.backend_object().run(self, list(zip(kp, kd, bkp, bkd, strict=True)))
+        fitness = np.zeros(P)
+        diverged = np.zeros(P, bool)
+        reasons = [""] * P
+        errors = np.full((P, n + 1, self.n_vars), np.nan) if record else None
+        for i, r in enumerate(runs):
+            if errors is not None:
+                errors[i, : len(r.errors)] = r.errors
+            if r.status is not Status.OK:
+                diverged[i], reasons[i], fitness[i] = True, r.reason, math.inf
+            else:
+                fitness[i] = float(r.errors[shift : n + shift].sum())
+        return RolloutOutcome(fitness, diverged, tuple(reasons), errors, time.perf_counter() - start,
+                              sum(r.projections for r in runs))
 
-            return "engine" if uses_engine(self) else "python"
-        return "native" if self.uses_native() else "numpy"
-
-    def run(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
-            base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
-        """Roll out P gain sets; gains are (P,) (one kp, one kd) or (P, 3) per variable.
-
-        ``record=True`` keeps every sample's errors (NumPy path only; see
-        :meth:`run_recorded` for the kernel).
-        """
-        if self.backend == "reference":
-            from .rollout_reference import run_reference
-
-            return run_reference(self, kp, kd, base_kp, base_kd, record)
-        if self.uses_native(record):
-            from .native import native_run
-
-            return native_run(self, kp, kd, base_kp, base_kd)
-        return self.run_python(kp, kd, base_kp, base_kd, record)
-
-    def run_recorded(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
-                     base_kd: np.ndarray | None = None) -> RolloutOutcome:
-        """:meth:`run` with the errors of every sample t_0 .. t_N recorded.
-
-        On the compiled kernel when :meth:`uses_native` (else NumPy): a validation run of many
-        gain sets.
-        """
-        if self.backend != "reference" and self.uses_native():
-            from .native import native_run
-
-            return native_run(self, kp, kd, base_kp, base_kd, record=True)
+    def run_recorded(self, kp: Any, kd: Any, base_kp: Any = None, base_kd: Any = None) -> RolloutOutcome:
+        """:meth:`run` with the errors of every sample t_0 .. t_N kept (a validation run of many gain sets)."""
         return self.run(kp, kd, base_kp, base_kd, record=True)
 
-    def run_python(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray | None = None,
-                   base_kd: np.ndarray | None = None, record: bool = False) -> RolloutOutcome:
-        """The NumPy implementation of :meth:`run` (:func:`coopid.tuning.rollout_numpy.run_numpy`)."""
-        from .rollout_numpy import run_numpy
+    def gain_sets(self, kp: Any, kd: Any, base_kp: Any = None, base_kd: Any = None) -> tuple[np.ndarray, ...]:
+        """Gains as (P, d) arrays: kp, kd and the base's (BASE_KP and BASE_KD when not given).
 
-        return run_numpy(self, kp, kd, base_kp, base_kd, record)
-
-    # -- helpers -----------------------------------------------------------------------------
-    def gain_sets(self, kp, kd, base_kp=None, base_kd=None) -> tuple[np.ndarray, ...]:
-        """Gains as (P, 3) arrays: kp, kd and the base's (16 and 10 when not given)."""
+        Raises:
+            InvalidArgument: Gains of another shape, or a different number of sets.
+        """
         kp, kd = self._gains("kp", kp), self._gains("kd", kd)
         P = len(kp)
         if len(kd) != P:
             raise InvalidArgument("kd", kd.shape, f"{P} gain sets like kp")
-        bkp = self._gains("base_kp", np.full(P, 16.0) if base_kp is None else base_kp, P)
-        bkd = self._gains("base_kd", np.full(P, 10.0) if base_kd is None else base_kd, P)
+        bkp = self._gains("base_kp", BASE_KP if base_kp is None else base_kp, P)
+        bkd = self._gains("base_kd", BASE_KD if base_kd is None else base_kd, P)
         return kp, kd, bkp, bkd
 
-    def _gains(self, name: str, value, P: int | None = None) -> np.ndarray:
+    def _gains(self, name: str, value: Any, P: int | None = None) -> np.ndarray:
+        d = self.system.d
         arr = np.asarray(value, dtype=float)
         if arr.ndim == 0 and P is not None:
             arr = np.full(P, float(arr))
         if arr.ndim == 1:
-            arr = np.repeat(arr[:, None], 3, axis=1)
-        if arr.ndim != 2 or arr.shape[1] != 3 or (P is not None and arr.shape[0] != P):
-            raise InvalidArgument(name, arr.shape, "(P,) or (P, 3) gains")
-        return arr
+            arr = np.repeat(arr[:, None], d, axis=1)
+        if arr.ndim != 2 or arr.shape[1] != d or (P is not None and arr.shape[0] != P):
+            names = ", ".join(self.system.error_names)
+            raise InvalidArgument(name, arr.shape, f"(P,) or (P, {d}) gains (one per error component: {names})")
+        return np.ascontiguousarray(arr)

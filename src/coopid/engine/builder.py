@@ -1,20 +1,21 @@
 """Compiling and loading a shared library once per Python environment: cache key, file lock, compile, load.
 
-A :class:`Recipe` says what to compile (C++ sources, definitions, options, include folders,
-link arguments) and which further files the cache key covers (the libraries' version headers).
-The library is cached in :func:`cache_dir` as ``<name>-<key>.so``; the key is a hash of the
-compiler's path and ``--version`` output, the sources, the key files and every flag. Each
-library also exports ``coopid_kernel_key()``, returning its key, so a file that is truncated,
+A :class:`Recipe` says what to compile (C++ translation units, definitions, options, include
+folders, link arguments) and which further files the cache key covers (headers, the libraries'
+version headers). The library is cached in :func:`cache_dir` as ``<name>-<key>.so``; the key is a
+hash of the compiler's path and ``--version`` output, the sources, the key files and every flag.
+Each library also exports ``coopid_kernel_key()``, returning its key, so a file that is truncated,
 foreign or stale is detected when it is loaded and rebuilt (or reported), never used.
 
-Parallel processes (pytest workers, a process pool, Dask workers on one machine) share the
+The translation units are compiled in parallel, at most :func:`build_jobs` compilers at once
+(``$COOPID_BUILD_JOBS``, else the CPUs, at most 2: each compiler needs up to about 1 GB), then
+linked. Parallel processes (pytest workers, a process pool, Dask workers on one machine) share the
 cache: :func:`build` compiles under an exclusive ``fcntl.flock`` on ``<name>-<key>.lock`` next to
-the library, so one process compiles while the others wait and then load what it built; a
-second lock, ``compile.lock``, lets one compiler run at a time in the cache folder (one per
-kernel would need 3.5 to 4 GB each at once). A
-failed compilation leaves ``<name>-<key>.failed`` with the compiler's output, so that automatic
-builds (``auto_build`` in :func:`load`) do not retry it in every process; an explicit
-:func:`build` retries.
+the library, so one process compiles while the others wait and then load what it built; a second
+lock, ``compile.lock``, lets one build run at a time in the cache folder. A failed compilation
+leaves ``<name>-<key>.failed`` with the compiler's output, so that automatic builds
+(``auto_build`` in :func:`load`) do not retry it in every process; an explicit :func:`build`
+retries.
 """
 
 from __future__ import annotations
@@ -33,11 +34,11 @@ from pathlib import Path
 
 from ..exceptions import KernelBuildError
 
-__all__ = ["Recipe", "build", "cache_dir", "cache_key", "can_build", "compiler", "library_path", "load"]
+__all__ = ["Recipe", "build", "build_jobs", "cache_dir", "cache_key", "can_build", "compiler", "library_path", "load"]
 
 #: The exported function every library built here has; it returns the library's cache key.
 KEY_SYMBOL = "coopid_kernel_key"
-#: The lock file in the cache folder that lets one compiler run at a time (of any kernel).
+#: The lock file in the cache folder that lets one build run at a time.
 COMPILE_LOCK = "compile.lock"
 
 
@@ -46,23 +47,42 @@ class Recipe:
     """What to compile into one shared library, and what its cache key covers.
 
     Attributes:
-        sources: The C++ source files, compiled together with a generated one that exports
-            :data:`KEY_SYMBOL`.
+        sources: The C++ translation units, compiled separately (in parallel) and linked with
+            a generated one that exports :data:`KEY_SYMBOL`.
         defines: Preprocessor definitions, without ``-D``.
-        options: Compiler options (optimisation, standard, ``-fPIC -shared`` ...).
+        options: Compiler options of every unit (optimisation, standard, ``-fPIC`` ...).
         include_dirs: Include folders (``-I``).
-        link_args: Arguments after the sources (``-L``, ``-l``, ``-Wl,-rpath``).
-        key_files: Further files whose contents the key covers (version headers).
+        link_args: Arguments of the link after the objects (``-L``, ``-l``, ``-Wl,-rpath``).
+        key_files: Further files whose contents the key covers (headers, version headers).
         name: The library's file-name prefix in the cache folder.
     """
 
     sources: tuple[Path, ...]
     defines: tuple[str, ...] = ()
-    options: tuple[str, ...] = ("-O2", "-std=c++17", "-fPIC", "-shared")
+    options: tuple[str, ...] = ("-O2", "-std=c++17", "-fPIC")
     include_dirs: tuple[Path, ...] = ()
     link_args: tuple[str, ...] = ()
     key_files: tuple[Path, ...] = ()
     name: str = "native"
+
+
+def build_jobs() -> int:
+    """How many compilers a build runs at once: ``$COOPID_BUILD_JOBS``, else the CPUs (at most 2).
+
+    Raises:
+        KernelBuildError: ``$COOPID_BUILD_JOBS`` is not a positive integer.
+    """
+    raw = os.environ.get("COOPID_BUILD_JOBS")
+    if raw is None:
+        return max(1, min(2, os.cpu_count() or 1))
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise KernelBuildError(f"$COOPID_BUILD_JOBS must be a positive integer (unset: the CPUs, at most 2), "
+                               f"got {raw!r}")
+    return n
 
 
 def cache_dir() -> Path:
@@ -205,6 +225,26 @@ class _FileLock:
         os.close(self._fd)
 
 
+def _run_all(commands: list[list[str]], jobs: int) -> subprocess.CompletedProcess | None:
+    """Run the commands, at most ``jobs`` at once; the first that fails (or None when all succeed)."""
+    pending, running = list(commands), []
+    failed = None
+    while pending or running:
+        while pending and len(running) < jobs and failed is None:
+            cmd = pending.pop(0)
+            try:
+                running.append((cmd, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
+            except OSError as exc:
+                failed = subprocess.CompletedProcess(cmd, 1, "", str(exc))
+        if not running:
+            break
+        cmd, proc = running.pop(0)
+        stdout, stderr = proc.communicate()
+        if proc.returncode != 0 and failed is None:
+            failed = subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
+    return failed
+
+
 def _compile(recipe: Recipe, out: Path, key: str) -> None:
     cxx, _ = compiler()
     failed = out.with_suffix(".failed")
@@ -212,17 +252,20 @@ def _compile(recipe: Recipe, out: Path, key: str) -> None:
         stub = Path(tmp) / "key.cpp"
         stub.write_text(f'extern "C" const char* {KEY_SYMBOL}(void) {{ return "{key}"; }}\n')
         lib = Path(tmp) / out.name
-        cmd = [cxx, *recipe.options, *(f"-D{d}" for d in recipe.defines),
-               *(f"-I{d}" for d in recipe.include_dirs), *map(str, recipe.sources), str(stub),
-               "-o", str(lib), *recipe.link_args]
-        try:
-            with _FileLock(out.parent / COMPILE_LOCK):  # one compiler at a time: each needs 3.5-4 GB
-                proc = subprocess.run(cmd, capture_output=True, text=True)
-        except OSError as exc:
-            proc = subprocess.CompletedProcess(cmd, 1, "", str(exc))
-        if proc.returncode != 0 or not lib.is_file():
-            reason = (f"compiling {out.name} failed (exit {proc.returncode}; the compiler's output is in "
-                      f"{failed}):\n{proc.stderr[-4000:]}")
+        flags = [*recipe.options, *(f"-D{d}" for d in recipe.defines), *(f"-I{d}" for d in recipe.include_dirs)]
+        objects = [Path(tmp) / f"{i}-{src.stem}.o" for i, src in enumerate((*recipe.sources, stub))]
+        commands = [[cxx, *flags, "-c", str(src), "-o", str(obj)]
+                    for src, obj in zip((*recipe.sources, stub), objects, strict=True)]
+        with _FileLock(out.parent / COMPILE_LOCK):  # one build at a time, build_jobs() compilers in it
+            proc = _run_all(commands, build_jobs())
+            if proc is None:
+                link = [cxx, *recipe.options, "-shared", *map(str, objects), "-o", str(lib), *recipe.link_args]
+                proc = _run_all([link], 1)
+        if proc is not None or not lib.is_file():
+            code = proc.returncode if proc is not None else 1
+            what = proc.args[-3] if proc is not None and "-c" in proc.args else "the library"
+            reason = (f"compiling {out.name} failed at {Path(what).name} (exit {code}; the compiler's output is "
+                      f"in {failed}):\n{(proc.stderr if proc is not None else '')[-4000:]}")
             failed.write_text(reason)
             raise KernelBuildError(reason)
         os.replace(lib, out)  # atomic: a reader sees the old file or the whole new one

@@ -1,4 +1,4 @@
-"""What coopid's C++ kernels are compiled against: the ``pin`` wheel's headers, libraries and flags.
+"""What coopid's compiled engine is built against: the ``pin`` wheel's headers, libraries and flags.
 
 The ``pin`` wheel installs Pinocchio, Boost and (with ``cmeel-eigen``) Eigen under a
 ``cmeel.prefix`` folder in site-packages, with Pinocchio's CMake package config. The
@@ -7,7 +7,9 @@ preprocessor definitions the kernel needs are the ones Pinocchio exports to its 
 ``pinocchio::pinocchio_default`` targets in ``lib/cmake/pinocchio/pinocchioTargets.cmake``,
 with the ``$<TARGET_PROPERTY:coal::coal,...>`` expression resolved from coal's targets file), read
 from that file's text so that no CMake is needed; :data:`FALLBACK_DEFINES` is used only when the
-file is missing or has none.
+file is missing or has none. The definitions of Pinocchio's collision support (coal, octomap) are
+left out: the engine uses no geometry, they change only the geometry types, and without them
+Pinocchio's headers do not pull in coal's (a third of the parsing of every unit).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pathlib import Path
 from ..exceptions import KernelBuildError
 from .builder import Recipe
 
-__all__ = ["FALLBACK_DEFINES", "FLAGS", "SHIMS", "compile_definitions", "prefix", "recipe"]
+__all__ = ["FALLBACK_DEFINES", "FLAGS", "compile_definitions", "prefix", "recipe"]
 
 #: Used when Pinocchio's CMake targets file cannot be read.
 FALLBACK_DEFINES = (
@@ -30,11 +32,11 @@ FALLBACK_DEFINES = (
     "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
     "BOOST_FUSION_INVOKE_MAX_ARITY=12",
 )
-FLAGS = ("-O3", "-std=c++17", "-fPIC", "-shared", "-pthread", "-DNDEBUG", "-fno-math-errno")
+FLAGS = ("-O3", "-std=c++17", "-fPIC", "-pthread", "-DNDEBUG", "-fno-math-errno")
 #: The targets whose exported definitions the kernel is compiled with (it links pinocchio_default).
 _TARGETS = ("pinocchio::pinocchio_headers", "pinocchio::pinocchio_default")
-#: coopid's header of the model functions every kernel exports (included by their sources).
-SHIMS = Path(__file__).with_name("model_shims.hpp")
+#: Definitions of Pinocchio's collision support, which the engine does not use (see above).
+_COLLISION = ("PINOCCHIO_WITH_COLLISION", "COAL_", "HPP_FCL", "OCTOMAP_")
 #: Headers whose contents name the versions of the libraries the kernel is built against.
 _VERSION_HEADERS = ("pinocchio/config.hpp", "eigen3/Eigen/src/Core/util/Macros.h", "boost/version.hpp")
 
@@ -110,17 +112,18 @@ def compile_definitions(root: Path) -> tuple[tuple[str, ...], str]:
     return tuple(dict.fromkeys(found)), str(cmake_dir / "pinocchio" / "pinocchioTargets.cmake")
 
 
-def recipe(source: Path, name: str) -> Recipe:
-    """The recipe of one kernel against the installed ``pin`` wheel.
+def recipe(sources: tuple[Path, ...], headers: tuple[Path, ...], name: str) -> Recipe:
+    """The recipe of a library of coopid's C++ sources against the installed ``pin`` wheel.
 
     Args:
-        source: Its C++ source file.
-        name: Its library's file-name prefix in the cache folder.
+        sources: Its translation units.
+        headers: Its own headers (covered by the cache key).
+        name: Its file-name prefix in the cache folder.
 
     Returns:
-        The recipe: the wheel's definitions, :data:`FLAGS`, its include folders and libraries,
-        with its Pinocchio, Eigen and Boost version headers and coopid's :data:`SHIMS` in the
-        cache key.
+        The recipe: the wheel's definitions (without those of collision support), :data:`FLAGS`,
+        its include folders and libraries, with the headers and the Pinocchio, Eigen and Boost
+        version headers in the cache key.
 
     Raises:
         KernelBuildError: Pinocchio's or Eigen's headers are not installed.
@@ -133,6 +136,9 @@ def recipe(source: Path, name: str) -> Recipe:
     if not (inc / "eigen3" / "Eigen" / "Dense").is_file():
         raise KernelBuildError("Eigen headers (cmeel.prefix/include/eigen3) not found: pip install cmeel-eigen")
     defines, _ = compile_definitions(root)
-    return Recipe(sources=(Path(source),), defines=defines, options=FLAGS, include_dirs=(inc, inc / "eigen3"),
-                  link_args=(f"-L{lib}", f"-Wl,-rpath,{lib}", "-lpinocchio_default", "-lboost_serialization"),
-                  key_files=(*(inc / h for h in _VERSION_HEADERS if (inc / h).is_file()), SHIMS), name=name)
+    defines = tuple(d for d in defines if not d.startswith(_COLLISION))
+    return Recipe(sources=tuple(map(Path, sources)), defines=defines, options=FLAGS,
+                  include_dirs=(inc, inc / "eigen3"),
+                  link_args=(f"-L{lib}", f"-Wl,-rpath,{lib}", "-lpinocchio_default"),
+                  key_files=(*map(Path, headers), *(inc / h for h in _VERSION_HEADERS if (inc / h).is_file())),
+                  name=name)

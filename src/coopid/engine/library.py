@@ -1,7 +1,7 @@
-"""One compiled kernel: its recipe, whether it is built, building it, loading it once per process.
+"""The compiled library: its recipe, whether it is built, building it, loading it once per process.
 
-A :class:`Kernel` wraps one C++ source of coopid (the tuning's rollout kernel, the simulation
-engine). Nothing compiles at import or in a check: :meth:`Kernel.available` says whether an
+A :class:`Kernel` wraps a folder of coopid's C++ sources (the engine's, ``engine/cpp``) compiled
+into one shared library. Nothing compiles at import or in a check: :meth:`Kernel.available` says whether an
 up-to-date, loadable library is cached, :meth:`Kernel.can_build` whether it could be compiled
 here, and :attr:`Kernel.reason` why not. It is compiled by :meth:`Kernel.build` (``coopid
 build-kernel``) or on first use, by :meth:`Kernel.use` or :meth:`Kernel.load`. Without a
@@ -22,7 +22,7 @@ from ..exceptions import InvalidArgument, KernelBuildError
 from . import builder
 from .toolchain import recipe
 
-__all__ = ["CModel", "Kernel", "bind_model_functions", "default_threads", "switched_off"]
+__all__ = ["Kernel", "default_threads", "switched_off"]
 
 
 def switched_off() -> bool:
@@ -49,10 +49,11 @@ def default_threads() -> int:
 
 
 class Kernel:
-    """A C++ kernel compiled against the installed ``pin`` wheel and loaded through ctypes.
+    """A C++ library compiled against the installed ``pin`` wheel and loaded through ctypes.
 
     Args:
-        source: The C++ source file.
+        source: The folder of its C++ sources: every ``*.cpp`` is a translation unit, every
+            ``*.h`` / ``*.hpp`` a header the cache key covers.
         name: The library's file-name prefix in the cache folder.
         what: What it is, for messages ("rollout kernel").
         fallback: What runs without it, for the notice ("the NumPy rollout, several times slower").
@@ -72,8 +73,10 @@ class Kernel:
         self.reason: str | None = None
 
     def recipe(self) -> builder.Recipe:
-        """Its :class:`~coopid.native.builder.Recipe` (raises KernelBuildError without headers)."""
-        return recipe(self.source, self.name)
+        """Its :class:`~coopid.engine.builder.Recipe` (raises KernelBuildError without headers)."""
+        files = sorted(self.source.iterdir()) if self.source.is_dir() else []
+        return recipe(tuple(f for f in files if f.suffix == ".cpp"),
+                      tuple(f for f in files if f.suffix in (".h", ".hpp")), self.name)
 
     def reset(self) -> None:
         """Forget the loaded library and the notice (a test that changes the compiler or cache)."""
@@ -180,48 +183,3 @@ class Kernel:
                     print(f"coopid: the compiled {self.what} is unavailable ({first}); using {self.fallback} "
                           "(`coopid build-kernel` says why)", file=sys.stderr)
             return False
-
-
-def bind_model_functions(lib: ctypes.CDLL, prefix: str) -> None:
-    """Set the ctypes types of a kernel's ``<prefix>_load``, ``_free`` and ``_dims`` (see :class:`CModel`)."""
-    ptr, i = ctypes.c_void_p, ctypes.c_int
-    load, free, dims = (getattr(lib, f"{prefix}_{name}") for name in ("load", "free", "dims"))
-    load.restype, load.argtypes = ptr, [ctypes.c_char_p, ctypes.c_long, ctypes.c_char_p, i]
-    free.restype, free.argtypes = None, [ptr]
-    dims.restype, dims.argtypes = i, [ptr, ptr]
-
-
-class CModel:
-    """A kernel's C++ ``pinocchio::Model``, loaded from ``Model.saveToString()`` and freed with this object.
-
-    Every kernel exports ``<prefix>_load(text, len, err, errlen)``, ``<prefix>_dims(model, out)``
-    (nq, nv, njoints, nframes) and ``<prefix>_free(model)``.
-
-    Args:
-        kernel: The kernel (loaded, or built on first use).
-        model: The Python ``pinocchio.Model``.
-        prefix: The prefix of the kernel's three functions.
-
-    Raises:
-        KernelBuildError: The C++ side could not read the model, or it does not match.
-    """
-
-    def __init__(self, kernel: Kernel, model: object, prefix: str) -> None:
-        import numpy as np
-
-        lib = kernel.load()
-        text = model.saveToString().encode()  # type: ignore[attr-defined]
-        err = ctypes.create_string_buffer(1024)
-        self._free = getattr(lib, f"{prefix}_free")
-        self.handle = getattr(lib, f"{prefix}_load")(text, len(text), err, len(err))
-        if not self.handle:
-            raise KernelBuildError(f"loading the model in C++ failed: {err.value.decode()}")
-        dims = np.zeros(4, np.intc)
-        getattr(lib, f"{prefix}_dims")(self.handle, dims.ctypes.data)
-        if (dims[0], dims[1]) != (model.nq, model.nv):  # type: ignore[attr-defined]
-            raise KernelBuildError("the C++ model does not match the Python one")
-
-    def __del__(self) -> None:
-        h, self.handle = getattr(self, "handle", None), None
-        if h:
-            self._free(h)

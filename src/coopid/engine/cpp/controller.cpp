@@ -1,0 +1,159 @@
+// coopid.controller.CooperativeController.command and the coopid.grasp / coopid.poses functions
+// it calls, on the terms of the controller's own model.
+#include <pinocchio/spatial.hpp>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine.hpp"
+
+namespace coopid {
+
+Controller::Controller(const CoopidEngineSystem& system, const CoopidEngineRun& run)
+    : s_(system), r_(run), nv_(system.nv), nu_(system.nu), nc_(system.d * system.ng), d_(system.d),
+      ng_(system.ng), ps_(system.spatial ? 7 : 3) {
+  rhs_.setZero(nv_ + nc_, nu_ + 1);
+  rhs_.topLeftCorner(nv_, nu_) =
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(s_.S, nu_, nv_)
+          .transpose();
+}
+
+VectorXd Controller::pose_error(const double* desired, const VectorXd& actual) const {
+  if (!s_.spatial) {
+    VectorXd e(3);
+    for (int i = 0; i < 3; ++i) e[i] = desired[i] - actual[i];
+    e[2] = wrap_angle(e[2]);
+    return e;
+  }
+  VectorXd e(6);
+  Eigen::Quaterniond qd(desired[6], desired[3], desired[4], desired[5]);
+  Eigen::Quaterniond qa(actual[6], actual[3], actual[4], actual[5]);
+  qd.normalize();
+  qa.normalize();
+  for (int i = 0; i < 3; ++i) e[i] = desired[i] - actual[i];
+  const Eigen::Matrix3d E = qd.toRotationMatrix() * qa.toRotationMatrix().transpose();
+  e.tail<3>() = pinocchio::log3(E);
+  return e;
+}
+
+// coopid.grasp.internal_rows
+MatrixXd Controller::internal_rows(const MatrixXd& G) const {
+  const int m = nc_ - d_;
+  if (r_.split == 0) {  // an orthonormal basis of null(G): the last columns of the Q of G^T = Q R
+    const Eigen::HouseholderQR<MatrixXd> qr(G.transpose());
+    const MatrixXd Q = qr.householderQ();
+    return Q.rightCols(m).transpose();
+  }
+  MatrixXd L = MatrixXd::Zero(m, nc_);
+  for (int k = 0; k < ng_ - 1; ++k) {
+    L.block(d_ * k, d_ * k, d_, d_) = G.block(0, d_ * k, d_, d_);
+    L.block(d_ * k, nc_ - d_, d_, d_) = -G.block(0, nc_ - d_, d_, d_);
+  }
+  return L;
+}
+
+MatrixXd Controller::wrench_map(const Terms& t) const {
+  MatrixXd W = MatrixXd::Zero(nc_, nc_);
+  for (int k = 0; k < ng_; ++k) {
+    if (d_ == 3) {
+      W.block(3 * k, 3 * k, 2, 2) = -t.rot[k].topLeftCorner<2, 2>();
+      W(3 * k + 2, 3 * k + 2) = -1.0;
+    } else {
+      W.block(6 * k, 6 * k, 3, 3) = -t.rot[k];
+      W.block(6 * k + 3, 6 * k + 3, 3, 3) = -t.rot[k];
+    }
+  }
+  return W;
+}
+
+// CooperativeController.internal_setpoint (world-aligned)
+VectorXd Controller::internal_setpoint(const Terms& t) const {
+  VectorXd f = VectorXd::Zero(nc_);
+  if (r_.squeeze_mode) {
+    if (r_.squeeze == 0.0) return f;
+    const int m = s_.spatial ? 3 : 2;
+    Eigen::Vector3d dp = t.gpt[1] - t.gpt[0];
+    if (!s_.spatial) dp[2] = 0.0;
+    const Eigen::Vector3d u = dp / dp.head(m).norm();
+    for (int i = 0; i < m; ++i) {
+      f[i] = r_.squeeze * u[i];
+      f[d_ + i] = -r_.squeeze * u[i];
+    }
+    return f;
+  }
+  const double* fo = r_.internal_object;
+  if (!s_.spatial) {  // the object's angle from its pose vector, as the controller does
+    const double c = std::cos(t.opose[2]), s = std::sin(t.opose[2]);
+    for (int k = 0; k < ng_; ++k) {
+      const double fx = fo[3 * k], fy = fo[3 * k + 1];
+      f[3 * k] = fx * c - fy * s;
+      f[3 * k + 1] = fx * s + fy * c;
+      f[3 * k + 2] = fo[3 * k + 2];
+    }
+    return f;
+  }
+  for (int b = 0; b < 2 * ng_; ++b) f.segment<3>(3 * b) = t.Ro * Eigen::Map<const Eigen::Vector3d>(fo + 3 * b);
+  return f;
+}
+
+void Controller::command(int idx, const VectorXd& q, const VectorXd& v, const Terms& t, Dynamics& dyn,
+                         VectorXd& u_cmd, VectorXd& u, VectorXd* err_out) {
+  const auto& s = s_;
+  const auto& r = r_;
+  const int nv = nv_, nu = nu_, nc = nc_, d = d_;
+  const double* pose_d = r.traj_pose + static_cast<long>(idx) * ps_;
+  const double* vel_d = r.traj_vel + static_cast<long>(idx) * d;
+  const double* acc_d = r.traj_acc + static_cast<long>(idx) * d;
+  const VectorXd e = pose_error(pose_d, t.opose);
+  VectorXd a(d);
+  for (int i = 0; i < d; ++i) a[i] = acc_d[i] + r.kd[i] * (vel_d[i] - t.ovel[i]) + r.kp[i] * e[i];
+  if (err_out) *err_out = e;
+
+  rhs_.col(nu).head(nv) = -t.h;
+  rhs_.col(nu).tail(nc) = -t.drift;
+  dyn.kkt_solve(rhs_, sol_);  // [v'; lam] = A u + b
+  const auto Av = sol_.topLeftCorner(nv, nu);
+  const auto Al = sol_.bottomLeftCorner(nc, nu);
+  const auto bv = sol_.col(nu).head(nv);
+  const auto bl = sol_.col(nu).tail(nc);
+
+  const MatrixXd Nt = internal_rows(t.G);
+  const MatrixXd NW = Nt * wrench_map(t);
+  const int rows = nc + (s.flying ? d : 0);
+  MatrixXd T(rows, nu);
+  VectorXd rt(rows);
+  T.topRows(d) = t.Jo * Av;
+  rt.head(d) = a - t.oacc - t.Jo * bv;
+  T.middleRows(d, nc - d) = NW * Al;
+  rt.segment(d, nc - d) = Nt * internal_setpoint(t) - NW * bl;
+  if (s.flying) {
+    const VectorXd eb = pose_error(r.base_hold, t.bpose);
+    VectorXd ab(d);
+    for (int i = 0; i < d; ++i) ab[i] = r.base_kp[i] * eb[i] - r.base_kd[i] * t.bvel[i];
+    T.bottomRows(d) = t.Jb * Av;
+    rt.tail(d) = ab - t.bacc - t.Jb * bv;
+  }
+  const bool secondary = r.posture && rows < nu;
+  if (!secondary && rows == nu) {
+    if (!lu_solve(T, rt, u_cmd)) rank_deficient += solve_task(T, rt, nullptr, nullptr, u_cmd);
+  } else if (!secondary && !r.posture) {
+    u_cmd = min_norm_lstsq(T, rt);
+  } else if (!secondary) {
+    rank_deficient += solve_task(T, rt, nullptr, nullptr, u_cmd);
+  } else {
+    MatrixXd P(s.n_arm, nu);
+    VectorXd pq(s.n_arm);
+    for (int i = 0; i < s.n_arm; ++i) {
+      const int iq = s.arm_q[i], iv = s.arm_v[i];
+      P.row(i) = Av.row(iv);
+      pq[i] = r.kp_posture * (r.posture_q[i] - q[iq]) - r.kd_posture * v[iv] - bv[iv];
+    }
+    rank_deficient += solve_task(T, rt, &P, &pq, u_cmd);
+  }
+  u.resize(nu);
+  for (int i = 0; i < nu; ++i) u[i] = std::min(std::max(u_cmd[i], -r.limit[i]), r.limit[i]);
+}
+
+}  // namespace coopid

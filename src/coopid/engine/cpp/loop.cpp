@@ -1,0 +1,237 @@
+// coopid.simulator.closed_loop with its projection (project) and recording (_record): the loop
+// of one run, on the plant's Dynamics, with the controller computed on its own model's.
+#include <Eigen/Dense>
+
+#include <cstring>
+#include <exception>
+#include <memory>
+
+#include "engine.hpp"
+
+namespace coopid {
+
+namespace {
+
+void copy_error(char* err, int errlen, const char* what) {
+  if (err == nullptr || errlen <= 0) return;
+  std::strncpy(err, what, static_cast<size_t>(errlen - 1));
+  err[errlen - 1] = 0;
+}
+
+class Loop {
+ public:
+  Loop(const CoopidEngineSystem& plant, const CoopidEngineSystem* model, const CoopidEngineRun& run)
+      : r_(run),
+        plant_(plant, run.record || run.station_keeping || (model == nullptr && plant.flying)),
+        model_(model ? std::make_unique<Dynamics>(*model, model->flying) : nullptr),
+        ctrl_(model ? *model : plant, run),
+        nv_(plant.nv), nu_(plant.nu), nc_(plant.d * plant.ng), d_(plant.d) {}
+
+  void run(CoopidEngineOut& o);
+  int rank_deficient() const { return ctrl_.rank_deficient; }
+
+ private:
+  // The controller at sample `idx` and state (q, v), whose plant terms `t` are factored
+  bool control(int idx, const VectorXd& q, const VectorXd& v, const Terms& t, VectorXd& u_cmd, VectorXd& u,
+               VectorXd* err) {
+    if (!model_) {
+      ctrl_.command(idx, q, v, t, plant_, u_cmd, u, err);
+      return true;
+    }
+    model_->full_terms(q, v, tm_);
+    if (!model_->factor(tm_)) return false;
+    ctrl_.command(idx, q, v, tm_, *model_, u_cmd, u, err);
+    return true;
+  }
+  bool project(VectorXd& q, VectorXd& v, Terms& t);
+  void record(int k, const VectorXd& q, const VectorXd& v, const Terms& t, const VectorXd& u, const VectorXd& u_cmd,
+              const VectorXd& vdot, const VectorXd& lam, CoopidEngineOut& o);
+
+  const CoopidEngineRun& r_;
+  Dynamics plant_;
+  std::unique_ptr<Dynamics> model_;  // the controller's model when it is not the plant
+  Controller ctrl_;
+  const int nv_, nu_, nc_, d_;
+  Terms tm_;  // the controller model's terms
+  VectorXd q0_, v0_, kth_[4], kv_[4], theta_, qi_, vi_, ui_, uc_, lami_;  // the RKMK4 stages
+};
+
+// coopid.simulator.project; false when M or the constraint's metric is singular
+bool Loop::project(VectorXd& q, VectorXd& v, Terms& t) {
+  const double tol = r_.projection_tolerance;
+  const VectorXd zero = VectorXd::Zero(nv_);
+  bool current = true;  // t's q-only terms (M, Jc, perr) are at q: full_terms(q, v) on entry
+  for (int it = 0; it < 20; ++it) {
+    if (!current) plant_.constraint_terms(q, zero, t);
+    current = true;
+    if (max_abs(t.perr) <= 0.01 * tol) break;
+    const VectorXd dq = -min_norm_lstsq(t.Jc, t.perr);
+    const VectorXd q_old = q;
+    plant_.integrate(q_old, dq, q);
+    current = false;
+  }
+  if (!current) plant_.constraint_terms(q, zero, t);
+  const Eigen::PartialPivLU<MatrixXd> luM(t.M);
+  if (!(luM.matrixLU().diagonal().array() != 0.0).all()) return false;
+  const MatrixXd MinvJt = luM.solve(t.Jc.transpose());
+  const Eigen::PartialPivLU<MatrixXd> luS(t.Jc * MinvJt);
+  if (!(luS.matrixLU().diagonal().array() != 0.0).all()) return false;
+  v = v - MinvJt * luS.solve(t.Jc * v);
+  return true;
+}
+
+void Loop::record(int k, const VectorXd& q, const VectorXd& v, const Terms& t, const VectorXd& u,
+                  const VectorXd& u_cmd, const VectorXd& vdot, const VectorXd& lam, CoopidEngineOut& o) {
+  const auto& s = plant_.s;
+  const int ps = plant_.ps, nc = nc_, nv = nv_, nu = nu_, d = d_;
+  Eigen::Map<VectorXd>(o.q + static_cast<long>(k) * s.nq, s.nq) = q;
+  Eigen::Map<VectorXd>(o.v + static_cast<long>(k) * nv, nv) = v;
+  Eigen::Map<VectorXd>(o.object_pose + static_cast<long>(k) * ps, ps) = t.opose;
+  Eigen::Map<VectorXd>(o.object_velocity + static_cast<long>(k) * d, d) = t.ovel;
+  Eigen::Map<VectorXd>(o.base_pose + static_cast<long>(k) * ps, ps) = t.bpose;
+  Eigen::Map<VectorXd>(o.base_velocity + static_cast<long>(k) * d, d) = t.bvel;
+  Eigen::Map<VectorXd>(o.joint_torque + static_cast<long>(k) * nu, nu) = u;
+  Eigen::Map<VectorXd>(o.commanded_torque + static_cast<long>(k) * nu, nu) = u_cmd;
+  const VectorXd f = ctrl_.wrench_map(t) * lam;  // Terms.wrench_on_object
+  const MatrixXd GGt = t.G * t.G.transpose();  // split_wrench, minimum norm: G^+ G f
+  const VectorXd fm = t.G.transpose() * GGt.ldlt().solve(t.G * f);
+  Eigen::Map<VectorXd>(o.grasp_wrench + static_cast<long>(k) * nc, nc) = f;
+  Eigen::Map<VectorXd>(o.motion_wrench + static_cast<long>(k) * nc, nc) = fm;
+  Eigen::Map<VectorXd>(o.internal_wrench + static_cast<long>(k) * nc, nc) = f - fm;
+  plant_.base_wrenches(q, v, vdot, lam, o.base_wrench + static_cast<long>(k) * s.na * d);
+  o.constraint_residual[k] = max_abs(t.perr);
+  o.velocity_residual[k] = max_abs(t.vrel);
+  plant_.momentum(o.momentum + static_cast<long>(k) * d);
+  o.kinetic_energy[k] = plant_.kinetic_energy();
+}
+
+void Loop::run(CoopidEngineOut& o) {
+  const auto& s = plant_.s;
+  const auto& r = r_;
+  const int n = r.n_steps + 1, stride = r.traj_stride, ps = plant_.ps, d = d_;
+  const double dt = r.dt, tol = r.projection_tolerance;
+  const bool bg = r.bg_kp != 0.0 || r.bg_kd != 0.0;
+  VectorXd q = Eigen::Map<const VectorXd>(r.q0, s.nq);
+  VectorXd v = Eigen::Map<const VectorXd>(r.v0, nv_);
+  VectorXd u = VectorXd::Zero(nu_), u_cmd = VectorXd::Zero(nu_), vdot, lam, e;
+  Terms t, ti;
+  const int n_vars = r.station_keeping ? 2 * d : d;
+  o.status = COOPID_OK;
+  o.fail_step = -1;
+  o.residual = 0.0;
+  o.projections = 0;
+  o.rows = n;
+  int k = 0;
+  for (k = 0; k < n; ++k) {
+    plant_.full_terms(q, v, t);
+    if (std::max(max_abs(t.perr), max_abs(t.vrel)) > tol) {
+      if (!project(q, v, t)) {
+        o.status = COOPID_SINGULAR;
+        break;
+      }
+      plant_.full_terms(q, v, t);
+      ++o.projections;
+      const double residual = max_abs(t.perr);
+      if (!(residual <= r.divergence_residual)) {
+        o.status = COOPID_GRASP_RESIDUAL;
+        o.residual = residual;
+        break;
+      }
+    }
+    if (!plant_.factor(t)) {
+      o.status = COOPID_SINGULAR;
+      break;
+    }
+    const bool sample = r.hold == 0 || k % r.hold == 0;
+    if (sample) {
+      if (!control(k * stride, q, v, t, u_cmd, u, r.record ? nullptr : &e)) {
+        o.status = COOPID_SINGULAR;
+        break;
+      }
+      if (!u.allFinite()) {
+        o.status = COOPID_NONFINITE_INPUT;
+        break;
+      }
+    }
+    if (!r.record) {  // the fitness errors: the plant's object error at every sample
+      if (!sample || model_) e = ctrl_.pose_error(r.traj_pose + static_cast<long>(k) * stride * ps, t.opose);
+      double* row = o.errors + static_cast<long>(k) * n_vars;
+      for (int i = 0; i < d; ++i) row[i] = std::fabs(e[i]);
+      if (r.station_keeping) {
+        const VectorXd eb = ctrl_.pose_error(r.base_hold, t.bpose);
+        for (int i = 0; i < d; ++i) row[d + i] = std::fabs(eb[i]);
+      }
+    }
+    plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam);
+    if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
+    if (k == n - 1) break;
+    // coopid.simulator.rkmk4_step
+    q0_ = q;
+    v0_ = v;
+    kth_[0] = v0_;
+    kv_[0] = vdot;
+    const double cs[3] = {0.5, 0.5, 1.0};
+    bool singular = false;
+    for (int st = 0; st < 3 && !singular; ++st) {
+      const double c = cs[st];
+      theta_ = (c * dt) * kth_[st];
+      plant_.integrate(q0_, theta_, qi_);
+      vi_ = v0_ + (c * dt) * kv_[st];
+      if (r.hold != 0) {  // the held input needs only the dynamics, not the controller's tasks
+        plant_.constraint_terms(qi_, vi_, ti, bg);
+        singular = !plant_.factor(ti);
+        if (!singular) plant_.forward(ti, u, r.bg_kp, r.bg_kd, kv_[st + 1], lami_);
+      } else {
+        if (model_) plant_.constraint_terms(qi_, vi_, ti);
+        else plant_.full_terms(qi_, vi_, ti);
+        singular = !plant_.factor(ti) || !control(k * stride + (st == 2 ? 2 : 1), qi_, vi_, ti, uc_, ui_, nullptr);
+        if (!singular) plant_.forward(ti, ui_, r.bg_kp, r.bg_kd, kv_[st + 1], lami_);
+      }
+      plant_.dexp_inv(q0_, theta_, vi_, kth_[st + 1]);
+    }
+    if (singular) {  // as numpy's LinAlgError in the step: the sample is not counted
+      o.status = COOPID_SINGULAR;
+      break;
+    }
+    const double w[4] = {dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0};
+    theta_ = w[0] * kth_[0];
+    vi_ = w[0] * kv_[0];
+    for (int i = 1; i < 4; ++i) {
+      theta_ += w[i] * kth_[i];
+      vi_ += w[i] * kv_[i];
+    }
+    plant_.integrate(q0_, theta_, q);
+    v = v0_ + vi_;
+    if (!(q.allFinite() && v.allFinite()) || v.cwiseAbs().maxCoeff() > r.max_state) {
+      o.status = COOPID_DIVERGED;
+      ++k;
+      break;
+    }
+  }
+  if (o.status != COOPID_OK) {
+    o.rows = k;
+    o.fail_step = o.status == COOPID_DIVERGED ? k - 1 : k;
+  }
+  o.rank_deficient = ctrl_.rank_deficient;
+}
+
+}  // namespace
+
+}  // namespace coopid
+
+extern "C" int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
+                                 const CoopidEngineRun* run, CoopidEngineOut* out, char* err, int errlen) {
+  try {
+    if (model && (model->nq != plant->nq || model->nv != plant->nv || model->nu != plant->nu ||
+                  model->d != plant->d || model->ng != plant->ng)) {
+      coopid::copy_error(err, errlen, "the controller's model does not have the plant's joints, inputs and grasps");
+      return 1;
+    }
+    coopid::Loop loop(*plant, model, *run);
+    loop.run(*out);
+    return 0;
+  } catch (const std::exception& e) {
+    coopid::copy_error(err, errlen, e.what());
+    return 1;
+  }
+}
