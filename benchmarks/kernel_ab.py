@@ -1,19 +1,22 @@
-"""A/B timing of two builds of one compiled kernel: a HEA tuning on each, alternating.
+"""A/B timing of the paper's tuning: today's engine against an earlier coopid, in one process.
 
-A kernel change is worth keeping when it saves CPU time, and a few per cent are lost in a
-shared machine's noise unless the two builds run in the same process, one after the other,
-several times. This loads each library named on the command line in turn as coopid's
-``engine`` or ``rollout`` kernel, runs the same seeded tuning on it (``tune_gains(...,
-validate=False)``), and prints the CPU seconds of every repeat, their median, and the best
-fitness (the builds must find the same gains).
+A speed change is worth keeping when it holds against the code it replaces, and a few per
+cent are lost in a shared machine's noise unless the two run in the same process, one after
+the other, several times. This exports the ``src/coopid`` of an earlier commit (``--baseline``,
+by default ``99cedb2``, the last coopid with the planar rollout kernel ``tuning/native/rollout.cpp``)
+from git into a temporary folder as the package ``coopid_baseline``, builds its compiled code
+(cached like coopid's own), and alternates the same seeded tuning on both: HEA, 20 x 30, seed 0,
+the paper's system, no validation run (1220 rollouts of 0.5 s at 5 ms). It prints the wall and
+CPU seconds of every repeat, their medians, the ratio of coopid's to the baseline's, and the best
+fitness and gains of each (they must agree).
 
-The libraries are files of the kernel cache (``coopid build-kernel`` prints the current one;
-an older build is the file it replaced, e.g. ``~/.cache/coopid/engine-<key>.so``).
+It also times, in the same run, a bare loop of ``pinocchio.computeAllTerms`` for the same
+rollouts (400 calls each: 100 steps of 4 Runge-Kutta stages, at the system's initial state),
+split over two processes as the engine splits the individuals over two threads, and prints the
+ratio of coopid's tuning to it.
 
-Run: ``python benchmarks/kernel_ab.py engine OLD.so NEW.so [--system panda-pair --base floating
---popsize 10 --generations 4 --repeats 3 --threads 1]``; for the planar rollout kernel
-``python benchmarks/kernel_ab.py rollout OLD.so NEW.so --system paper --base fixed --popsize 20
---generations 30``.
+Run from a git checkout: ``python benchmarks/kernel_ab.py [--baseline 99cedb2] [--base fixed]
+[--repeats 5]`` (the first run compiles the baseline's kernels, about 3 minutes).
 """
 
 from __future__ import annotations
@@ -23,50 +26,109 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import ctypes  # noqa: E402
+import importlib  # noqa: E402
+import io  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tarfile  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import coopid  # noqa: E402
 from coopid.tuning.tune import tune_gains  # noqa: E402
 
+TOP = Path(__file__).resolve().parents[1]
+ROLLOUTS = 20 + 30 * 40  # HEA 20 x 30: the initial population and 40 children per generation
+CALLS = 400  # per rollout: 100 steps x 4 stages
+
+
+def export_baseline(rev: str, folder: Path) -> object:
+    """The package ``coopid_baseline``: ``src/coopid`` of commit ``rev``, imported from ``folder``."""
+    try:
+        blob = subprocess.run(["git", "archive", rev, "src/coopid", "models"], cwd=TOP, capture_output=True,
+                              check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        sys.exit(f"kernel_ab.py needs a git checkout holding commit {rev} ({exc})")
+    with tarfile.open(fileobj=io.BytesIO(blob)) as tar:
+        tar.extractall(folder, filter="data")
+    (folder / "src" / "coopid").rename(folder / "src" / "coopid_baseline")  # its URDFs: folder/models/urdf
+    sys.path.insert(0, str(folder / "src"))
+    return importlib.import_module("coopid_baseline")
+
+
+def _cpu() -> float:
+    t = os.times()
+    return t.user + t.system
+
+
+def timed(fn) -> tuple[float, float, object]:
+    wall, cpu = time.perf_counter(), _cpu()
+    out = fn()
+    return time.perf_counter() - wall, _cpu() - cpu, out
+
+
+def _bare_chunk(base: str, calls: int) -> float:
+    import numpy as np
+    import pinocchio as pin
+
+    s = coopid.load_system("paper", base=base, visual=False)
+    model, data, q, v = s.model, s.model.createData(), s.q0, np.full(s.model.nv, 0.1)
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        pin.computeAllTerms(model, data, q, v)
+    return time.perf_counter() - t0
+
+
+def bare_loop(base: str, pool: ProcessPoolExecutor) -> float:
+    """Wall time of ROLLOUTS x CALLS computeAllTerms calls split over the pool's two processes."""
+    half = ROLLOUTS * CALLS // 2
+    t0 = time.perf_counter()
+    list(pool.map(_bare_chunk, [base, base], [half, half]))
+    return time.perf_counter() - t0
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("kernel", choices=("engine", "rollout"))
-    parser.add_argument("libraries", nargs="+", help="compiled libraries of that kernel (.so)")
-    parser.add_argument("--system", default="panda-pair")
-    parser.add_argument("--base", default="floating")
-    parser.add_argument("--popsize", type=int, default=10)
-    parser.add_argument("--generations", type=int, default=4)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--threads", type=int, default=1, help="the engine's threads over individuals (1)")
+    parser.add_argument("--baseline", default="99cedb2", help="the commit to compare with (99cedb2)")
+    parser.add_argument("--base", default="fixed", choices=coopid.BASE_MODES)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    os.environ["COOPID_NATIVE_THREADS"] = str(args.threads)
-    if args.kernel == "engine":
-        from coopid.engine import KERNEL, _bind
-        from coopid.engine import _systems as cached  # C++ models made by the library loaded last
-    else:
-        from coopid.tuning.native import KERNEL, _bind
-        from coopid.tuning.native import _plan_arrays as cached
-    system = coopid.load_system(args.system, base=args.base, visual=False)
-    cpu: dict[str, list[float]] = {lib: [] for lib in args.libraries}
-    best: dict[str, float] = {}
-    for _ in range(args.repeats):
-        for lib in args.libraries:
-            cached.clear()  # each build makes (and frees) its own C++ models
-            KERNEL._lib = _bind(ctypes.CDLL(lib))  # this build, for the tuning below
-            start = time.process_time()
-            r = tune_gains(system, "hea", popsize=args.popsize, generations=args.generations, seed=0,
-                           validate=False)
-            cpu[lib].append(time.process_time() - start)
-            best[lib] = r.best_fitness
-    print(f"{args.kernel} kernel, {args.system} ({args.base}), HEA {args.popsize} x {args.generations}, "
-          f"seed 0, CPU seconds per tuning")
-    for lib in args.libraries:
-        runs = " ".join(f"{c:.3f}" for c in cpu[lib])
-        print(f"  {os.path.basename(lib)}: {runs}  median {statistics.median(cpu[lib]):.3f}  "
-              f"best fitness {best[lib]!r}")
+    with tempfile.TemporaryDirectory(prefix="coopid-baseline-") as tmp:
+        old = export_baseline(args.baseline, Path(tmp))
+        systems = {"baseline": old.load_system("paper", base=args.base),
+                   "coopid": coopid.load_system("paper", base=args.base)}
+        tuners = {"baseline": importlib.import_module("coopid_baseline.tuning.tune").tune_gains, "coopid": tune_gains}
+        for name, tune in tuners.items():  # build (once per environment) and warm up
+            tune(systems[name], "hea", popsize=4, generations=1, seed=0, validate=False)
+        walls: dict[str, list[float]] = {k: [] for k in tuners}
+        cpus: dict[str, list[float]] = {k: [] for k in tuners}
+        results: dict[str, object] = {}
+        bare: list[float] = []
+        with ProcessPoolExecutor(max_workers=2) as pool:
+            bare_loop(args.base, pool)  # start the workers
+            for _ in range(args.repeats):
+                for name, tune in tuners.items():
+                    wall, cpu, results[name] = timed(lambda t=tune, n=name: t(
+                        systems[n], "hea", popsize=20, generations=30, seed=0, validate=False))
+                    walls[name].append(wall)
+                    cpus[name].append(cpu)
+                bare.append(bare_loop(args.base, pool))
+    print(f"paper tuning, {args.base} base: HEA 20 x 30, seed 0, {ROLLOUTS} rollouts, {os.cpu_count()} CPUs; "
+          f"baseline {args.baseline}")
+    for name in tuners:
+        r = results[name]
+        print(f"  {name:>8} ({r.meta['rollout_path']}): wall {' '.join(f'{w:.3f}' for w in walls[name])}  "
+              f"median {statistics.median(walls[name]):.3f} s, CPU median {statistics.median(cpus[name]):.3f} s; "
+              f"fitness {r.best_fitness!r}, kp {r.best_gains['kp']:.6f}, kd {r.best_gains['kd']:.6f}")
+    new, ref = statistics.median(walls["coopid"]), statistics.median(walls["baseline"])
+    print(f"  bare computeAllTerms loop ({CALLS} calls a rollout, 2 processes): "
+          f"{' '.join(f'{b:.3f}' for b in bare)}  median {statistics.median(bare):.3f} s")
+    print(f"  coopid / baseline: {new / ref:.2f} (wall)   coopid / bare loop: {new / statistics.median(bare):.2f}")
+    same = abs(results["coopid"].best_fitness / results["baseline"].best_fitness - 1)
+    print(f"  relative difference of the best fitness: {same:.1e}")
 
 
 if __name__ == "__main__":

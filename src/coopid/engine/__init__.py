@@ -30,7 +30,6 @@ from __future__ import annotations
 import ctypes
 import threading
 import weakref
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -42,7 +41,7 @@ from ..status import Status
 from .library import Kernel, default_threads
 from .marshal import RunArrays, SystemArrays
 from .model import CModel, unsupported
-from .structs import OUT_ARRAYS, EngineOut, bind
+from .structs import OUT_ARRAYS, EngineOut, EngineRun, bind
 
 __all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "RunArrays", "compiled_reason", "run", "run_many",
            "use_compiled"]
@@ -128,10 +127,10 @@ class CompiledRun(NamedTuple):
     residual: float  # Status.GRASP_RESIDUAL: the grasp residual after projection
 
 
-def _call(plant: SystemArrays, model: SystemArrays | None, run_struct: Any, out: EngineOut) -> None:
+def _call(plant: SystemArrays, model: SystemArrays | None, runs: Any, outs: Any, n: int, threads: int) -> None:
     err = ctypes.create_string_buffer(1024)
     if KERNEL.load().coopid_engine_run(ctypes.byref(plant.struct), ctypes.byref(model.struct) if model else None,
-                                       ctypes.byref(run_struct), ctypes.byref(out), err, len(err)) != 0:
+                                       runs, outs, n, threads, err, len(err)) != 0:
         raise KernelBuildError(f"the compiled engine failed: {err.value.decode()}")
 
 
@@ -161,7 +160,7 @@ def run(system: Any, controller: Any, plan: RunPlan, arrays: dict[str, np.ndarra
             raise InvalidArgument(f"arrays[{name!r}]", a.dtype, "a writeable C-contiguous float64 array")
         ptrs[name] = a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
     out = EngineOut(**ptrs)
-    _call(plant, model, RunArrays(controller, plan, record=True).struct, out)
+    _call(plant, model, ctypes.byref(RunArrays(controller, plan, record=True).struct), ctypes.byref(out), 1, 1)
     return _result(out, None)
 
 
@@ -175,25 +174,22 @@ def run_many(system: Any, controller: Any, run_arrays: RunArrays, gains: list[tu
         run_arrays: The shared :class:`~coopid.engine.marshal.RunArrays` (built with ``record=False``).
         gains: ``(kp, kd, base_kp, base_kd)`` per individual, each (d,).
         n_vars: Error components per sample (d, or 2 d with station keeping).
-        threads: Threads over the individuals; ``$COOPID_NATIVE_THREADS`` or the CPUs (at most 2).
+        threads: Threads over the individuals (in C++, each taking the next individual when
+            done); ``$COOPID_NATIVE_THREADS`` or the CPUs (at most 2).
 
     Returns:
         One :class:`CompiledRun` per individual, with ``errors`` (n_steps + 1, n_vars), NaN
         past the rows reached.
     """
     plant, model = _pair(system, controller)
-    n = run_arrays.struct.n_steps + 1
+    n, P = run_arrays.struct.n_steps + 1, len(gains)
     if threads is None:
         threads = default_threads()
-
-    def one(g: tuple[np.ndarray, ...]) -> CompiledRun:
-        g = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in g)
-        errors = np.full((n, n_vars), np.nan)
-        out = EngineOut(errors=errors.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
-        _call(plant, model, run_arrays.with_gains(*g), out)
-        return _result(out, errors)
-
-    if threads <= 1 or len(gains) <= 1:
-        return [one(g) for g in gains]
-    with ThreadPoolExecutor(max_workers=threads) as pool:
-        return list(pool.map(one, gains))
+    keep = [tuple(np.ascontiguousarray(x, dtype=np.float64) for x in g) for g in gains]
+    errors = np.full((P, n, n_vars), np.nan)
+    runs = (EngineRun * P)(*(run_arrays.with_gains(*g) for g in keep))
+    outs = (EngineOut * P)(*(EngineOut(errors=errors[i].ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+                             for i in range(P)))
+    if P:
+        _call(plant, model, runs, outs, P, threads)
+    return [_result(outs[i], errors[i]) for i in range(P)]

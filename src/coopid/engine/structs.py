@@ -72,5 +72,5 @@ def bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.coopid_engine_model_check.argtypes = [ptr, _PD, _PD, _PD, _PD, _PD, *err]
     lib.coopid_engine_run.restype = _I
     lib.coopid_engine_run.argtypes = [ctypes.POINTER(EngineSystem), ctypes.POINTER(EngineSystem),
-                                      ctypes.POINTER(EngineRun), ctypes.POINTER(EngineOut), *err]
+                                      ctypes.POINTER(EngineRun), ctypes.POINTER(EngineOut), _I, _I, *err]
     return lib

@@ -11,8 +11,8 @@
 
 namespace coopid {
 
-Controller::Controller(const CoopidEngineSystem& system, const CoopidEngineRun& run)
-    : s_(system), r_(run), nv_(system.nv), nu_(system.nu), nc_(system.d * system.ng), d_(system.d),
+Controller::Controller(const CoopidEngineSystem& system)
+    : s_(system), nv_(system.nv), nu_(system.nu), nc_(system.d * system.ng), d_(system.d),
       ng_(system.ng), ps_(system.spatial ? 7 : 3) {
   rhs_.setZero(nv_ + nc_, nu_ + 1);
   rhs_.topLeftCorner(nv_, nu_) =
@@ -41,10 +41,10 @@ VectorXd Controller::pose_error(const double* desired, const VectorXd& actual) c
 // coopid.grasp.internal_rows
 MatrixXd Controller::internal_rows(const MatrixXd& G) const {
   const int m = nc_ - d_;
-  if (r_.split == 0) {  // an orthonormal basis of null(G): the last columns of the Q of G^T = Q R
-    const Eigen::HouseholderQR<MatrixXd> qr(G.transpose());
-    const MatrixXd Q = qr.householderQ();
-    return Q.rightCols(m).transpose();
+  if (r_->split == 0) {  // an orthonormal basis of null(G): the last columns of the Q of G^T = Q R
+    MatrixXd Nt;
+    null_basis_rows(G, Nt);
+    return Nt;
   }
   MatrixXd L = MatrixXd::Zero(m, nc_);
   for (int k = 0; k < ng_ - 1; ++k) {
@@ -71,19 +71,19 @@ MatrixXd Controller::wrench_map(const Terms& t) const {
 // CooperativeController.internal_setpoint (world-aligned)
 VectorXd Controller::internal_setpoint(const Terms& t) const {
   VectorXd f = VectorXd::Zero(nc_);
-  if (r_.squeeze_mode) {
-    if (r_.squeeze == 0.0) return f;
+  if (r_->squeeze_mode) {
+    if (r_->squeeze == 0.0) return f;
     const int m = s_.spatial ? 3 : 2;
     Eigen::Vector3d dp = t.gpt[1] - t.gpt[0];
     if (!s_.spatial) dp[2] = 0.0;
     const Eigen::Vector3d u = dp / dp.head(m).norm();
     for (int i = 0; i < m; ++i) {
-      f[i] = r_.squeeze * u[i];
-      f[d_ + i] = -r_.squeeze * u[i];
+      f[i] = r_->squeeze * u[i];
+      f[d_ + i] = -r_->squeeze * u[i];
     }
     return f;
   }
-  const double* fo = r_.internal_object;
+  const double* fo = r_->internal_object;
   if (!s_.spatial) {  // the object's angle from its pose vector, as the controller does
     const double c = std::cos(t.opose[2]), s = std::sin(t.opose[2]);
     for (int k = 0; k < ng_; ++k) {
@@ -101,14 +101,14 @@ VectorXd Controller::internal_setpoint(const Terms& t) const {
 void Controller::command(int idx, const VectorXd& q, const VectorXd& v, const Terms& t, Dynamics& dyn,
                          VectorXd& u_cmd, VectorXd& u, VectorXd* err_out) {
   const auto& s = s_;
-  const auto& r = r_;
+  const auto& r = *r_;
   const int nv = nv_, nu = nu_, nc = nc_, d = d_;
   const double* pose_d = r.traj_pose + static_cast<long>(idx) * ps_;
   const double* vel_d = r.traj_vel + static_cast<long>(idx) * d;
   const double* acc_d = r.traj_acc + static_cast<long>(idx) * d;
   const VectorXd e = pose_error(pose_d, t.opose);
-  VectorXd a(d);
-  for (int i = 0; i < d; ++i) a[i] = acc_d[i] + r.kd[i] * (vel_d[i] - t.ovel[i]) + r.kp[i] * e[i];
+  a_.resize(d);
+  for (int i = 0; i < d; ++i) a_[i] = acc_d[i] + r.kd[i] * (vel_d[i] - t.ovel[i]) + r.kp[i] * e[i];
   if (err_out) *err_out = e;
 
   rhs_.col(nu).head(nv) = -t.h;
@@ -119,38 +119,42 @@ void Controller::command(int idx, const VectorXd& q, const VectorXd& v, const Te
   const auto bv = sol_.col(nu).head(nv);
   const auto bl = sol_.col(nu).tail(nc);
 
-  const MatrixXd Nt = internal_rows(t.G);
-  const MatrixXd NW = Nt * wrench_map(t);
+  Nt_ = internal_rows(t.G);
+  W_ = wrench_map(t);
+  NW_.noalias() = Nt_.lazyProduct(W_);
   const int rows = nc + (s.flying ? d : 0);
-  MatrixXd T(rows, nu);
-  VectorXd rt(rows);
-  T.topRows(d) = t.Jo * Av;
-  rt.head(d) = a - t.oacc - t.Jo * bv;
-  T.middleRows(d, nc - d) = NW * Al;
-  rt.segment(d, nc - d) = Nt * internal_setpoint(t) - NW * bl;
+  T_.resize(rows, nu);
+  rt_.resize(rows);
+  T_.topRows(d).noalias() = t.Jo.lazyProduct(Av);
+  rt_.head(d) = a_ - t.oacc;
+  rt_.head(d).noalias() -= t.Jo * bv;
+  T_.middleRows(d, nc - d).noalias() = NW_.lazyProduct(Al);
+  rt_.segment(d, nc - d).noalias() = Nt_ * internal_setpoint(t);
+  rt_.segment(d, nc - d).noalias() -= NW_ * bl;
   if (s.flying) {
     const VectorXd eb = pose_error(r.base_hold, t.bpose);
     VectorXd ab(d);
     for (int i = 0; i < d; ++i) ab[i] = r.base_kp[i] * eb[i] - r.base_kd[i] * t.bvel[i];
-    T.bottomRows(d) = t.Jb * Av;
-    rt.tail(d) = ab - t.bacc - t.Jb * bv;
+    T_.bottomRows(d).noalias() = t.Jb.lazyProduct(Av);
+    rt_.tail(d) = ab - t.bacc;
+    rt_.tail(d).noalias() -= t.Jb * bv;
   }
   const bool secondary = r.posture && rows < nu;
   if (!secondary && rows == nu) {
-    if (!lu_solve(T, rt, u_cmd)) rank_deficient += solve_task(T, rt, nullptr, nullptr, u_cmd);
+    if (!lu_solve(T_, rt_, u_cmd)) rank_deficient += solve_task(T_, rt_, nullptr, nullptr, u_cmd);
   } else if (!secondary && !r.posture) {
-    u_cmd = min_norm_lstsq(T, rt);
+    u_cmd = min_norm_lstsq(T_, rt_);
   } else if (!secondary) {
-    rank_deficient += solve_task(T, rt, nullptr, nullptr, u_cmd);
+    rank_deficient += solve_task(T_, rt_, nullptr, nullptr, u_cmd);
   } else {
-    MatrixXd P(s.n_arm, nu);
-    VectorXd pq(s.n_arm);
+    P_.resize(s.n_arm, nu);
+    pq_.resize(s.n_arm);
     for (int i = 0; i < s.n_arm; ++i) {
       const int iq = s.arm_q[i], iv = s.arm_v[i];
-      P.row(i) = Av.row(iv);
-      pq[i] = r.kp_posture * (r.posture_q[i] - q[iq]) - r.kd_posture * v[iv] - bv[iv];
+      P_.row(i) = Av.row(iv);
+      pq_[i] = r.kp_posture * (r.posture_q[i] - q[iq]) - r.kd_posture * v[iv] - bv[iv];
     }
-    rank_deficient += solve_task(T, rt, &P, &pq, u_cmd);
+    rank_deficient += solve_task(T_, rt_, &P_, &pq_, u_cmd);
   }
   u.resize(nu);
   for (int i = 0; i < nu; ++i) u[i] = std::min(std::max(u_cmd[i], -r.limit[i]), r.limit[i]);

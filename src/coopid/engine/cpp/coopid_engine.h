@@ -111,8 +111,11 @@ void coopid_engine_model_dims(const void* model, int* out);
 int coopid_engine_model_check(const void* model, const double* q, const double* v, double* M, double* h,
                               double* frames, char* err, int errlen);
 
-// One closed-loop run of the plant `plant` under a CooperativeController whose nominal model is
-// `model` (null: the plant itself). Thread-safe: every call has its own Pinocchio data.
+// n closed-loop runs (runs[i] into outs[i]) of the plant `plant` under a CooperativeController
+// whose nominal model is `model` (null: the plant itself), on `threads` threads (each with its
+// own Pinocchio data, taking the next run when it is done). The runs must share their record and
+// station_keeping settings. Nonzero on error (the reason in err).
 int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
-                      const CoopidEngineRun* run, CoopidEngineOut* out, char* err, int errlen);
+                      const CoopidEngineRun* runs, CoopidEngineOut* outs, int n, int threads, char* err,
+                      int errlen);
 }

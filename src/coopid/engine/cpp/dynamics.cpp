@@ -4,40 +4,154 @@
 // computeAllTerms, here from the two algorithms that compute them (crba in the WORLD convention
 // and nonLinearEffects); frame Jacobians and accelerations in LOCAL and LOCAL_WORLD_ALIGNED
 // axes; log6; rnea with external forces, computeCentroidalMomentum, computeKineticEnergy. The
-// linear algebra differs (Pinocchio's sparse Cholesky of M, Eigen's dense factorisations), so
-// the two paths agree to rounding, not bit for bit.
+// linear algebra differs (the KKT solve by its Schur complement along the tree's sparsity,
+// kkt.hpp, and Eigen's dense factorisations instead of LAPACK's), so the two paths agree to
+// rounding, not bit for bit.
+#include <pinocchio/algorithm/jacobian.hpp>
+
 #include "pinocchio_context.hpp"
 
 #include <algorithm>
 
 namespace coopid {
 
+namespace {
+
+// The velocity columns of the joints supporting joint j (the universe excluded)
+std::vector<int> support_cols(const pinocchio::Model& model, pinocchio::JointIndex j) {
+  std::vector<int> cols;
+  for (const auto s : model.supports[j])
+    for (int i = 0; s > 0 && i < model.nvs[s]; ++i) cols.push_back(model.idx_vs[s] + i);
+  return cols;
+}
+
+}  // namespace
+
 Dynamics::Dynamics(const CoopidEngineSystem& system, bool base_task)
     : s(system), nq(system.nq), nv(system.nv), nu(system.nu), nc(system.d * system.ng), d(system.d),
       ng(system.ng), ps(system.spatial ? 7 : 3), impl_(new Impl(system, base_task)) {
   Impl& m = *impl_;
-  m.Je.resize(6, nv);
-  m.Jg.resize(6, nv);
-  m.Jf.resize(6, nv);
+  const auto& model = m.model;
   m.K.setZero(nv + nc, nv + nc);
   m.qtmp.resize(nq);
   m.Jdi.setZero(nv, nv);
   m.St = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(s.S, nu, nv)
              .transpose();
   m.fb.resize(nv + nc);
-  auto add = [&m](int f) {
+  // the velocity entry each input drives, when S selects one per input (coopid's S always does)
+  for (int i = 0; i < nu && m.act_v.size() == static_cast<size_t>(i); ++i) {
+    int found = -1, ones = 0;
+    for (int j = 0; j < nv; ++j)
+      if (m.St(j, i) != 0.0) {
+        ++ones;
+        found = m.St(j, i) == 1.0 ? j : -2;
+      }
+    if (ones == 1 && found >= 0) m.act_v.push_back(found);
+  }
+  if (m.act_v.size() != static_cast<size_t>(nu)) m.act_v.clear();
+  auto add = [&m](std::vector<pinocchio::FrameIndex>& frames, int f) {
     const auto fi = static_cast<pinocchio::FrameIndex>(f);
-    if (std::find(m.step_frames.begin(), m.step_frames.end(), fi) == m.step_frames.end()) m.step_frames.push_back(fi);
+    if (std::find(frames.begin(), frames.end(), fi) == frames.end()) frames.push_back(fi);
+    const auto j = m.model.frames[fi].parentJoint;
+    if (j > 0 && std::find(m.accel_joints.begin(), m.accel_joints.end(), j) == m.accel_joints.end())
+      m.accel_joints.push_back(j);
   };
   for (int k = 0; k < ng; ++k) {
-    add(s.ee_frame[k]);
-    add(s.obj_frame[k]);
+    add(m.weld_frames, s.ee_frame[k]);
+    add(m.weld_frames, s.obj_frame[k]);
+    const auto e = support_cols(model, model.frames[s.ee_frame[k]].parentJoint);
+    const auto g = support_cols(model, model.frames[s.obj_frame[k]].parentJoint);
+    std::vector<std::pair<int, double>> cols;
+    for (const int c : e)
+      if (std::find(g.begin(), g.end(), c) == g.end()) cols.emplace_back(c, 1.0);
+    for (const int c : g)
+      if (std::find(e.begin(), e.end(), c) == e.end()) cols.emplace_back(c, -1.0);
+    m.grasp_cols.push_back(cols);
   }
-  add(s.object_frame);
-  add(s.base_frame);
+  add(m.task_frames, s.object_frame);
+  add(m.task_frames, s.base_frame);
+  m.object_cols = support_cols(model, model.frames[s.object_frame].parentJoint);
+  m.base_cols = support_cols(model, model.frames[s.base_frame].parentJoint);
+  KktStructure st;  // M(i, j) may be nonzero when the joints of i and j are on one branch
+  st.nv = nv;
+  st.nc = nc;
+  std::vector<int> joint_of(nv, 0);
+  for (int j = 1; j < model.njoints; ++j)
+    for (int k = 0; k < model.nvs[j]; ++k) joint_of[model.idx_vs[j] + k] = j;
+  auto on_one_branch = [&model](int a, int b) {
+    const auto& sb = model.supports[b];
+    const auto& sa = model.supports[a];
+    return std::find(sb.begin(), sb.end(), static_cast<pinocchio::JointIndex>(a)) != sb.end() ||
+           std::find(sa.begin(), sa.end(), static_cast<pinocchio::JointIndex>(b)) != sa.end();
+  };
+  st.first.assign(nv, 0);
+  for (int j = 0; j < nv; ++j) {
+    int f = j;
+    for (int i = 0; i < j; ++i)
+      if (on_one_branch(joint_of[i], joint_of[j])) {
+        f = i;
+        break;
+      }
+    st.first[j] = f;
+  }
+  for (int k = 0; k < ng; ++k)
+    for (int i = 0; i < d; ++i) {
+      std::vector<int> cols;
+      for (const auto& [c, sign] : m.grasp_cols[k]) cols.push_back(c);
+      st.jc_cols.push_back(cols);
+    }
+  m.kkt = std::make_unique<Kkt>(st);
 }
 
 Dynamics::~Dynamics() = default;
+
+namespace {
+
+// Grasp k's rows of Jc = J_e - X J_g, with the LOCAL frame Jacobians J_e = Ad(eMo) J^0_e,
+// J_g = Ad(gMo) J^0_g of the world-frame joint Jacobian J^0 (Pinocchio's getFrameJacobian):
+// X J_g = Ad(eMo) J^0_g, so Jc = Ad(eMo) (J^0_e - J^0_g), whose columns are those of the joints
+// supporting one frame and not the other. Jc's other entries are left as they are (zero).
+void weld_rows(const Dynamics& dyn, const Dynamics::Impl& m, int k, const pinocchio::SE3& oMe, MatrixXd& Jc) {
+  const int d = dyn.d;
+  const Eigen::Matrix3d& R = oMe.rotation();
+  const Eigen::Vector3d& p = oMe.translation();
+  for (const auto& [c, sign] : m.grasp_cols[k]) {
+    // oMe.actInv of the column (v_0, w): (R^T (v_0 - p x w), R^T w), its d kept components
+    const auto col = m.data.J.col(c);
+    const Eigen::Vector3d w = col.tail<3>();
+    const Eigen::Vector3d lin = col.head<3>() - p.cross(w);
+    for (int i = 0; i < d; ++i) {
+      const int a = dyn.s.axes[i];
+      Jc(d * k + i, c) = sign * (a < 3 ? R.col(a).dot(lin) : R.col(a - 3).dot(w));
+    }
+  }
+}
+
+}  // namespace
+
+void Dynamics::grasp_errors(const VectorXd& q, Terms& t) {
+  Impl& m = *impl_;
+  pinocchio::computeJointJacobians(m.model, m.data, cref(q));  // oMi and J^0, as crba WORLD leaves them
+  for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(m.model, m.data, f);
+  t.Jc.setZero(nc, nv);
+  t.perr.resize(nc);
+  for (int k = 0; k < ng; ++k) {
+    const pinocchio::SE3& oMe = m.data.oMf[s.ee_frame[k]];
+    weld_rows(*this, m, k, oMe, t.Jc);
+    const Vec6 lg = pinocchio::log6(m.data.oMf[s.obj_frame[k]].actInv(oMe)).toVector();
+    for (int i = 0; i < d; ++i) t.perr[d * k + i] = lg[s.axes[i]];
+  }
+}
+
+void Dynamics::mass_matrix(const VectorXd& q, Terms& t) {
+  pinocchio::crba(impl_->model, impl_->data, cref(q), pinocchio::Convention::WORLD);
+  fill_mass(t);
+}
+
+void Dynamics::fill_mass(Terms& t) {
+  t.M = impl_->data.M;
+  t.M.triangularView<Eigen::StrictlyLower>() = t.M.transpose();  // crba fills the upper part
+}
 
 void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors) {
   Impl& m = *impl_;
@@ -50,40 +164,35 @@ void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, 
   // a_i = a_gf_i - oMi^-1 (-g), gravity being a pure linear acceleration of the world frame.
   pinocchio::crba(model, data, cref(q), pinocchio::Convention::WORLD);  // WORLD: also oMi and J
   pinocchio::nonLinearEffects(model, data, cref(q), cref(v));
+  // (only for the joints whose frames the step reads; M stays in data.M until fill_mass)
   const pinocchio::Motion minus_g = -model.gravity;
   data.a[0].setZero();
-  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
-    data.a[i] = data.a_gf[i] - data.oMi[i].actInv(minus_g);
-  for (const auto f : m.step_frames) pinocchio::updateFramePlacement(model, data, f);
-  t.M = data.M;
-  t.M.triangularView<Eigen::StrictlyLower>() = t.M.transpose();  // crba fills the upper part
+  for (const auto i : m.accel_joints) data.a[i] = data.a_gf[i] - data.oMi[i].actInv(minus_g);
+  for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(model, data, f);
   t.h = data.nle;
-  t.Jc.resize(nc, nv);
+  t.Jc.setZero(nc, nv);
   t.drift.resize(nc);
   t.vrel.resize(nc);
   t.perr.resize(nc);
   for (int k = 0; k < ng; ++k) {
     const auto fe = static_cast<pinocchio::FrameIndex>(s.ee_frame[k]);
     const auto fg = static_cast<pinocchio::FrameIndex>(s.obj_frame[k]);
-    const pinocchio::SE3 gMe = data.oMf[fg].actInv(data.oMf[fe]);
-    const Mat6 X = gMe.inverse().toActionMatrix();
-    m.Je.setZero();
-    m.Jg.setZero();
-    pinocchio::getFrameJacobian(model, data, fe, pinocchio::LOCAL, m.Je);
-    pinocchio::getFrameJacobian(model, data, fg, pinocchio::LOCAL, m.Jg);
-    const Vec6 ve = m.Je * v, vg = m.Jg * v;
-    const Vec6 Xvg = X * vg;
-    const Vec6 rel = ve - Xvg;
-    const Vec6 ae = pinocchio::getFrameAcceleration(model, data, fe, pinocchio::LOCAL).toVector();
-    const Vec6 ag = pinocchio::getFrameAcceleration(model, data, fg, pinocchio::LOCAL).toVector();
-    const Vec6 dr = ae - X * ag + pinocchio::Motion(rel).cross(pinocchio::Motion(Xvg)).toVector();
+    const pinocchio::SE3& oMe = data.oMf[fe];
+    const pinocchio::SE3 gMe = data.oMf[fg].actInv(oMe);
+    const pinocchio::SE3 eMg = gMe.inverse();  // X = Ad(eMg): motion in g's frame -> e's frame
+    weld_rows(*this, m, k, oMe, t.Jc);
+    const pinocchio::Motion ve = pinocchio::getFrameVelocity(model, data, fe, pinocchio::LOCAL);
+    const pinocchio::Motion Xvg = eMg.act(pinocchio::getFrameVelocity(model, data, fg, pinocchio::LOCAL));
+    const pinocchio::Motion rel = ve - Xvg;  // Jc v, all six components
+    const pinocchio::Motion ae = pinocchio::getFrameAcceleration(model, data, fe, pinocchio::LOCAL);
+    const pinocchio::Motion ag = pinocchio::getFrameAcceleration(model, data, fg, pinocchio::LOCAL);
+    const Vec6 dr = (ae - eMg.act(ag) + rel.cross(Xvg)).toVector();
+    const Vec6 rv = rel.toVector();
     const Vec6 lg = pose_errors ? pinocchio::log6(gMe).toVector() : Vec6::Zero();
-    m.Jf.noalias() = m.Je - X * m.Jg;
     for (int i = 0; i < d; ++i) {
       const int a = s.axes[i], row = d * k + i;
-      t.Jc.row(row) = m.Jf.row(a);
       t.drift[row] = dr[a];
-      t.vrel[row] = rel[a];
+      t.vrel[row] = rv[a];
       t.perr[row] = lg[a];
     }
   }
@@ -104,22 +213,25 @@ void pose_vector(bool spatial, const Eigen::Matrix3d& R, const Eigen::Vector3d& 
 namespace {
 
 // compute_terms' task(fid): the pose, twist, Jacobian and classical acceleration of a frame
-// in LOCAL_WORLD_ALIGNED axes, its system.axes rows
-void task_frame(Dynamics& dyn, Dynamics::Impl& m, int fid, const VectorXd& v, VectorXd& pose, VectorXd& vel,
-                MatrixXd& J, VectorXd& acc) {
+// in LOCAL_WORLD_ALIGNED axes, its system.axes rows. The Jacobian's columns are those of the
+// world-frame joint Jacobian of the joints supporting the frame, moved to the frame's origin p:
+// (v_0 - p x w, w).
+void task_frame(Dynamics& dyn, Dynamics::Impl& m, int fid, const std::vector<int>& cols, const VectorXd& v,
+                VectorXd& pose, VectorXd& vel, MatrixXd& J, VectorXd& acc) {
   const auto f = static_cast<pinocchio::FrameIndex>(fid);
-  m.Jf.setZero();
-  pinocchio::getFrameJacobian(m.model, m.data, f, pinocchio::LOCAL_WORLD_ALIGNED, m.Jf);
+  const pinocchio::SE3& oMf = m.data.oMf[f];
+  const Eigen::Vector3d& p = oMf.translation();
+  J.setZero(dyn.d, dyn.nv);
+  for (const int c : cols) {
+    Vec6 col = m.data.J.col(c);
+    col.head<3>() -= p.cross(col.tail<3>());
+    for (int i = 0; i < dyn.d; ++i) J(i, c) = col[dyn.s.axes[i]];
+  }
   const Vec6 a =
       pinocchio::getFrameClassicalAcceleration(m.model, m.data, f, pinocchio::LOCAL_WORLD_ALIGNED).toVector();
-  J.resize(dyn.d, dyn.nv);
   acc.resize(dyn.d);
-  for (int i = 0; i < dyn.d; ++i) {
-    J.row(i) = m.Jf.row(dyn.s.axes[i]);
-    acc[i] = a[dyn.s.axes[i]];
-  }
-  vel = J * v;
-  const pinocchio::SE3& oMf = m.data.oMf[f];
+  for (int i = 0; i < dyn.d; ++i) acc[i] = a[dyn.s.axes[i]];
+  vel.noalias() = J * v;
   pose_vector(dyn.s.spatial, oMf.rotation(), oMf.translation(), pose);
 }
 
@@ -128,7 +240,8 @@ void task_frame(Dynamics& dyn, Dynamics::Impl& m, int fid, const VectorXd& v, Ve
 void Dynamics::full_terms(const VectorXd& q, const VectorXd& v, Terms& t) {
   Impl& m = *impl_;
   constraint_terms(q, v, t);
-  const auto& data = m.data;
+  auto& data = m.data;
+  for (const auto f : m.task_frames) pinocchio::updateFramePlacement(m.model, data, f);
   t.rot.resize(ng);
   t.gpt.resize(ng);
   t.G.setZero(d, nc);
@@ -147,30 +260,21 @@ void Dynamics::full_terms(const VectorXd& q, const VectorXd& v, Terms& t) {
     }
   }
   t.Ro = oMo.rotation();
-  task_frame(*this, m, s.object_frame, v, t.opose, t.ovel, t.Jo, t.oacc);
-  if (m.base_task) task_frame(*this, m, s.base_frame, v, t.bpose, t.bvel, t.Jb, t.bacc);
+  task_frame(*this, m, s.object_frame, m.object_cols, v, t.opose, t.ovel, t.Jo, t.oacc);
+  if (m.base_task) task_frame(*this, m, s.base_frame, m.base_cols, v, t.bpose, t.bvel, t.Jb, t.bacc);
 }
 
 // The KKT matrix [[M, -Jc^T], [Jc, 0]] of coopid.dynamics.kkt_matrix, factored by its Schur
-// complement: M = U D U^T by Pinocchio's sparse Cholesky along the kinematic tree
-// (cholesky::decompose; U unit upper triangular, dense solves), Z = U^-1 Jc^T, and
-// Jc M^-1 Jc^T = Z^T D^-1 Z by a dense Cholesky. An M or a Schur complement that is not positive
-// definite falls back to LU with partial pivoting of the whole matrix, numpy.linalg.solve's
-// method, which reports an exactly singular matrix (a zero pivot) as numpy raises LinAlgError.
-// Called right after constraint_terms / full_terms of `t`, whose crba left M in data.M.
-bool Dynamics::factor(const Terms& t) {
+// complement along the tree's sparsity (kkt.hpp). An M or a Schur complement that is not
+// positive definite falls back to LU with partial pivoting of the whole matrix,
+// numpy.linalg.solve's method, which reports an exactly singular matrix (a zero pivot) as numpy
+// raises LinAlgError. Called right after constraint_terms / full_terms of `t`, whose crba left M
+// in data.M.
+bool Dynamics::factor(Terms& t) {
   Impl& m = *impl_;
-  pinocchio::cholesky::decompose(m.model, m.data);
-  if ((m.data.D.array() > 0).all() && m.data.Dinv.allFinite()) {
-    m.Z = m.data.U.triangularView<Eigen::UnitUpper>().solve(t.Jc.transpose());
-    m.Zd.noalias() = m.data.Dinv.asDiagonal() * m.Z;
-    m.llt_S.compute(m.Z.transpose() * m.Zd);
-    if (m.llt_S.info() == Eigen::Success) {
-      m.use_lu = false;
-      return true;
-    }
-  }
-  m.use_lu = true;
+  m.use_lu = !m.kkt->factor(m.data.M, t.Jc);  // crba left M's upper triangle in data.M
+  if (!m.use_lu) return true;
+  fill_mass(t);
   m.K.topLeftCorner(nv, nv) = t.M;
   m.K.topRightCorner(nv, nc) = -t.Jc.transpose();
   m.K.bottomLeftCorner(nc, nv) = t.Jc;
@@ -179,22 +283,10 @@ bool Dynamics::factor(const Terms& t) {
   return (m.lu.matrixLU().diagonal().array() != 0.0).all();
 }
 
-// lam = S^-1 (g - Z^T D^-1 U^-1 f), x = U^-T D^-1 (U^-1 f + Z lam) for B = [f; g]
 void Dynamics::kkt_solve(const MatrixXd& B, MatrixXd& out) {
   Impl& m = *impl_;
-  if (m.use_lu) {
-    out = m.lu.solve(B);
-    return;
-  }
-  out.resize(nv + nc, B.cols());
-  m.kw = m.data.U.triangularView<Eigen::UnitUpper>().solve(B.topRows(nv));
-  m.kg.noalias() = B.bottomRows(nc);
-  m.kx.noalias() = m.data.Dinv.asDiagonal() * m.kw;
-  m.kg.noalias() -= m.Z.transpose() * m.kx;
-  out.bottomRows(nc) = m.llt_S.solve(m.kg);
-  m.kw.noalias() += m.Z * out.bottomRows(nc);
-  m.kx.noalias() = m.data.Dinv.asDiagonal() * m.kw;
-  out.topRows(nv) = m.data.U.transpose().triangularView<Eigen::UnitLower>().solve(m.kx);
+  if (m.use_lu) out = m.lu.solve(B);
+  else m.kkt->solve(B, out);
 }
 
 void Dynamics::kkt_solve(const VectorXd& b, VectorXd& out) {
@@ -204,21 +296,36 @@ void Dynamics::kkt_solve(const VectorXd& b, VectorXd& out) {
     return;
   }
   out.resize(nv + nc);
-  m.w1 = m.data.U.triangularView<Eigen::UnitUpper>().solve(b.head(nv));
-  m.g1 = b.tail(nc);
-  m.x1.noalias() = m.data.Dinv.asDiagonal() * m.w1;
-  m.g1.noalias() -= m.Z.transpose() * m.x1;
-  out.tail(nc) = m.llt_S.solve(m.g1);
-  m.w1.noalias() += m.Z * out.tail(nc);
-  m.x1.noalias() = m.data.Dinv.asDiagonal() * m.w1;
-  out.head(nv) = m.data.U.transpose().triangularView<Eigen::UnitLower>().solve(m.x1);
+  m.kkt->solve(b.data(), b.data() + nv, out.data(), out.data() + nv);
+}
+
+// v - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc v on the factored terms: [a; l] of the right-hand side
+// [0; Jc v] has a = M^-1 Jc^T S^-1 Jc v
+void Dynamics::project_velocity(const Terms& t, VectorXd& v) {
+  Impl& m = *impl_;
+  if (m.use_lu) {  // the Python function's solves
+    const Eigen::PartialPivLU<MatrixXd> luM(t.M);
+    const MatrixXd MinvJt = luM.solve(t.Jc.transpose());
+    v -= MinvJt * (t.Jc * MinvJt).partialPivLu().solve(t.Jc * v);
+    return;
+  }
+  m.g1.noalias() = t.Jc * v;
+  m.a1.resize(nv);
+  m.l1.resize(nc);
+  m.kkt->solve(nullptr, m.g1.data(), m.a1.data(), m.l1.data());
+  v -= m.a1;
 }
 
 void Dynamics::forward(const Terms& t, const VectorXd& u, double bg_kp, double bg_kd, VectorXd& vdot,
                        VectorXd& lam) {
   Impl& m = *impl_;
-  m.fb.head(nv).noalias() = m.St * u;
-  m.fb.head(nv) -= t.h;
+  if (!m.act_v.empty()) {  // S^T u - h
+    m.fb.head(nv) = -t.h;
+    for (int i = 0; i < nu; ++i) m.fb[m.act_v[i]] += u[i];
+  } else {
+    m.fb.head(nv).noalias() = m.St * u;
+    m.fb.head(nv) -= t.h;
+  }
   m.fb.tail(nc) = -t.drift;
   if (bg_kp != 0.0 || bg_kd != 0.0) m.fb.tail(nc) -= bg_kd * t.vrel + bg_kp * t.perr;
   kkt_solve(m.fb, m.fx);

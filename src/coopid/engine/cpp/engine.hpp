@@ -37,7 +37,7 @@ double wrap_angle(double a);
 
 // The closed-chain terms at one state (coopid.dynamics.Terms)
 struct Terms {
-  // ConstraintTerms
+  // ConstraintTerms (M only when Dynamics::fill_mass asked for it)
   MatrixXd M, Jc;
   VectorXd h, drift, vrel, perr;
   // the task part of compute_terms
@@ -66,11 +66,21 @@ class Dynamics {
   // only for Baumgarte correction
   void constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors = true);
   void full_terms(const VectorXd& q, const VectorXd& v, Terms& t);
+  // The pose part of constraint_terms alone (Jc and perr at q, from the kinematics): what a
+  // Gauss-Newton step of the projection reads
+  void grasp_errors(const VectorXd& q, Terms& t);
+  // M at q alone (crba), after grasp_errors moved q
+  void mass_matrix(const VectorXd& q, Terms& t);
   // Factors the KKT matrix of `t`, the terms computed last; false when it is singular
-  bool factor(const Terms& t);
+  bool factor(Terms& t);
+  // t.M from the last crba (constraint_terms keeps it in Pinocchio's data; only the projection
+  // and a singular KKT matrix read it)
+  void fill_mass(Terms& t);
   // [x; lam] for the matrix factored last, one column per right-hand side
   void kkt_solve(const MatrixXd& B, MatrixXd& out);
   void kkt_solve(const VectorXd& b, VectorXd& out);
+  // The projection's velocity step v - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc v, on the factored terms
+  void project_velocity(const Terms& t, VectorXd& v);
   // forward_dynamics on the factored matrix
   void forward(const Terms& t, const VectorXd& u, double bg_kp, double bg_kd, VectorXd& vdot, VectorXd& lam);
 
@@ -92,17 +102,28 @@ class Dynamics {
 
 // min-norm least-squares solution of A x = b (numpy.linalg.lstsq's)
 VectorXd min_norm_lstsq(const MatrixXd& A, const VectorXd& b);
+// The same for an A of full row rank, A^T (A A^T)^-1 b by Cholesky; min_norm_lstsq when A A^T is
+// not positive definite
+VectorXd min_norm_full_rank(const MatrixXd& A, const VectorXd& b);
 // coopid.controller.solve_task: u for T u = r with the optional secondary task P u = p;
 // returns whether T was rank-deficient
 bool solve_task(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const VectorXd* p, VectorXd& u);
 // u = T^-1 r by LU with partial pivoting; false when u is not finite (numpy.linalg.solve's
 // LinAlgError)
 bool lu_solve(const MatrixXd& T, const VectorXd& r, VectorXd& u);
+// The rows of an orthonormal basis of null(G) (G: n x m of full row rank): the last m - n
+// columns of the Q of G^T = Q R by Householder reflections, LAPACK's (numpy.linalg.qr's)
+void null_basis_rows(const MatrixXd& G, MatrixXd& Nt);
 
 // coopid.controller.CooperativeController with the settings of one run
 class Controller {
  public:
-  Controller(const CoopidEngineSystem& system, const CoopidEngineRun& run);
+  explicit Controller(const CoopidEngineSystem& system);
+  // The settings of the next run (gains, limits, set points, the trajectory samples)
+  void reset(const CoopidEngineRun& run) {
+    r_ = &run;
+    rank_deficient = 0;
+  }
   // command() at trajectory sample `idx`: commanded and applied inputs, and the object's pose
   // error when err is given. `t` are the terms of the controller's model at (q, v), factored
   // in `dyn` (its model's Dynamics).
@@ -118,9 +139,11 @@ class Controller {
   MatrixXd internal_rows(const MatrixXd& G) const;
   VectorXd internal_setpoint(const Terms& t) const;
   const CoopidEngineSystem& s_;
-  const CoopidEngineRun& r_;
+  const CoopidEngineRun* r_ = nullptr;
   const int nv_, nu_, nc_, d_, ng_, ps_;
   MatrixXd rhs_, sol_;  // the affine map's right-hand sides [S^T, -h; 0, -drift] and solution
+  MatrixXd Nt_, W_, NW_, T_, P_;  // the task rows and their parts
+  VectorXd a_, rt_, pq_;
 };
 
 // The pose vector (x, y, gamma) or (xyz, quaternion x y z w) of a frame from its rotation and

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "engine.hpp"
 
@@ -49,9 +50,117 @@ VectorXd min_norm_lstsq(const MatrixXd& A, const VectorXd& b) {
   return A.completeOrthogonalDecomposition().solve(b);
 }
 
+VectorXd min_norm_full_rank(const MatrixXd& A, const VectorXd& b) {
+  const Eigen::Index m = A.rows(), n = A.cols();
+  if (m > 0 && m <= n) {
+    MatrixXd L(m, m);  // A A^T = L L^T, by columns of its lower triangle
+    bool spd = true;
+    for (Eigen::Index j = 0; j < m && spd; ++j) {
+      for (Eigen::Index i = j; i < m; ++i) {
+        double s = A.row(i).dot(A.row(j));
+        for (Eigen::Index k = 0; k < j; ++k) s -= L(i, k) * L(j, k);
+        if (i == j) {
+          spd = s > 0 && std::isfinite(s);
+          L(j, j) = std::sqrt(s);
+        } else {
+          L(i, j) = s / L(j, j);
+        }
+      }
+    }
+    if (spd) {
+      VectorXd y = b;
+      for (Eigen::Index i = 0; i < m; ++i) {
+        for (Eigen::Index k = 0; k < i; ++k) y[i] -= L(i, k) * y[k];
+        y[i] /= L(i, i);
+      }
+      for (Eigen::Index i = m - 1; i >= 0; --i) {
+        for (Eigen::Index k = i + 1; k < m; ++k) y[i] -= L(k, i) * y[k];
+        y[i] /= L(i, i);
+      }
+      VectorXd x = A.transpose() * y;
+      if (x.allFinite()) return x;
+    }
+  }
+  return min_norm_lstsq(A, b);
+}
+
 bool lu_solve(const MatrixXd& T, const VectorXd& r, VectorXd& u) {
-  u = T.partialPivLu().solve(r);
+  const Eigen::Index n = T.rows();
+  if (n != T.cols() || n > 16) {
+    u = T.partialPivLu().solve(r);
+    return u.allFinite();
+  }
+  // LU with partial pivoting (LAPACK's getrf, row by row), then the two triangular solves
+  double a[16 * 16];
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) a[i * n + j] = T(i, j);
+  u = r;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Index p = k;
+    for (Eigen::Index i = k + 1; i < n; ++i)
+      if (std::fabs(a[i * n + k]) > std::fabs(a[p * n + k])) p = i;
+    if (p != k) {
+      for (Eigen::Index j = 0; j < n; ++j) std::swap(a[k * n + j], a[p * n + j]);
+      std::swap(u[k], u[p]);
+    }
+    const double pivot = a[k * n + k];
+    for (Eigen::Index i = k + 1; i < n; ++i) {
+      const double l = a[i * n + k] / pivot;
+      a[i * n + k] = l;
+      for (Eigen::Index j = k + 1; j < n; ++j) a[i * n + j] -= l * a[k * n + j];
+      u[i] -= l * u[k];
+    }
+  }
+  for (Eigen::Index i = n - 1; i >= 0; --i) {
+    double s = u[i];
+    for (Eigen::Index j = i + 1; j < n; ++j) s -= a[i * n + j] * u[j];
+    u[i] = s / a[i * n + i];
+  }
   return u.allFinite();
+}
+
+void null_basis_rows(const MatrixXd& G, MatrixXd& Nt) {
+  // Householder QR of G^T (m x n, LAPACK's reflectors: H_j = I - tau_j v_j v_j^T, v_j[j] = 1),
+  // then Q e_k for k >= n, applied reflector by reflector from the last
+  const Eigen::Index n = G.rows(), m = G.cols();
+  MatrixXd A = G.transpose();
+  VectorXd tau(n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double alpha = A(j, j);
+    double tail = 0;
+    for (Eigen::Index i = j + 1; i < m; ++i) tail += A(i, j) * A(i, j);
+    if (tail == 0) {  // nothing to reflect
+      tau[j] = 0;
+      continue;
+    }
+    const double norm = std::sqrt(alpha * alpha + tail);
+    const double beta = alpha >= 0 ? -norm : norm;
+    tau[j] = (beta - alpha) / beta;
+    const double scale = 1.0 / (alpha - beta);
+    for (Eigen::Index i = j + 1; i < m; ++i) A(i, j) *= scale;
+    A(j, j) = beta;
+    for (Eigen::Index c = j + 1; c < n; ++c) {  // apply H_j to the remaining columns
+      double s = A(j, c);
+      for (Eigen::Index i = j + 1; i < m; ++i) s += A(i, j) * A(i, c);
+      s *= tau[j];
+      A(j, c) -= s;
+      for (Eigen::Index i = j + 1; i < m; ++i) A(i, c) -= s * A(i, j);
+    }
+  }
+  Nt.resize(m - n, m);
+  VectorXd x(m);
+  for (Eigen::Index k = n; k < m; ++k) {
+    x.setZero();
+    x[k] = 1.0;
+    for (Eigen::Index j = n - 1; j >= 0; --j) {
+      double s = x[j];
+      for (Eigen::Index i = j + 1; i < m; ++i) s += A(i, j) * x[i];
+      s *= tau[j];
+      x[j] -= s;
+      for (Eigen::Index i = j + 1; i < m; ++i) x[i] -= s * A(i, j);
+    }
+    Nt.row(k - n) = x.transpose();
+  }
 }
 
 bool solve_task(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const VectorXd* pp, VectorXd& u) {

@@ -2,9 +2,15 @@
 // of one run, on the plant's Dynamics, with the controller computed on its own model's.
 #include <Eigen/Dense>
 
+#include <algorithm>
+#include <atomic>
 #include <cstring>
 #include <exception>
 #include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "engine.hpp"
 
@@ -20,15 +26,18 @@ void copy_error(char* err, int errlen, const char* what) {
 
 class Loop {
  public:
+  // `run`: the settings the runs share (record, station keeping)
   Loop(const CoopidEngineSystem& plant, const CoopidEngineSystem* model, const CoopidEngineRun& run)
-      : r_(run),
-        plant_(plant, run.record || run.station_keeping || (model == nullptr && plant.flying)),
+      : plant_(plant, run.record || run.station_keeping || (model == nullptr && plant.flying)),
         model_(model ? std::make_unique<Dynamics>(*model, model->flying) : nullptr),
-        ctrl_(model ? *model : plant, run),
+        ctrl_(model ? *model : plant),
         nv_(plant.nv), nu_(plant.nu), nc_(plant.d * plant.ng), d_(plant.d) {}
 
-  void run(CoopidEngineOut& o);
-  int rank_deficient() const { return ctrl_.rank_deficient; }
+  void run(const CoopidEngineRun& run, CoopidEngineOut& o) {
+    r_ = &run;
+    ctrl_.reset(run);
+    loop(o);
+  }
 
  private:
   // The controller at sample `idx` and state (q, v), whose plant terms `t` are factored
@@ -43,40 +52,40 @@ class Loop {
     ctrl_.command(idx, q, v, tm_, *model_, u_cmd, u, err);
     return true;
   }
+  void loop(CoopidEngineOut& o);
   bool project(VectorXd& q, VectorXd& v, Terms& t);
   void record(int k, const VectorXd& q, const VectorXd& v, const Terms& t, const VectorXd& u, const VectorXd& u_cmd,
               const VectorXd& vdot, const VectorXd& lam, CoopidEngineOut& o);
 
-  const CoopidEngineRun& r_;
+  const CoopidEngineRun* r_ = nullptr;
   Dynamics plant_;
   std::unique_ptr<Dynamics> model_;  // the controller's model when it is not the plant
   Controller ctrl_;
   const int nv_, nu_, nc_, d_;
   Terms tm_;  // the controller model's terms
   VectorXd q0_, v0_, kth_[4], kv_[4], theta_, qi_, vi_, ui_, uc_, lami_;  // the RKMK4 stages
+  VectorXd dq_, q_old_;  // the projection's steps
 };
 
-// coopid.simulator.project; false when M or the constraint's metric is singular
+// coopid.simulator.project; false when M or the constraint's metric is singular. The Gauss-Newton
+// steps read only Jc and perr (Dynamics::grasp_errors); the velocity projection M at the final q,
+// through the KKT factorisation (M^-1 = U^-T D^-1 U^-1).
 bool Loop::project(VectorXd& q, VectorXd& v, Terms& t) {
-  const double tol = r_.projection_tolerance;
-  const VectorXd zero = VectorXd::Zero(nv_);
-  bool current = true;  // t's q-only terms (M, Jc, perr) are at q: full_terms(q, v) on entry
+  const double tol = r_->projection_tolerance;
+  bool moved = false;  // t's q-only terms (M, Jc, perr) are at q: full_terms(q, v) on entry
   for (int it = 0; it < 20; ++it) {
-    if (!current) plant_.constraint_terms(q, zero, t);
-    current = true;
+    if (it > 0) plant_.grasp_errors(q, t);
     if (max_abs(t.perr) <= 0.01 * tol) break;
-    const VectorXd dq = -min_norm_lstsq(t.Jc, t.perr);
-    const VectorXd q_old = q;
-    plant_.integrate(q_old, dq, q);
-    current = false;
+    dq_ = -min_norm_full_rank(t.Jc, t.perr);
+    q_old_ = q;
+    plant_.integrate(q_old_, dq_, q);
+    moved = true;
+    if (it == 19) plant_.grasp_errors(q, t);
   }
-  if (!current) plant_.constraint_terms(q, zero, t);
-  const Eigen::PartialPivLU<MatrixXd> luM(t.M);
-  if (!(luM.matrixLU().diagonal().array() != 0.0).all()) return false;
-  const MatrixXd MinvJt = luM.solve(t.Jc.transpose());
-  const Eigen::PartialPivLU<MatrixXd> luS(t.Jc * MinvJt);
-  if (!(luS.matrixLU().diagonal().array() != 0.0).all()) return false;
-  v = v - MinvJt * luS.solve(t.Jc * v);
+  if (moved) plant_.mass_matrix(q, t);
+  else plant_.fill_mass(t);
+  if (!plant_.factor(t)) return false;
+  plant_.project_velocity(t, v);
   return true;
 }
 
@@ -105,9 +114,9 @@ void Loop::record(int k, const VectorXd& q, const VectorXd& v, const Terms& t, c
   o.kinetic_energy[k] = plant_.kinetic_energy();
 }
 
-void Loop::run(CoopidEngineOut& o) {
+void Loop::loop(CoopidEngineOut& o) {
   const auto& s = plant_.s;
-  const auto& r = r_;
+  const auto& r = *r_;
   const int n = r.n_steps + 1, stride = r.traj_stride, ps = plant_.ps, d = d_;
   const double dt = r.dt, tol = r.projection_tolerance;
   const bool bg = r.bg_kp != 0.0 || r.bg_kd != 0.0;
@@ -124,12 +133,14 @@ void Loop::run(CoopidEngineOut& o) {
   int k = 0;
   for (k = 0; k < n; ++k) {
     plant_.full_terms(q, v, t);
+    bool factored = false;  // the KKT factorisation at this q, which the projection leaves
     if (std::max(max_abs(t.perr), max_abs(t.vrel)) > tol) {
       if (!project(q, v, t)) {
         o.status = COOPID_SINGULAR;
         break;
       }
       plant_.full_terms(q, v, t);
+      factored = true;
       ++o.projections;
       const double residual = max_abs(t.perr);
       if (!(residual <= r.divergence_residual)) {
@@ -138,7 +149,7 @@ void Loop::run(CoopidEngineOut& o) {
         break;
       }
     }
-    if (!plant_.factor(t)) {
+    if (!factored && !plant_.factor(t)) {
       o.status = COOPID_SINGULAR;
       break;
     }
@@ -220,18 +231,35 @@ void Loop::run(CoopidEngineOut& o) {
 }  // namespace coopid
 
 extern "C" int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
-                                 const CoopidEngineRun* run, CoopidEngineOut* out, char* err, int errlen) {
-  try {
-    if (model && (model->nq != plant->nq || model->nv != plant->nv || model->nu != plant->nu ||
-                  model->d != plant->d || model->ng != plant->ng)) {
-      coopid::copy_error(err, errlen, "the controller's model does not have the plant's joints, inputs and grasps");
-      return 1;
-    }
-    coopid::Loop loop(*plant, model, *run);
-    loop.run(*out);
-    return 0;
-  } catch (const std::exception& e) {
-    coopid::copy_error(err, errlen, e.what());
+                                 const CoopidEngineRun* runs, CoopidEngineOut* outs, int n, int threads, char* err,
+                                 int errlen) {
+  if (model && (model->nq != plant->nq || model->nv != plant->nv || model->nu != plant->nu ||
+                model->d != plant->d || model->ng != plant->ng)) {
+    coopid::copy_error(err, errlen, "the controller's model does not have the plant's joints, inputs and grasps");
     return 1;
   }
+  if (n <= 0) return 0;
+  std::atomic<int> next{0};
+  std::mutex failed;
+  std::string reason;
+  auto work = [&]() {
+    try {
+      coopid::Loop loop(*plant, model, runs[0]);  // one Pinocchio data per thread, for all its runs
+      for (int i = next++; i < n; i = next++) loop.run(runs[i], outs[i]);
+    } catch (const std::exception& e) {
+      const std::lock_guard<std::mutex> lock(failed);
+      if (reason.empty()) reason = e.what();
+      next = n;
+    }
+  };
+  const int k = std::max(1, std::min(threads, n));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < k; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (!reason.empty()) {
+    coopid::copy_error(err, errlen, reason.c_str());
+    return 1;
+  }
+  return 0;
 }

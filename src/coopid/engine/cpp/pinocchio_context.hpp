@@ -9,7 +9,6 @@
 #pragma once
 
 #include <pinocchio/algorithm/centroidal.hpp>
-#include <pinocchio/algorithm/cholesky.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/energy.hpp>
 #include <pinocchio/algorithm/frames.hpp>
@@ -18,12 +17,12 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/spatial.hpp>
 
-#include <Eigen/Cholesky>
 #include <Eigen/LU>
 
 #include <vector>
 
 #include "engine.hpp"
+#include "kkt.hpp"
 
 namespace coopid {
 
@@ -37,16 +36,24 @@ inline CRef cref(const VectorXd& x) { return CRef(x); }
 struct Dynamics::Impl {
   const pinocchio::Model& model;
   pinocchio::Data data;
-  // the frames whose placements the step reads (welds, object, base), updated alone
-  std::vector<pinocchio::FrameIndex> step_frames;
+  // the frames whose placements the step reads, updated alone: the welds' (every stage), the
+  // object's and base's (full_terms); the joints whose bias accelerations their frames read
+  std::vector<pinocchio::FrameIndex> weld_frames, task_frames;
+  std::vector<pinocchio::JointIndex> accel_joints;
   bool base_task;
-  Mat6X Je, Jg, Jf;
-  // the KKT factorisation (Dynamics::factor)
-  MatrixXd K, Z, Zd, kw, kg, kx, Jdi, St;
-  VectorXd fb, fx, qtmp, w1, g1, x1;
-  Eigen::PartialPivLU<MatrixXd> lu;
-  Eigen::LLT<MatrixXd> llt_S;
+  // The columns of each weld's J_e - J_g in the world-frame joint Jacobian data.J (the joints
+  // supporting one frame and not the other; the common ones cancel), with their signs, and the
+  // columns supporting the object and base frames
+  std::vector<std::vector<std::pair<int, double>>> grasp_cols;
+  std::vector<int> object_cols, base_cols;
+  // the KKT factorisation (Dynamics::factor): the skyline Schur complement, or LU of the whole
+  // matrix when that does not apply
+  std::unique_ptr<Kkt> kkt;
   bool use_lu = false;
+  MatrixXd K, Jdi, St;
+  std::vector<int> act_v;  // the velocity entry of each input when S is a selection (else empty)
+  VectorXd fb, fx, qtmp, g1, a1, l1;
+  Eigen::PartialPivLU<MatrixXd> lu;
 
   Impl(const CoopidEngineSystem& s, bool base_task_)
       : model(*static_cast<const pinocchio::Model*>(s.model)), data(model), base_task(base_task_) {}
