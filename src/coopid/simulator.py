@@ -49,10 +49,26 @@ from .status import Status, reason
 from .system import System
 from .trajectory_base import sample_points
 
-__all__ = ["STEP", "SimulationConfig", "State", "check_model", "closed_loop", "project", "rkmk4_step", "simulate"]
+__all__ = ["STEP", "LoopEnd", "SimulationConfig", "State", "check_model", "closed_loop", "project", "rkmk4_step",
+           "simulate"]
 
 #: ``control_period`` default: sample the controller once per integration step.
 STEP = CONTROL_PERIOD
+
+
+class LoopEnd(NamedTuple):
+    """How a closed loop ended: the samples recorded, why it stopped, the projections it made."""
+
+    rows: int
+    status: Status
+    stop_time: float  # [s]: the sample where it stopped (the start of the step, for Status.DIVERGED)
+    residual: float  # the grasp residual, for Status.GRASP_RESIDUAL
+    projections: int
+
+    @property
+    def reason(self) -> str:
+        """Why it stopped, :func:`coopid.status.reason` ("" when it ran to the end)."""
+        return reason(self.status, self.stop_time, self.residual)
 
 
 class State(NamedTuple):
@@ -188,26 +204,25 @@ def simulate(
     compiled = use_compiled(engine, controller, system)
     start = time.perf_counter()
     if compiled:
-        n_rows, status, why, projections = _run_compiled(system, controller, config, trajectory, q, v, rec)
+        end = _run_compiled(system, controller, config, trajectory, q, v, rec)
     else:
         def record(k: int, terms: Terms, u: np.ndarray, u_cmd: np.ndarray, vdot: np.ndarray, lam: np.ndarray) -> None:
             _record(rec, k, system, terms, trajectory, u, u_cmd, vdot, lam)
 
-        n_rows, status, why, projections = closed_loop(system, controller, config, q, v, record)
+        end = closed_loop(system, controller, config, q, v, record)
     wall = time.perf_counter() - start
     return rec.finish(
-        n_rows,
+        end.rows,
         config=asdict(config),
         controller=controller.describe() if hasattr(controller, "describe") else repr(controller),
         trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
-        diverged=status is not Status.OK, reason=why, wall_time=wall, projections=projections, seed=seed,
-        engine="compiled" if compiled else "python",
+        diverged=end.status is not Status.OK, reason=end.reason, wall_time=wall, projections=end.projections,
+        seed=seed, engine="compiled" if compiled else "python",
     )
 
 
 def closed_loop(system: System, controller: Callable, config: SimulationConfig, q: np.ndarray, v: np.ndarray,
-                record: Callable[[int, Terms, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
-                ) -> tuple[int, Status, str, int]:
+                record: Callable[[int, Terms, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]) -> LoopEnd:
     """Simulate's Python closed loop from (q, v), handing every sample to ``record``.
 
     The loop :func:`simulate` runs for any controller (and the specification of the compiled
@@ -224,8 +239,8 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
             plant's terms there.
 
     Returns:
-        ``(rows, status, reason, projections)``: the samples recorded, how and why it stopped
-        (:class:`coopid.status.Status`, :func:`coopid.status.reason`) and the projections made.
+        The :class:`LoopEnd`: the samples recorded, how and where it stopped
+        (:class:`coopid.status.Status`), the projections made.
     """
     nu, n, dt = system.nu, config.n_steps + 1, config.dt
     command = getattr(controller, "command", None)
@@ -276,13 +291,13 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
     except np.linalg.LinAlgError:
         status = Status.SINGULAR
     if status is Status.OK:
-        return n, status, "", projections
+        return LoopEnd(n, status, 0.0, 0.0, projections)
     t_stop = (k - 1 if status is Status.DIVERGED else k) * dt
-    return k, status, reason(status, t_stop, residual), projections
+    return LoopEnd(k, status, t_stop, float(residual) if status is Status.GRASP_RESIDUAL else 0.0, projections)
 
 
 def _run_compiled(system: System, controller: Any, config: SimulationConfig, trajectory: Any,
-                  q: np.ndarray, v: np.ndarray, rec: SimulationResult) -> tuple[int, Status, str, int]:
+                  q: np.ndarray, v: np.ndarray, rec: SimulationResult) -> LoopEnd:
     """The same closed loop on the compiled engine (:mod:`coopid.engine`), recording into ``rec``."""
     from . import engine
 
@@ -293,7 +308,8 @@ def _run_compiled(system: System, controller: Any, config: SimulationConfig, tra
         rec.desired_pose[:] = plan.pose[:: plan.stride]
     elif trajectory is not None:
         rec.desired_pose[:] = sample_points(trajectory, rec.t.tolist())[0]
-    return out.rows, out.status, reason(out.status, out.fail_step * config.dt, out.residual), out.projections
+    return LoopEnd(out.rows, out.status, out.fail_step * config.dt if out.status else 0.0,
+                   out.residual if out.status is Status.GRASP_RESIDUAL else 0.0, out.projections)
 
 
 def rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float,

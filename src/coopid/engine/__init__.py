@@ -41,10 +41,10 @@ from ..status import Status
 from .library import Kernel, default_threads
 from .marshal import RunArrays, SystemArrays
 from .model import CModel, unsupported
-from .structs import OUT_ARRAYS, EngineOut, EngineRun, bind
+from .structs import OUT_ARRAYS, EngineOut, bind
 
-__all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "RunArrays", "compiled_reason", "run", "run_many",
-           "use_compiled"]
+__all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "ManyRuns", "RunArrays", "compiled_reason", "run",
+           "run_many", "use_compiled"]
 
 #: What ``simulate(engine=...)`` accepts.
 ENGINES = ("auto", "compiled", "python")
@@ -116,9 +116,8 @@ def _pair(system: Any, controller: Any) -> tuple[SystemArrays, SystemArrays | No
 
 
 class CompiledRun(NamedTuple):
-    """What one run on the engine returned."""
+    """What one simulation on the engine returned."""
 
-    errors: np.ndarray | None  # absolute errors (n_steps + 1, n_vars) of a fitness rollout, or None
     rows: int  # samples filled
     status: Status  # how it ended
     fail_step: int  # sample where it stopped (-1 when it did not)
@@ -134,8 +133,8 @@ def _call(plant: SystemArrays, model: SystemArrays | None, runs: Any, outs: Any,
         raise KernelBuildError(f"the compiled engine failed: {err.value.decode()}")
 
 
-def _result(out: EngineOut, errors: np.ndarray | None) -> CompiledRun:
-    return CompiledRun(errors, out.rows, Status(out.status), out.fail_step, out.projections, out.rank_deficient,
+def _result(out: EngineOut) -> CompiledRun:
+    return CompiledRun(out.rows, Status(out.status), out.fail_step, out.projections, out.rank_deficient,
                        out.residual)
 
 
@@ -161,35 +160,58 @@ def run(system: Any, controller: Any, plan: RunPlan, arrays: dict[str, np.ndarra
         ptrs[name] = a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
     out = EngineOut(**ptrs)
     _call(plant, model, ctypes.byref(RunArrays(controller, plan, record=True).struct), ctypes.byref(out), 1, 1)
-    return _result(out, None)
+    return _result(out)
 
 
-def run_many(system: Any, controller: Any, run_arrays: RunArrays, gains: list[tuple[np.ndarray, ...]],
-             n_vars: int, threads: int | None = None) -> list[CompiledRun]:
-    """Fitness rollouts of several gain sets: the absolute errors at every sample.
+class ManyRuns(NamedTuple):
+    """What :func:`run_many` returns: one entry per individual."""
+
+    errors: np.ndarray  # absolute errors (P, n_steps + 1, n_vars), NaN past the rows reached
+    rows: np.ndarray  # (P,) samples filled
+    status: np.ndarray  # (P,) Status values
+    fail_step: np.ndarray  # (P,) sample where each stopped (-1 when it did not)
+    projections: np.ndarray  # (P,)
+    rank_deficient: np.ndarray  # (P,)
+    residual: np.ndarray  # (P,) Status.GRASP_RESIDUAL: the grasp residual after projection
+
+
+def _pd(a: np.ndarray) -> Any:
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+def run_many(system: Any, controller: Any, run_arrays: RunArrays, kp: np.ndarray, kd: np.ndarray,
+             base_kp: np.ndarray, base_kd: np.ndarray, n_vars: int, threads: int | None = None) -> ManyRuns:
+    """Fitness rollouts of P gain sets in one call: the absolute errors at every sample.
 
     Args:
         system: The plant.
         controller: The :class:`~coopid.CooperativeController` whose other settings the rollouts share.
         run_arrays: The shared :class:`~coopid.engine.marshal.RunArrays` (built with ``record=False``).
-        gains: ``(kp, kd, base_kp, base_kd)`` per individual, each (d,).
+        kp, kd, base_kp, base_kd: The gains, (P, d) each.
         n_vars: Error components per sample (d, or 2 d with station keeping).
         threads: Threads over the individuals (in C++, each taking the next individual when
             done); ``$COOPID_NATIVE_THREADS`` or the CPUs (at most 2).
 
     Returns:
-        One :class:`CompiledRun` per individual, with ``errors`` (n_steps + 1, n_vars), NaN
-        past the rows reached.
+        The :class:`ManyRuns`.
     """
     plant, model = _pair(system, controller)
-    n, P = run_arrays.struct.n_steps + 1, len(gains)
+    n = run_arrays.struct.n_steps + 1
+    gains = [np.ascontiguousarray(g, dtype=np.float64) for g in (kp, kd, base_kp, base_kd)]
+    P = len(gains[0])
+    if any(g.shape != (P, system.d) for g in gains):
+        raise InvalidArgument("gains", [g.shape for g in gains], f"four (P, {system.d}) arrays")
     if threads is None:
         threads = default_threads()
-    keep = [tuple(np.ascontiguousarray(x, dtype=np.float64) for x in g) for g in gains]
-    errors = np.full((P, n, n_vars), np.nan)
-    runs = (EngineRun * P)(*(run_arrays.with_gains(*g) for g in keep))
-    outs = (EngineOut * P)(*(EngineOut(errors=errors[i].ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
-                             for i in range(P)))
+    out = ManyRuns(np.full((P, n, n_vars), np.nan), *(np.zeros(P, np.intc) for _ in range(5)), np.zeros(P))
     if P:
-        _call(plant, model, runs, outs, P, threads)
-    return [_result(outs[i], errors[i]) for i in range(P)]
+        err = ctypes.create_string_buffer(1024)
+        pi = ctypes.POINTER(ctypes.c_int)
+        ints = [a.ctypes.data_as(pi) for a in (out.rows, out.status, out.fail_step, out.projections,
+                                                out.rank_deficient)]
+        code = KERNEL.load().coopid_engine_run_gains(
+            ctypes.byref(plant.struct), ctypes.byref(model.struct) if model else None, ctypes.byref(run_arrays.struct),
+            P, *map(_pd, gains), _pd(out.errors), n_vars, *ints, _pd(out.residual), threads, err, len(err))
+        if code != 0:
+            raise KernelBuildError(f"the compiled engine failed: {err.value.decode()}")
+    return out

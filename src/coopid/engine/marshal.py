@@ -106,12 +106,3 @@ class RunArrays:
             int(squeeze is not None), float(squeeze or 0.0), p["internal"], int(controller.wrench_split == "equal"),
             int(posture is not None), float(posture[0]) if posture else 0.0, float(posture[1]) if posture else 0.0,
             p["posture_q"], plan.stride, p["pose"], p["vel"], p["acc"])
-
-    def with_gains(self, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray, base_kd: np.ndarray) -> EngineRun:
-        """A copy of the structure with other gains (a fitness rollout of one individual).
-
-        The gain arrays must stay alive while the copy is used.
-        """
-        run = EngineRun.from_buffer_copy(self.struct)
-        run.kp, run.kd, run.base_kp, run.base_kd = (_ptr(a, _PD) for a in (kp, kd, base_kp, base_kd))
-        return run

@@ -73,4 +73,8 @@ def bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.coopid_engine_run.restype = _I
     lib.coopid_engine_run.argtypes = [ctypes.POINTER(EngineSystem), ctypes.POINTER(EngineSystem),
                                       ctypes.POINTER(EngineRun), ctypes.POINTER(EngineOut), _I, _I, *err]
+    lib.coopid_engine_run_gains.restype = _I
+    lib.coopid_engine_run_gains.argtypes = [ctypes.POINTER(EngineSystem), ctypes.POINTER(EngineSystem),
+                                            ctypes.POINTER(EngineRun), _I, _PD, _PD, _PD, _PD, _PD, _I, _PI, _PI,
+                                            _PI, _PI, _PI, _PD, _I, *err]
     return lib

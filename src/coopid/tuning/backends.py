@@ -24,28 +24,35 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from ..status import Status, reason
+from ..status import reason
 
 #: A :class:`~coopid.tuning.rollout.BatchRollout` (which imports this module, so not imported here).
 BatchRollout = Any
 
-__all__ = ["BACKENDS", "EngineBackend", "PythonBackend", "Rollout", "RolloutBackend"]
+__all__ = ["BACKENDS", "EngineBackend", "PythonBackend", "RolloutBackend", "RolloutBatch"]
 
 
-class Rollout(NamedTuple):
-    """One individual's fitness rollout.
+class RolloutBatch(NamedTuple):
+    """The fitness rollouts of a population, one entry per individual.
 
     Attributes:
-        errors: Absolute errors (rows, n_vars) of the samples reached (object, then base).
-        status: How it ended.
-        reason: Why it stopped ("" when it ran to the end), :func:`coopid.status.reason`.
-        projections: Steps whose state was projected onto the grasps.
+        errors: Absolute errors (P, n_steps + 1, n_vars) at every sample (object, then base),
+            NaN past the samples reached.
+        status: How each ended, (P,) :class:`coopid.status.Status` values.
+        stop_time: Where each stopped [s] (the time :func:`coopid.status.reason` names), (P,).
+        residual: The grasp residual of a :attr:`~coopid.status.Status.GRASP_RESIDUAL` stop, (P,).
+        projections: Steps whose state was projected onto the grasps, (P,).
     """
 
     errors: np.ndarray
-    status: Status
-    reason: str
-    projections: int
+    status: np.ndarray
+    stop_time: np.ndarray
+    residual: np.ndarray
+    projections: np.ndarray
+
+    def reason(self, i: int) -> str:
+        """Why individual ``i`` stopped ("" when it ran to the end)."""
+        return reason(int(self.status[i]), float(self.stop_time[i]), float(self.residual[i]))
 
 
 class RolloutBackend(Protocol):
@@ -54,8 +61,9 @@ class RolloutBackend(Protocol):
     #: Its name, as ``BatchRollout(backend=...)`` and ``tuning.json``'s ``rollout_path`` say it.
     name: str
 
-    def run(self, rollout: BatchRollout, gains: list[tuple[np.ndarray, ...]]) -> list[Rollout]:
-        """The rollouts of ``gains``, ``(kp, kd, base_kp, base_kd)`` per individual, each (d,)."""
+    def run(self, rollout: BatchRollout, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray,
+            base_kd: np.ndarray) -> RolloutBatch:
+        """The rollouts of P individuals, gains (P, d) each."""
         ...
 
 
@@ -74,17 +82,18 @@ class EngineBackend:
         # the engine's run settings of a plan, built once per plan and dropped with it
         self._arrays: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
-    def run(self, rollout: BatchRollout, gains: list[tuple[np.ndarray, ...]]) -> list[Rollout]:
-        """The rollouts of ``gains`` on :func:`coopid.engine.run_many`."""
+    def run(self, rollout: BatchRollout, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray,
+            base_kd: np.ndarray) -> RolloutBatch:
+        """The rollouts on :func:`coopid.engine.run_many`, one call for the population."""
         from .. import engine
 
         plan, ctrl = rollout.plan, rollout.controller
         arrays = self._arrays.get(plan)
         if arrays is None:
             arrays = self._arrays[plan] = engine.RunArrays(ctrl, plan, record=False)
-        runs = engine.run_many(rollout.system, ctrl, arrays, gains, rollout.n_vars, self.threads)
-        return [Rollout(r.errors[: r.rows], r.status, reason(r.status, r.fail_step * plan.dt, r.residual),
-                        r.projections) for r in runs]
+        out = engine.run_many(rollout.system, ctrl, arrays, kp, kd, base_kp, base_kd, rollout.n_vars, self.threads)
+        out.errors[np.arange(plan.n_steps + 1)[None, :] >= out.rows[:, None]] = np.nan  # only the samples reached
+        return RolloutBatch(out.errors, out.status, out.fail_step * plan.dt, out.residual, out.projections)
 
 
 class PythonBackend:
@@ -92,24 +101,27 @@ class PythonBackend:
 
     name = "python"
 
-    def run(self, rollout: BatchRollout, gains: list[tuple[np.ndarray, ...]]) -> list[Rollout]:
-        """The rollouts of ``gains``, each a copy of the rollout's controller with its gains."""
+    def run(self, rollout: BatchRollout, kp: np.ndarray, kd: np.ndarray, base_kp: np.ndarray,
+            base_kd: np.ndarray) -> RolloutBatch:
+        """The rollouts, each on a copy of the rollout's controller with its gains."""
         from ..controller import Gains
 
-        out = []
-        for g in gains:
+        plan, P = rollout.plan, len(kp)
+        errors = np.full((P, plan.n_steps + 1, rollout.n_vars), np.nan)
+        status, stop, residual, projections = np.zeros(P, int), np.zeros(P), np.zeros(P), np.zeros(P, int)
+        for i in range(P):
             ctrl = copy.copy(rollout.controller)
-            ctrl.gains = Gains(*g)
-            out.append(_python_rollout(rollout, ctrl))
-        return out
+            ctrl.gains = Gains(kp[i], kd[i], base_kp[i], base_kd[i])
+            status[i], stop[i], residual[i], projections[i] = _python_rollout(rollout, ctrl, errors[i])
+        return RolloutBatch(errors, status, stop, residual, projections)
 
 
-def _python_rollout(rollout: BatchRollout, ctrl: Any) -> Rollout:
+def _python_rollout(rollout: BatchRollout, ctrl: Any, err: np.ndarray) -> tuple[int, float, float, int]:
+    """One rollout on simulate's Python loop, its errors into ``err``; (status, stop time, residual, projections)."""
     from ..poses import pose_error
     from ..simulator import closed_loop
 
     plan, d = rollout.plan, rollout.system.d
-    err = np.full((plan.n_steps + 1, rollout.n_vars), np.nan)
     base_hold = ctrl.base_pose
 
     def record(k: int, terms: Any, *_: Any) -> None:  # the plant's errors there, as the engine keeps them
@@ -117,9 +129,9 @@ def _python_rollout(rollout: BatchRollout, ctrl: Any) -> Rollout:
         if plan.station_keeping:
             err[k, d:] = np.abs(pose_error(base_hold, terms.base_pose))
 
-    rows, status, why, projections = closed_loop(rollout.system, ctrl, plan.config, plan.q0.copy(), plan.v0.copy(),
-                                                 record)
-    return Rollout(err[:rows], status, why, projections)
+    end = closed_loop(rollout.system, ctrl, plan.config, plan.q0.copy(), plan.v0.copy(), record)
+    err[end.rows:] = np.nan  # a stop in the step after the last sample recorded drops that sample, as the engine does
+    return int(end.status), end.stop_time, end.residual, end.projections
 
 
 #: The backends by name.

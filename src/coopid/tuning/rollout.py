@@ -46,7 +46,7 @@ from ..plan import RunPlan, SimulationConfig
 from ..status import Status
 from ..system import System
 from ..trajectories import TrajectoryLike
-from .backends import BACKENDS, Rollout, RolloutBackend
+from .backends import BACKENDS, RolloutBackend, RolloutBatch
 from .outcome import RolloutOutcome
 from .task import default_trajectory, initial_state
 
@@ -246,23 +246,14 @@ class BatchRollout:
             InvalidArgument: Gains of another shape.
         """
         kp, kd, bkp, bkd = self.gain_sets(kp, kd, base_kp, base_kd)
-        P, n = len(kp), self.n_steps
-        shift = int(self.error_sample == "after")
+        n, shift = self.n_steps, int(self.error_sample == "after")
         start = time.perf_counter()
-        runs: list[Rollout] = self.backend_object().run(self, list(zip(kp, kd, bkp, bkd, strict=True)))
-        fitness = np.zeros(P)
-        diverged = np.zeros(P, bool)
-        reasons = [""] * P
-        errors = np.full((P, n + 1, self.n_vars), np.nan) if record else None
-        for i, r in enumerate(runs):
-            if errors is not None:
-                errors[i, : len(r.errors)] = r.errors
-            if r.status is not Status.OK:
-                diverged[i], reasons[i], fitness[i] = True, r.reason, math.inf
-            else:
-                fitness[i] = float(r.errors[shift : n + shift].sum())
-        return RolloutOutcome(fitness, diverged, tuple(reasons), errors, time.perf_counter() - start,
-                              sum(r.projections for r in runs))
+        batch: RolloutBatch = self.backend_object().run(self, kp, kd, bkp, bkd)
+        diverged = batch.status != Status.OK
+        fitness = np.where(diverged, math.inf, batch.errors[:, shift : n + shift].sum(axis=(1, 2)))
+        reasons = tuple(batch.reason(i) if diverged[i] else "" for i in range(len(kp)))
+        return RolloutOutcome(fitness, diverged, reasons, batch.errors if record else None,
+                              time.perf_counter() - start, int(batch.projections.sum()))
 
     def run_recorded(self, kp: Any, kd: Any, base_kp: Any = None, base_kd: Any = None) -> RolloutOutcome:
         """:meth:`run` with the errors of every sample t_0 .. t_N kept (a validation run of many gain sets)."""

@@ -118,4 +118,14 @@ int coopid_engine_model_check(const void* model, const double* q, const double* 
 int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
                       const CoopidEngineRun* runs, CoopidEngineOut* outs, int n, int threads, char* err,
                       int errlen);
+
+// The fitness rollouts of P individuals: the settings of `run` (record 0) with individual i's gains
+// in row i of kp, kd, base_kp, base_kd (P x d each, row-major), its absolute errors into
+// errors + i (n_steps + 1) n_vars (filled by the caller with NaN), and its rows, status, fail_step,
+// projections, rank_deficient and residual into entry i of those arrays; on `threads` threads.
+int coopid_engine_run_gains(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
+                            const CoopidEngineRun* run, int P, const double* kp, const double* kd,
+                            const double* base_kp, const double* base_kd, double* errors, int n_vars, int* rows,
+                            int* status, int* fail_step, int* projections, int* rank_deficient, double* residual,
+                            int threads, char* err, int errlen);
 }

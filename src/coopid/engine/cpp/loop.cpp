@@ -230,6 +230,34 @@ void Loop::loop(CoopidEngineOut& o) {
 
 }  // namespace coopid
 
+extern "C" int coopid_engine_run_gains(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
+                                       const CoopidEngineRun* run, int P, const double* kp, const double* kd,
+                                       const double* base_kp, const double* base_kd, double* errors, int n_vars,
+                                       int* rows, int* status, int* fail_step, int* projections, int* rank_deficient,
+                                       double* residual, int threads, char* err, int errlen) {
+  const int d = plant->d;
+  const long n = static_cast<long>(run->n_steps) + 1;
+  std::vector<CoopidEngineRun> runs(static_cast<size_t>(std::max(P, 0)), *run);
+  std::vector<CoopidEngineOut> outs(runs.size(), CoopidEngineOut{});
+  for (int i = 0; i < P; ++i) {
+    runs[i].kp = kp + static_cast<long>(i) * d;
+    runs[i].kd = kd + static_cast<long>(i) * d;
+    runs[i].base_kp = base_kp + static_cast<long>(i) * d;
+    runs[i].base_kd = base_kd + static_cast<long>(i) * d;
+    outs[i].errors = errors + i * n * n_vars;
+  }
+  const int code = coopid_engine_run(plant, model, runs.data(), outs.data(), P, threads, err, errlen);
+  for (int i = 0; i < P && code == 0; ++i) {
+    rows[i] = outs[i].rows;
+    status[i] = outs[i].status;
+    fail_step[i] = outs[i].fail_step;
+    projections[i] = outs[i].projections;
+    rank_deficient[i] = outs[i].rank_deficient;
+    residual[i] = outs[i].residual;
+  }
+  return code;
+}
+
 extern "C" int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
                                  const CoopidEngineRun* runs, CoopidEngineOut* outs, int n, int threads, char* err,
                                  int errlen) {
