@@ -13,7 +13,8 @@ fitness and gains of each (they must agree).
 It also times, in the same run, a bare loop of ``pinocchio.computeAllTerms`` for the same
 rollouts (400 calls each: 100 steps of 4 Runge-Kutta stages, at the system's initial state),
 split over two processes as the engine splits the individuals over two threads, and prints the
-ratio of coopid's tuning to it.
+ratio of coopid's tuning to it. On a shared machine the CPU seconds (both threads, or both
+processes) vary less than the wall time; both ratios are printed.
 
 Run from a git checkout: ``python benchmarks/kernel_ab.py [--baseline 99cedb2] [--base fixed]
 [--repeats 5]`` (the first run compiles the baseline's kernels, about 3 minutes).
@@ -76,18 +77,18 @@ def _bare_chunk(base: str, calls: int) -> float:
 
     s = coopid.load_system("paper", base=base, visual=False)
     model, data, q, v = s.model, s.model.createData(), s.q0, np.full(s.model.nv, 0.1)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(calls):
         pin.computeAllTerms(model, data, q, v)
-    return time.perf_counter() - t0
+    return time.process_time() - t0
 
 
-def bare_loop(base: str, pool: ProcessPoolExecutor) -> float:
-    """Wall time of ROLLOUTS x CALLS computeAllTerms calls split over the pool's two processes."""
+def bare_loop(base: str, pool: ProcessPoolExecutor) -> tuple[float, float]:
+    """Wall and CPU time of ROLLOUTS x CALLS computeAllTerms calls split over the pool's two processes."""
     half = ROLLOUTS * CALLS // 2
     t0 = time.perf_counter()
-    list(pool.map(_bare_chunk, [base, base], [half, half]))
-    return time.perf_counter() - t0
+    cpu = sum(pool.map(_bare_chunk, [base, base], [half, half]))
+    return time.perf_counter() - t0, cpu
 
 
 def main() -> None:
@@ -107,6 +108,7 @@ def main() -> None:
         cpus: dict[str, list[float]] = {k: [] for k in tuners}
         results: dict[str, object] = {}
         bare: list[float] = []
+        bare_cpu: list[float] = []
         with ProcessPoolExecutor(max_workers=2) as pool:
             bare_loop(args.base, pool)  # start the workers
             for _ in range(args.repeats):
@@ -115,7 +117,9 @@ def main() -> None:
                         systems[n], "hea", popsize=20, generations=30, seed=0, validate=False))
                     walls[name].append(wall)
                     cpus[name].append(cpu)
-                bare.append(bare_loop(args.base, pool))
+                wall, cpu = bare_loop(args.base, pool)
+                bare.append(wall)
+                bare_cpu.append(cpu)
     print(f"paper tuning, {args.base} base: HEA 20 x 30, seed 0, {ROLLOUTS} rollouts, {os.cpu_count()} CPUs; "
           f"baseline {args.baseline}")
     for name in tuners:
@@ -123,10 +127,13 @@ def main() -> None:
         print(f"  {name:>8} ({r.meta['rollout_path']}): wall {' '.join(f'{w:.3f}' for w in walls[name])}  "
               f"median {statistics.median(walls[name]):.3f} s, CPU median {statistics.median(cpus[name]):.3f} s; "
               f"fitness {r.best_fitness!r}, kp {r.best_gains['kp']:.6f}, kd {r.best_gains['kd']:.6f}")
-    new, ref = statistics.median(walls["coopid"]), statistics.median(walls["baseline"])
-    print(f"  bare computeAllTerms loop ({CALLS} calls a rollout, 2 processes): "
-          f"{' '.join(f'{b:.3f}' for b in bare)}  median {statistics.median(bare):.3f} s")
-    print(f"  coopid / baseline: {new / ref:.2f} (wall)   coopid / bare loop: {new / statistics.median(bare):.2f}")
+    med = statistics.median
+    print(f"  bare computeAllTerms loop ({CALLS} calls a rollout, 2 processes): wall "
+          f"{' '.join(f'{b:.3f}' for b in bare)}  median {med(bare):.3f} s, CPU median {med(bare_cpu):.3f} s")
+    print(f"  coopid / baseline: {med(walls['coopid']) / med(walls['baseline']):.2f} wall, "
+          f"{med(cpus['coopid']) / med(cpus['baseline']):.2f} CPU")
+    print(f"  coopid / bare loop: {med(walls['coopid']) / med(bare):.2f} wall, "
+          f"{med(cpus['coopid']) / med(bare_cpu):.2f} CPU")
     same = abs(results["coopid"].best_fitness / results["baseline"].best_fitness - 1)
     print(f"  relative difference of the best fitness: {same:.1e}")
 

@@ -250,7 +250,8 @@ def _compile(recipe: Recipe, out: Path, key: str) -> None:
     failed = out.with_suffix(".failed")
     with tempfile.TemporaryDirectory(prefix=out.stem + ".", dir=out.parent) as tmp:
         stub = Path(tmp) / "key.cpp"
-        stub.write_text(f'extern "C" const char* {KEY_SYMBOL}(void) {{ return "{key}"; }}\n')
+        stub.write_text(f'extern "C" __attribute__((visibility("default"))) const char* {KEY_SYMBOL}(void) '
+                        f'{{ return "{key}"; }}\n')
         lib = Path(tmp) / out.name
         flags = [*recipe.options, *(f"-D{d}" for d in recipe.defines), *(f"-I{d}" for d in recipe.include_dirs)]
         objects = [Path(tmp) / f"{i}-{src.stem}.o" for i, src in enumerate((*recipe.sources, stub))]

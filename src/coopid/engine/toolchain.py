@@ -32,7 +32,7 @@ FALLBACK_DEFINES = (
     "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
     "BOOST_FUSION_INVOKE_MAX_ARITY=12",
 )
-FLAGS = ("-O3", "-std=c++17", "-fPIC", "-pthread", "-DNDEBUG", "-fno-math-errno")
+FLAGS = ("-O3", "-std=c++17", "-fPIC", "-pthread", "-DNDEBUG", "-fno-math-errno", "-fvisibility=hidden")
 #: The targets whose exported definitions the kernel is compiled with (it links pinocchio_default).
 _TARGETS = ("pinocchio::pinocchio_headers", "pinocchio::pinocchio_default")
 #: Definitions of Pinocchio's collision support, which the engine does not use (see above).

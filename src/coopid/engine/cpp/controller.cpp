@@ -98,6 +98,13 @@ VectorXd Controller::internal_setpoint(const Terms& t) const {
   return f;
 }
 
+void Controller::affine(const VectorXd& u, VectorXd& vdot, VectorXd& lam) const {
+  vdot = sol_.col(nu_).head(nv_);
+  vdot.noalias() += sol_.topLeftCorner(nv_, nu_) * u;
+  lam = sol_.col(nu_).tail(nc_);
+  lam.noalias() += sol_.bottomLeftCorner(nc_, nu_) * u;
+}
+
 void Controller::command(int idx, const VectorXd& q, const VectorXd& v, const Terms& t, Dynamics& dyn,
                          VectorXd& u_cmd, VectorXd& u, VectorXd* err_out) {
   const auto& s = s_;

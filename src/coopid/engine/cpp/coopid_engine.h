@@ -3,6 +3,9 @@
 // through ctypes. Nothing here includes Pinocchio or Eigen.
 #pragma once
 
+// The library is compiled with -fvisibility=hidden: only these functions are exported.
+#define COOPID_API __attribute__((visibility("default")))
+
 extern "C" {
 
 // How a run ended: coopid.status.Status has the same names and values (a test compares them).
@@ -102,20 +105,20 @@ struct CoopidEngineOut {
 };
 
 // A model from its description; null on error (the reason in err).
-void* coopid_engine_model_load(const CoopidModelDesc* desc, char* err, int errlen);
-void coopid_engine_model_free(void* model);
+COOPID_API void* coopid_engine_model_load(const CoopidModelDesc* desc, char* err, int errlen);
+COOPID_API void coopid_engine_model_free(void* model);
 // nq, nv, njoints, nframes
-void coopid_engine_model_dims(const void* model, int* out);
+COOPID_API void coopid_engine_model_dims(const void* model, int* out);
 // The model's M (nv x nv, both triangles) and h at (q, v), and the placement of every frame
 // (nframes + 1) x 12 (rotation row-major, translation): what Python checks it against.
-int coopid_engine_model_check(const void* model, const double* q, const double* v, double* M, double* h,
+COOPID_API int coopid_engine_model_check(const void* model, const double* q, const double* v, double* M, double* h,
                               double* frames, char* err, int errlen);
 
 // n closed-loop runs (runs[i] into outs[i]) of the plant `plant` under a CooperativeController
 // whose nominal model is `model` (null: the plant itself), on `threads` threads (each with its
 // own Pinocchio data, taking the next run when it is done). The runs must share their record and
 // station_keeping settings. Nonzero on error (the reason in err).
-int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
+COOPID_API int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
                       const CoopidEngineRun* runs, CoopidEngineOut* outs, int n, int threads, char* err,
                       int errlen);
 
@@ -123,7 +126,7 @@ int coopid_engine_run(const CoopidEngineSystem* plant, const CoopidEngineSystem*
 // in row i of kp, kd, base_kp, base_kd (P x d each, row-major), its absolute errors into
 // errors + i (n_steps + 1) n_vars (filled by the caller with NaN), and its rows, status, fail_step,
 // projections, rank_deficient and residual into entry i of those arrays; on `threads` threads.
-int coopid_engine_run_gains(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
+COOPID_API int coopid_engine_run_gains(const CoopidEngineSystem* plant, const CoopidEngineSystem* model,
                             const CoopidEngineRun* run, int P, const double* kp, const double* kd,
                             const double* base_kp, const double* base_kd, double* errors, int n_vars, int* rows,
                             int* status, int* fail_step, int* projections, int* rank_deficient, double* residual,

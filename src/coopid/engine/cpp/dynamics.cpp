@@ -115,14 +115,22 @@ void weld_rows(const Dynamics& dyn, const Dynamics::Impl& m, int k, const pinocc
   const int d = dyn.d;
   const Eigen::Matrix3d& R = oMe.rotation();
   const Eigen::Vector3d& p = oMe.translation();
+  const bool planar = d == 3 && dyn.s.axes[0] == 0 && dyn.s.axes[1] == 1 && dyn.s.axes[2] == 5;
   for (const auto& [c, sign] : m.grasp_cols[k]) {
     // oMe.actInv of the column (v_0, w): (R^T (v_0 - p x w), R^T w), its d kept components
-    const auto col = m.data.J.col(c);
-    const Eigen::Vector3d w = col.tail<3>();
-    const Eigen::Vector3d lin = col.head<3>() - p.cross(w);
+    const double* col = m.data.J.data() + 6 * static_cast<long>(c);
+    const Eigen::Vector3d w(col[3], col[4], col[5]);
+    const Eigen::Vector3d lin = Eigen::Vector3d(col[0], col[1], col[2]) - p.cross(w);
+    double* out = &Jc(d * k, c);  // the d rows of this column, contiguous (column-major)
+    if (planar) {  // (vx, vy, wz)
+      out[0] = sign * R.col(0).dot(lin);
+      out[1] = sign * R.col(1).dot(lin);
+      out[2] = sign * R.col(2).dot(w);
+      continue;
+    }
     for (int i = 0; i < d; ++i) {
       const int a = dyn.s.axes[i];
-      Jc(d * k + i, c) = sign * (a < 3 ? R.col(a).dot(lin) : R.col(a - 3).dot(w));
+      out[i] = sign * (a < 3 ? R.col(a).dot(lin) : R.col(a - 3).dot(w));
     }
   }
 }
@@ -153,7 +161,7 @@ void Dynamics::fill_mass(Terms& t) {
   t.M.triangularView<Eigen::StrictlyLower>() = t.M.transpose();  // crba fills the upper part
 }
 
-void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors) {
+void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors, bool same_q) {
   Impl& m = *impl_;
   const auto& model = m.model;
   auto& data = m.data;
@@ -162,7 +170,7 @@ void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, 
   // (h, the joint velocities and a_gf, the bias accelerations with gravity). The bias
   // accelerations at zero joint acceleration that the frame accelerations read are
   // a_i = a_gf_i - oMi^-1 (-g), gravity being a pure linear acceleration of the world frame.
-  pinocchio::crba(model, data, cref(q), pinocchio::Convention::WORLD);  // WORLD: also oMi and J
+  if (!same_q) pinocchio::crba(model, data, cref(q), pinocchio::Convention::WORLD);  // WORLD: also oMi and J
   pinocchio::nonLinearEffects(model, data, cref(q), cref(v));
   // (only for the joints whose frames the step reads; M stays in data.M until fill_mass)
   const pinocchio::Motion minus_g = -model.gravity;
@@ -170,7 +178,7 @@ void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, 
   for (const auto i : m.accel_joints) data.a[i] = data.a_gf[i] - data.oMi[i].actInv(minus_g);
   for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(model, data, f);
   t.h = data.nle;
-  t.Jc.setZero(nc, nv);
+  if (t.Jc.rows() != nc || t.Jc.cols() != nv) t.Jc.setZero(nc, nv);  // weld_rows fills the same entries each time
   t.drift.resize(nc);
   t.vrel.resize(nc);
   t.perr.resize(nc);
@@ -237,9 +245,9 @@ void task_frame(Dynamics& dyn, Dynamics::Impl& m, int fid, const std::vector<int
 
 }  // namespace
 
-void Dynamics::full_terms(const VectorXd& q, const VectorXd& v, Terms& t) {
+void Dynamics::full_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool same_q) {
   Impl& m = *impl_;
-  constraint_terms(q, v, t);
+  constraint_terms(q, v, t, true, same_q);
   auto& data = m.data;
   for (const auto f : m.task_frames) pinocchio::updateFramePlacement(m.model, data, f);
   t.rot.resize(ng);

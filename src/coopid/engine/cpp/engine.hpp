@@ -64,8 +64,11 @@ class Dynamics {
 
   // pose_errors: also the grasp pose errors perr (log6), which a held Runge-Kutta stage needs
   // only for Baumgarte correction
-  void constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors = true);
-  void full_terms(const VectorXd& q, const VectorXd& v, Terms& t);
+  // same_q: the configuration terms (crba's M, joint placements and Jacobians) are already at q
+  // (the projection left them there), only the velocity terms are computed
+  void constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors = true,
+                        bool same_q = false);
+  void full_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool same_q = false);
   // The pose part of constraint_terms alone (Jc and perr at q, from the kinematics): what a
   // Gauss-Newton step of the projection reads
   void grasp_errors(const VectorXd& q, Terms& t);
@@ -133,6 +136,9 @@ class Controller {
   VectorXd pose_error(const double* desired, const VectorXd& actual) const;
   // Terms.wrench_map: f = W lam (the wrenches on the object, world axes)
   MatrixXd wrench_map(const Terms& t) const;
+  // [v'; lam] = A u + b, the affine map of the last command (the forward dynamics of its terms'
+  // KKT matrix without Baumgarte correction, for any input u)
+  void affine(const VectorXd& u, VectorXd& vdot, VectorXd& lam) const;
   int rank_deficient = 0;  // calls solved by damped least squares
 
  private:

@@ -139,7 +139,7 @@ void Loop::loop(CoopidEngineOut& o) {
         o.status = COOPID_SINGULAR;
         break;
       }
-      plant_.full_terms(q, v, t);
+      plant_.full_terms(q, v, t, true);  // the projection left M, the placements and J at the new q
       factored = true;
       ++o.projections;
       const double residual = max_abs(t.perr);
@@ -173,7 +173,11 @@ void Loop::loop(CoopidEngineOut& o) {
         for (int i = 0; i < d; ++i) row[d + i] = std::fabs(eb[i]);
       }
     }
-    plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam);
+    // the forward dynamics at the controller's sample: its affine map [v'; lam] = A u + b holds them
+    // (the same KKT solve of the same terms) unless Baumgarte correction changes the right-hand side
+    // or the controller's model is not the plant
+    if (sample && !model_ && !bg) ctrl_.affine(u, vdot, lam);
+    else plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam);
     if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
     if (k == n - 1) break;
     // coopid.simulator.rkmk4_step
