@@ -51,7 +51,7 @@ ENGINES = ("auto", "compiled", "python")
 
 #: The compiled engine (:class:`coopid.engine.library.Kernel`).
 KERNEL = Kernel(Path(__file__).with_name("cpp"), "engine", "engine", "the Python closed loop, 14 to 25 times slower",
-                bind, "under a minute on two cores")
+                bind, "about a minute on two cores", first=("terms.cpp", "svd.cpp", "linalg.cpp", "dynamics.cpp", "model.cpp"))
 
 
 def compiled_reason(controller: Any, system: Any = None) -> str | None:

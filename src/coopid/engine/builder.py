@@ -8,8 +8,9 @@ Each library also exports ``coopid_kernel_key()``, returning its key, so a file 
 foreign or stale is detected when it is loaded and rebuilt (or reported), never used.
 
 The translation units are compiled in parallel, at most :func:`build_jobs` compilers at once
-(``$COOPID_BUILD_JOBS``, else the CPUs, at most 2: each compiler needs up to about 1 GB), then
-linked. Parallel processes (pytest workers, a process pool, Dask workers on one machine) share the
+(``$COOPID_BUILD_JOBS``, else the CPUs, at most 2), and at most one of the recipe's ``heavy`` units
+(about 1 GB each: those that include Pinocchio's headers) at a time, so that a build stays under
+2 GB; then linked. Parallel processes (pytest workers, a process pool, Dask workers on one machine) share the
 cache: :func:`build` compiles under an exclusive ``fcntl.flock`` on ``<name>-<key>.lock`` next to
 the library, so one process compiles while the others wait and then load what it built; a second
 lock, ``compile.lock``, lets one build run at a time in the cache folder. A failed compilation
@@ -29,6 +30,7 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +57,8 @@ class Recipe:
         link_args: Arguments of the link after the objects (``-L``, ``-l``, ``-Wl,-rpath``).
         key_files: Further files whose contents the key covers (headers, version headers).
         name: The library's file-name prefix in the cache folder.
+        heavy: The units of ``sources`` that compile one at a time (each needs about 1 GB:
+            those that include Pinocchio's headers), beside the others.
     """
 
     sources: tuple[Path, ...]
@@ -64,6 +68,7 @@ class Recipe:
     link_args: tuple[str, ...] = ()
     key_files: tuple[Path, ...] = ()
     name: str = "native"
+    heavy: tuple[Path, ...] = ()
 
 
 def build_jobs() -> int:
@@ -225,24 +230,42 @@ class _FileLock:
         os.close(self._fd)
 
 
-def _run_all(commands: list[list[str]], jobs: int) -> subprocess.CompletedProcess | None:
-    """Run the commands, at most ``jobs`` at once; the first that fails (or None when all succeed)."""
-    pending, running = list(commands), []
-    failed = None
-    while pending or running:
-        while pending and len(running) < jobs and failed is None:
-            cmd = pending.pop(0)
-            try:
-                running.append((cmd, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
-            except OSError as exc:
-                failed = subprocess.CompletedProcess(cmd, 1, "", str(exc))
-        if not running:
-            break
-        cmd, proc = running.pop(0)
-        stdout, stderr = proc.communicate()
-        if proc.returncode != 0 and failed is None:
-            failed = subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
-    return failed
+def _run_all(commands: list[list[str]], jobs: int, heavy: list[bool]) -> subprocess.CompletedProcess | None:
+    """Run the commands, at most ``jobs`` at once and at most one marked ``heavy`` at a time.
+
+    One lane runs the heavy commands one after the other, then helps with the others; the other
+    ``jobs - 1`` lanes run the others. Returns the first command that failed (those not yet started
+    are skipped), or None when all succeed.
+    """
+    import queue
+
+    heavy_q: queue.SimpleQueue = queue.SimpleQueue()
+    light_q: queue.SimpleQueue = queue.SimpleQueue()
+    for cmd, h in zip(commands, heavy, strict=True):
+        (heavy_q if h else light_q).put(cmd)
+    failed: list[subprocess.CompletedProcess] = []
+
+    def one(cmd: list[str]) -> None:
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+        except OSError as exc:
+            proc = subprocess.CompletedProcess(cmd, 1, "", str(exc))
+        if proc.returncode != 0:
+            failed.append(proc)
+
+    def lane(queues: tuple[queue.SimpleQueue, ...]) -> None:
+        for q in queues:
+            while not failed:
+                try:
+                    cmd = q.get_nowait()
+                except queue.Empty:
+                    break
+                one(cmd)
+
+    lanes = [(heavy_q, light_q)] + [(light_q,)] * (max(1, jobs) - 1)
+    with ThreadPoolExecutor(max_workers=len(lanes)) as pool:
+        list(pool.map(lane, lanes))
+    return failed[0] if failed else None
 
 
 def _compile(recipe: Recipe, out: Path, key: str) -> None:
@@ -258,10 +281,11 @@ def _compile(recipe: Recipe, out: Path, key: str) -> None:
         commands = [[cxx, *flags, "-c", str(src), "-o", str(obj)]
                     for src, obj in zip((*recipe.sources, stub), objects, strict=True)]
         with _FileLock(out.parent / COMPILE_LOCK):  # one build at a time, build_jobs() compilers in it
-            proc = _run_all(commands, build_jobs())
+            heavy = [src in recipe.heavy for src in (*recipe.sources, stub)]
+            proc = _run_all(commands, build_jobs(), heavy)
             if proc is None:
                 link = [cxx, *recipe.options, "-shared", *map(str, objects), "-o", str(lib), *recipe.link_args]
-                proc = _run_all([link], 1)
+                proc = _run_all([link], 1, [False])
         if proc is not None or not lib.is_file():
             code = proc.returncode if proc is not None else 1
             what = proc.args[-3] if proc is not None and "-c" in proc.args else "the library"

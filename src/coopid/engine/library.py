@@ -60,12 +60,14 @@ class Kernel:
         bind: Sets the argument and return types of the library's functions (an
             ``AttributeError`` for a missing function makes the library unusable).
         cost: What a build takes, for the line printed when it compiles on first use.
+        first: Units compiled first, in this order (the longest, so that the build's lanes end
+            together); the others follow in name order.
     """
 
     def __init__(self, source: Path, name: str, what: str, fallback: str,
-                 bind: Callable[[ctypes.CDLL], ctypes.CDLL], cost: str) -> None:
+                 bind: Callable[[ctypes.CDLL], ctypes.CDLL], cost: str, first: tuple[str, ...] = ()) -> None:
         self.source, self.name, self.what, self.fallback, self._bind = Path(source), name, what, fallback, bind
-        self.cost = cost
+        self.cost, self.first = cost, tuple(first)
         self._lock = threading.RLock()
         self._lib: ctypes.CDLL | None = None
         self._noticed = False
@@ -75,8 +77,9 @@ class Kernel:
     def recipe(self) -> builder.Recipe:
         """Its :class:`~coopid.engine.builder.Recipe` (raises KernelBuildError without headers)."""
         files = sorted(self.source.iterdir()) if self.source.is_dir() else []
-        return recipe(tuple(f for f in files if f.suffix == ".cpp"),
-                      tuple(f for f in files if f.suffix in (".h", ".hpp")), self.name)
+        rank = {name: i for i, name in enumerate(self.first)}
+        units = sorted((f for f in files if f.suffix == ".cpp"), key=lambda f: (rank.get(f.name, len(rank)), f.name))
+        return recipe(tuple(units), tuple(f for f in files if f.suffix in (".h", ".hpp")), self.name)
 
     def reset(self) -> None:
         """Forget the loaded library and the notice (a test that changes the compiler or cache)."""

@@ -112,6 +112,24 @@ def compile_definitions(root: Path) -> tuple[tuple[str, ...], str]:
     return tuple(dict.fromkeys(found)), str(cmake_dir / "pinocchio" / "pinocchioTargets.cmake")
 
 
+def _includes_pinocchio(source: Path, headers: tuple[Path, ...]) -> bool:
+    """Whether ``source`` includes Pinocchio's headers, directly or through one of ``headers``."""
+    seen, todo = set(), [Path(source)]
+    by_name = {Path(h).name: Path(h) for h in headers}
+    while todo:
+        f = todo.pop()
+        if f in seen or not f.is_file():
+            continue
+        seen.add(f)
+        for line in f.read_text().splitlines():
+            m = re.match(r'\s*#\s*include\s*([<"])([^>"]+)[>"]', line)
+            if m and m[2].startswith("pinocchio/"):
+                return True
+            if m and m[1] == '"' and m[2] in by_name:
+                todo.append(by_name[m[2]])
+    return False
+
+
 def recipe(sources: tuple[Path, ...], headers: tuple[Path, ...], name: str) -> Recipe:
     """The recipe of a library of coopid's C++ sources against the installed ``pin`` wheel.
 
@@ -137,7 +155,9 @@ def recipe(sources: tuple[Path, ...], headers: tuple[Path, ...], name: str) -> R
         raise KernelBuildError("Eigen headers (cmeel.prefix/include/eigen3) not found: pip install cmeel-eigen")
     defines, _ = compile_definitions(root)
     defines = tuple(d for d in defines if not d.startswith(_COLLISION))
-    return Recipe(sources=tuple(map(Path, sources)), defines=defines, options=FLAGS,
+    sources = tuple(map(Path, sources))
+    heavy = tuple(s for s in sources if _includes_pinocchio(s, headers))
+    return Recipe(sources=sources, defines=defines, options=FLAGS, heavy=heavy,
                   include_dirs=(inc, inc / "eigen3"),
                   link_args=(f"-L{lib}", f"-Wl,-rpath,{lib}", "-lpinocchio_default"),
                   key_files=(*map(Path, headers), *(inc / h for h in _VERSION_HEADERS if (inc / h).is_file())),

@@ -1,7 +1,5 @@
-// coopid.controller.CooperativeController.command and the coopid.grasp / coopid.poses functions
-// it calls, on the terms of the controller's own model.
-#include <pinocchio/spatial.hpp>
-
+// coopid.controller.CooperativeController.command and the coopid.grasp functions it calls, on
+// the terms of the controller's own model.
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -21,21 +19,7 @@ Controller::Controller(const CoopidEngineSystem& system)
 }
 
 VectorXd Controller::pose_error(const double* desired, const VectorXd& actual) const {
-  if (!s_.spatial) {
-    VectorXd e(3);
-    for (int i = 0; i < 3; ++i) e[i] = desired[i] - actual[i];
-    e[2] = wrap_angle(e[2]);
-    return e;
-  }
-  VectorXd e(6);
-  Eigen::Quaterniond qd(desired[6], desired[3], desired[4], desired[5]);
-  Eigen::Quaterniond qa(actual[6], actual[3], actual[4], actual[5]);
-  qd.normalize();
-  qa.normalize();
-  for (int i = 0; i < 3; ++i) e[i] = desired[i] - actual[i];
-  const Eigen::Matrix3d E = qd.toRotationMatrix() * qa.toRotationMatrix().transpose();
-  e.tail<3>() = pinocchio::log3(E);
-  return e;
+  return coopid::pose_error(s_.spatial != 0, desired, actual);
 }
 
 // coopid.grasp.internal_rows

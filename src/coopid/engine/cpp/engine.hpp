@@ -1,5 +1,5 @@
 // The engine's parts as its translation units share them. Only Eigen is included here: the
-// Pinocchio calls live in dynamics.cpp, lie.cpp and model.cpp (behind Dynamics::Impl), so the
+// Pinocchio calls live in terms.cpp, dynamics.cpp and model.cpp (behind Dynamics::Impl), so the
 // other units compile without Pinocchio's headers.
 //
 // Each part transcribes one Python function (the specification):
@@ -111,6 +111,8 @@ VectorXd min_norm_full_rank(const MatrixXd& A, const VectorXd& b);
 // coopid.controller.solve_task: u for T u = r with the optional secondary task P u = p;
 // returns whether T was rank-deficient
 bool solve_task(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const VectorXd* p, VectorXd& u);
+// solve_task past its fast paths: the SVD rank test, then the Python function's branches
+bool solve_task_svd(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const VectorXd* p, VectorXd& u);
 // u = T^-1 r by LU with partial pivoting; false when u is not finite (numpy.linalg.solve's
 // LinAlgError)
 bool lu_solve(const MatrixXd& T, const VectorXd& r, VectorXd& u);
@@ -155,5 +157,7 @@ class Controller {
 // The pose vector (x, y, gamma) or (xyz, quaternion x y z w) of a frame from its rotation and
 // translation (coopid.system.System.pose_vector)
 void pose_vector(bool spatial, const Eigen::Matrix3d& R, const Eigen::Vector3d& p, VectorXd& out);
+// coopid.poses.pose_error(desired, actual) of pose vectors
+VectorXd pose_error(bool spatial, const double* desired, const VectorXd& actual);
 
 }  // namespace coopid

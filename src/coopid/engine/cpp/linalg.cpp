@@ -1,6 +1,7 @@
-// The dense solves of coopid.controller.solve_task and numpy's lstsq / solve, on Eigen's
-// factorisations (LU with partial pivoting, column-pivoted QR, complete orthogonal
-// decomposition, SVD) rather than LAPACK's: equal to rounding.
+// The dense solves of coopid.controller.solve_task and numpy's solve, and the null-space basis of
+// the grasp map: the paths a step takes every time (LU with partial pivoting, Cholesky, the
+// column-pivoted QR that proves a task's rank, Householder reflections); the rank-deficient
+// fallbacks are in svd.cpp. Equal to LAPACK's to rounding.
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -45,10 +46,6 @@ double pymod(double x, double y) {
 
 double wrap_angle(double a) { return pymod(a + M_PI, 2 * M_PI) - M_PI; }
 
-VectorXd min_norm_lstsq(const MatrixXd& A, const VectorXd& b) {
-  if (A.cols() == 0) return VectorXd::Zero(0);
-  return A.completeOrthogonalDecomposition().solve(b);
-}
 
 VectorXd min_norm_full_rank(const MatrixXd& A, const VectorXd& b) {
   const Eigen::Index m = A.rows(), n = A.cols();
@@ -189,38 +186,7 @@ bool solve_task(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const V
       return false;
     }
   }
-  Eigen::JacobiSVD<MatrixXd> svd(T, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const VectorXd& sv = svd.singularValues();
-  const Eigen::Index k = sv.size();
-  const double top = k ? std::max(sv[0], 1e-300) : 1e-300;
-  Eigen::Index rank = 0;
-  for (Eigen::Index i = 0; i < k; ++i) rank += sv[i] > RANK_TOLERANCE * top;
-  const MatrixXd& U = svd.matrixU();
-  const MatrixXd& V = svd.matrixV();
-  if (rank < std::min(m, n) || m > n) {
-    if (m > n && rank == n) {
-      u = min_norm_lstsq(T, r);
-      return false;
-    }
-    const double lam2 = (DAMPING * sv[0]) * (DAMPING * sv[0]);
-    const VectorXd w = (U.leftCols(k).transpose() * r)
-                           .cwiseProduct(sv.cwiseQuotient((sv.cwiseProduct(sv).array() + lam2).matrix()));
-    u = V.leftCols(k) * w;
-    return true;
-  }
-  if (P == nullptr) {
-    u = min_norm_lstsq(T, r);
-    return false;
-  }
-  const VectorXd u0 = V.leftCols(rank) * ((U.leftCols(rank).transpose() * r).cwiseQuotient(sv.head(rank)));
-  const MatrixXd Zn = V.rightCols(n - rank);
-  if (Zn.cols() == 0) {
-    u = u0;
-    return false;
-  }
-  const VectorXd z = min_norm_lstsq(*P * Zn, *pp - *P * u0);
-  u = u0 + Zn * z;
-  return false;
+  return solve_task_svd(T, r, P, pp, u);
 }
 
 }  // namespace coopid

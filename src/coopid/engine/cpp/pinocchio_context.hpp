@@ -1,6 +1,7 @@
 // Dynamics::Impl: one system's pinocchio::Model (read only, shared by threads) and a
 // pinocchio::Data of its own, with the work arrays of its KKT solve. Included by the units that
-// call Pinocchio (dynamics.cpp, lie.cpp); the others see Dynamics only through engine.hpp.
+// call Pinocchio's algorithms (terms.cpp, dynamics.cpp); the others see Dynamics only through
+// engine.hpp.
 //
 // Pinocchio's algorithms are called with the argument types of the explicit instantiations in
 // libpinocchio_default (PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION declares them extern), so they
