@@ -41,9 +41,11 @@ from pathlib import Path  # noqa: E402
 import coopid  # noqa: E402
 from coopid.tuning.tune import tune_gains  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bare_calls import STAGES, bare_loop  # noqa: E402
+
 TOP = Path(__file__).resolve().parents[1]
 ROLLOUTS = 20 + 30 * 40  # HEA 20 x 30: the initial population and 40 children per generation
-CALLS = 400  # per rollout: 100 steps x 4 stages
 
 
 def export_baseline(rev: str, folder: Path) -> object:
@@ -71,36 +73,19 @@ def timed(fn) -> tuple[float, float, object]:
     return time.perf_counter() - wall, _cpu() - cpu, out
 
 
-def _bare_chunk(base: str, calls: int) -> float:
-    import numpy as np
-    import pinocchio as pin
-
-    s = coopid.load_system("paper", base=base, visual=False)
-    model, data, q, v = s.model, s.model.createData(), s.q0, np.full(s.model.nv, 0.1)
-    t0 = time.process_time()
-    for _ in range(calls):
-        pin.computeAllTerms(model, data, q, v)
-    return time.process_time() - t0
-
-
-def bare_loop(base: str, pool: ProcessPoolExecutor) -> tuple[float, float]:
-    """Wall and CPU time of ROLLOUTS x CALLS computeAllTerms calls split over the pool's two processes."""
-    half = ROLLOUTS * CALLS // 2
-    t0 = time.perf_counter()
-    cpu = sum(pool.map(_bare_chunk, [base, base], [half, half]))
-    return time.perf_counter() - t0, cpu
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", default="99cedb2", help="the commit to compare with (99cedb2)")
     parser.add_argument("--base", default="fixed", choices=coopid.BASE_MODES)
+    parser.add_argument("--system", default="paper", help="a preset (paper; panda-pair: the bare loop of its "
+                        "stage calls, benchmarks/bare_calls.py)")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="coopid-baseline-") as tmp:
         old = export_baseline(args.baseline, Path(tmp))
-        systems = {"baseline": old.load_system("paper", base=args.base),
-                   "coopid": coopid.load_system("paper", base=args.base)}
+        systems = {"baseline": old.load_system(args.system, base=args.base, visual=False),
+                   "coopid": coopid.load_system(args.system, base=args.base, visual=False)}
+        kind = "computeAllTerms" if args.system == "paper" else "stages"
         tuners = {"baseline": importlib.import_module("coopid_baseline.tuning.tune").tune_gains, "coopid": tune_gains}
         for name, tune in tuners.items():  # build (once per environment) and warm up
             tune(systems[name], "hea", popsize=4, generations=1, seed=0, validate=False)
@@ -110,17 +95,17 @@ def main() -> None:
         bare: list[float] = []
         bare_cpu: list[float] = []
         with ProcessPoolExecutor(max_workers=2) as pool:
-            bare_loop(args.base, pool)  # start the workers
+            bare_loop(pool, kind, args.system, args.base, 2)  # start the workers
             for _ in range(args.repeats):
                 for name, tune in tuners.items():
                     wall, cpu, results[name] = timed(lambda t=tune, n=name: t(
                         systems[n], "hea", popsize=20, generations=30, seed=0, validate=False))
                     walls[name].append(wall)
                     cpus[name].append(cpu)
-                wall, cpu = bare_loop(args.base, pool)
+                wall, cpu = bare_loop(pool, kind, args.system, args.base, ROLLOUTS)
                 bare.append(wall)
                 bare_cpu.append(cpu)
-    print(f"paper tuning, {args.base} base: HEA 20 x 30, seed 0, {ROLLOUTS} rollouts, {os.cpu_count()} CPUs; "
+    print(f"{args.system} tuning, {args.base} base: HEA 20 x 30, seed 0, {ROLLOUTS} rollouts, {os.cpu_count()} CPUs; "
           f"baseline {args.baseline}")
     for name in tuners:
         r = results[name]
@@ -128,7 +113,7 @@ def main() -> None:
               f"median {statistics.median(walls[name]):.3f} s, CPU median {statistics.median(cpus[name]):.3f} s; "
               f"fitness {r.best_fitness!r}, kp {r.best_gains['kp']:.6f}, kd {r.best_gains['kd']:.6f}")
     med = statistics.median
-    print(f"  bare computeAllTerms loop ({CALLS} calls a rollout, 2 processes): wall "
+    print(f"  bare {kind} loop ({STAGES} stages a rollout, 2 processes): wall "
           f"{' '.join(f'{b:.3f}' for b in bare)}  median {med(bare):.3f} s, CPU median {med(bare_cpu):.3f} s")
     print(f"  coopid / baseline: {med(walls['coopid']) / med(walls['baseline']):.2f} wall, "
           f"{med(cpus['coopid']) / med(cpus['baseline']):.2f} CPU")

@@ -7,8 +7,8 @@ kd=10)`` on the preset's default task, this prints the cost of one 5 ms step:
 - ``simulate``: :func:`coopid.simulate`, per step (the controller once, one RKMK4 step, and
   the recording of every sample: wrench splits, momentum, energy), on the compiled engine
   (:mod:`coopid.engine`) when it is built, else the Python loop (``COOPID_NATIVE=0``);
-- ``rollout``: the fitness rollout of the tuning (:mod:`coopid.tuning.rollout_reference`:
-  the same closed loop without the recording, on the engine likewise), per step;
+- ``rollout``: the fitness rollout of the tuning (:mod:`coopid.tuning.rollout`: the same closed
+  loop without the recording, on the engine likewise), per step;
 - the bare Pinocchio calls a fourth-order closed-chain step needs, measured in the same run:
   4 constrained forward-dynamics solves, 4 ``pinocchio.integrate`` and 3
   ``pinocchio.dIntegrate``; the solve either as ``computeAllTerms`` + ``updateFramePlacements``

@@ -45,9 +45,31 @@ def test_no_module_over_400_lines(graph_tool):
     assert graph_tool.long_modules(max_lines=400) == {}
 
 
+#: What a source archive of coopid holds (the files git tracks, in a checkout).
+SHIPPED = ("src", "tests", "scripts", "benchmarks", "docs", "models", "examples", ".ci", "README.md", "pyproject.toml")
+
+
+def project_files() -> list[str]:
+    """The project's files: git's list in a checkout, else the shipped folders of an unpacked archive."""
+    if (TOP / ".git").exists():
+        out = subprocess.run(["git", "ls-files"], cwd=TOP, capture_output=True, text=True)
+        if out.returncode == 0:
+            return out.stdout.split()
+    files = []
+    for name in SHIPPED:
+        path = TOP / name
+        if path.is_file():
+            files.append(name)
+        for f in sorted(path.rglob("*")) if path.is_dir() else ():
+            if f.is_file() and "__pycache__" not in f.parts and not f.name.endswith((".pyc", ".so", ".o")):
+                files.append(str(f.relative_to(TOP)))
+    return files
+
+
 def test_no_file_refers_to_the_external_reading_note():
     needle = "SPEC" + ".md"
-    files = subprocess.run(["git", "ls-files"], cwd=TOP, capture_output=True, text=True, check=True).stdout.split()
+    files = project_files()
+    assert "src/coopid/__init__.py" in files and "README.md" in files
     hits = [f for f in files if (TOP / f).is_file() and needle.encode() in (TOP / f).read_bytes()]
     assert hits == []
 

@@ -50,7 +50,8 @@ class ReproduceConfig:
     Attributes:
         popsize, generations, seed: HEA settings (20, 30, 0).
         t_final, dt: Duration and step of the shown runs (4 s, 1 ms).
-        workers: Local processes for the tuning's rollouts.
+        workers: Local processes for the tuning's rollouts (None: as
+            :func:`~coopid.tuning.tune.tune_gains` picks).
         formats: Figure file formats, from :data:`coopid.viz.plots.files.FORMATS`. PNG only by
             default: the formats ``report.md`` shows. Vector copies cost about 0.8 s of drawing a
             run (``("png", "svg")``, or later ``coopid plot runs/<run> --out DIR``, whose default
@@ -64,7 +65,7 @@ class ReproduceConfig:
     seed: int = 0
     t_final: float = SIM_T_FINAL  # [s]
     dt: float = SIM_DT  # [s]
-    workers: int = 1
+    workers: int | None = None
     formats: tuple[str, ...] = ("png",)
     ablation_seeds: tuple[int, ...] = (0, 1, 2)
     landscape_points: int = 31

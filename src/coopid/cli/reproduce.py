@@ -23,7 +23,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     rep.add_argument("--out", required=True, help="folder to create (e.g. results/)")
     rep.add_argument("--force", action="store_true", help="replace --out if it exists")
     rep.add_argument("--seed", type=int, default=0, help="HEA seed (0)")
-    rep.add_argument("--workers", type=int_at_least(1), default=1, help="local worker processes (1)")
+    rep.add_argument("--workers", type=int_at_least(1), default=None,
+                     help="local worker processes of the tunings (default: 1 on the compiled engine, the CPUs, "
+                          "at most 2, on the Python loop)")
     rep.add_argument("--popsize", type=int_at_least(2), default=HEA_POPSIZE, help=f"HEA individuals ({HEA_POPSIZE})")
     rep.add_argument("--generations", type=int_at_least(1), default=HEA_GENERATIONS,
                      help=f"HEA generations ({HEA_GENERATIONS})")

@@ -45,7 +45,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     tune.add_argument("--generations", type=int_at_least(1), default=HEA_GENERATIONS,
                       help=f"generations ({HEA_GENERATIONS})")
     tune.add_argument("--seed", type=int, default=0, help="random seed (0)")
-    tune.add_argument("--workers", type=int_at_least(1), default=1, help="local worker processes (1)")
+    tune.add_argument("--workers", type=int_at_least(1), default=None,
+                      help="local worker processes (default: 1 on the compiled engine, which uses two threads; "
+                           "the CPUs, at most 2, on the Python loop)")
     tune.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
     # Parsed by coopid.trajectories.parse_trajectory once the system is loaded (as for simulate).
     tune.add_argument("--trajectory", default=None, metavar="KIND[:KEY=VALUE...]",

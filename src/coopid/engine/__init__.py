@@ -51,7 +51,8 @@ ENGINES = ("auto", "compiled", "python")
 
 #: The compiled engine (:class:`coopid.engine.library.Kernel`).
 KERNEL = Kernel(Path(__file__).with_name("cpp"), "engine", "engine", "the Python closed loop, 14 to 25 times slower",
-                bind, "about a minute on two cores", first=("terms.cpp", "svd.cpp", "linalg.cpp", "dynamics.cpp", "model.cpp"))
+                bind, "about a minute on two cores",
+                first=("terms.cpp", "svd.cpp", "linalg.cpp", "dynamics.cpp", "model.cpp"))
 
 
 def compiled_reason(controller: Any, system: Any = None) -> str | None:
@@ -187,7 +188,10 @@ def run_many(system: Any, controller: Any, run_arrays: RunArrays, kp: np.ndarray
         system: The plant.
         controller: The :class:`~coopid.CooperativeController` whose other settings the rollouts share.
         run_arrays: The shared :class:`~coopid.engine.marshal.RunArrays` (built with ``record=False``).
-        kp, kd, base_kp, base_kd: The gains, (P, d) each.
+        kp: Proportional gains [1/s^2], (P, d).
+        kd: Derivative gains [1/s], (P, d).
+        base_kp: Station-keeping proportional gains of a flying base, (P, d).
+        base_kd: Station-keeping derivative gains, (P, d).
         n_vars: Error components per sample (d, or 2 d with station keeping).
         threads: Threads over the individuals (in C++, each taking the next individual when
             done); ``$COOPID_NATIVE_THREADS`` or the CPUs (at most 2).

@@ -84,7 +84,7 @@ def _grid(points: int, gains: Sequence[tuple[float, float]]) -> tuple[np.ndarray
 
 
 def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 1, 2), popsize: int = 20,
-                 generations: int = 30, t_final: float = 4.0, dt: float = 0.001, workers: int = 1,
+                 generations: int = 30, t_final: float = 4.0, dt: float = 0.001, workers: int | None = None,
                  landscape_points: int = 31, log: Callable[[str], None] | None = None,
                  reuse: Mapping[tuple[str, int], TuningResult] | None = None) -> Path:
     """Tune, validate and map the fitness variants into ``folder`` (created).
@@ -102,7 +102,7 @@ def run_ablation(folder: str | Path, system: System, seeds: Sequence[int] = (0, 
         generations: HEA generations.
         t_final: Duration of the validation runs [s].
         dt: Step of the validation runs [s].
-        workers: Local processes for the tunings' rollouts.
+        workers: Local processes for the tunings' rollouts (None: as :func:`~coopid.tuning.tune.tune_gains` picks).
         landscape_points: Grid points per axis of the landscape.
         log: Progress messages.
         reuse: Tunings already run, by ``(variant, seed)``, written instead of tuning again:

@@ -146,7 +146,7 @@ def tune_gains(
     popsize: int = 20,
     generations: int = 30,
     seed: int = 0,
-    workers: int = 1,
+    workers: int | None = None,
     *,
     space: str = "paper",
     scheduler: str | None = None,
@@ -171,7 +171,10 @@ def tune_gains(
         popsize: Individuals per generation (mu; 20 in the paper).
         generations: Generations after the initial population (30 in the paper).
         seed: Seed of the optimiser; the same seed gives the same history.
-        workers: Local processes evaluating each population (1: in this process).
+        workers: Local processes evaluating each population (1: in this process); None (the
+            default): 1 when the rollouts run on the compiled engine (which spreads a
+            population over two threads itself), else the CPUs, at most 2 (the Python loop,
+            without a compiler).
         space: Gain parametrisation, see :data:`coopid.tuning.fitness.GAIN_SPACES`: ``"paper"``
             (shared: one kp, one kd for every controlled variable) or ``"per-variable"`` (per
             axis: one kp, one kd per error component, 3 planar, 6 spatial), each with
@@ -229,7 +232,9 @@ def tune_gains(
             memo = _read_checkpoint(ckpt, config)
     elif resume:
         raise InvalidArgument("resume", True, "used with checkpoint_dir")
-    rollout_path = problem.rollout.rollout_path()  # builds the kernel it names here once, not in every worker
+    rollout_path = problem.rollout.rollout_path()  # builds the engine here once, not in every worker
+    if workers is None:
+        workers = 1 if rollout_path == "engine" or scheduler or executor else max(1, min(2, os.cpu_count() or 1))
     evaluator = make_evaluator(workers, scheduler, executor)
     bar = None
     if progress:

@@ -80,11 +80,12 @@ Dynamics::Dynamics(const CoopidEngineSystem& system, bool base_task)
     return std::find(sb.begin(), sb.end(), static_cast<pinocchio::JointIndex>(a)) != sb.end() ||
            std::find(sa.begin(), sa.end(), static_cast<pinocchio::JointIndex>(b)) != sa.end();
   };
+  // in reversed order (kkt.hpp): column j is the entry nv - 1 - j
   st.first.assign(nv, 0);
   for (int j = 0; j < nv; ++j) {
     int f = j;
     for (int i = 0; i < j; ++i)
-      if (on_one_branch(joint_of[i], joint_of[j])) {
+      if (on_one_branch(joint_of[nv - 1 - i], joint_of[nv - 1 - j])) {
         f = i;
         break;
       }
@@ -93,7 +94,7 @@ Dynamics::Dynamics(const CoopidEngineSystem& system, bool base_task)
   for (int k = 0; k < ng; ++k)
     for (int i = 0; i < d; ++i) {
       std::vector<int> cols;
-      for (const auto& [c, sign] : m.grasp_cols[k]) cols.push_back(c);
+      for (const auto& [c, sign] : m.grasp_cols[k]) cols.push_back(nv - 1 - c);
       st.jc_cols.push_back(cols);
     }
   m.kkt = std::make_unique<Kkt>(st);

@@ -105,6 +105,9 @@ class Dynamics {
 
 // min-norm least-squares solution of A x = b (numpy.linalg.lstsq's)
 VectorXd min_norm_lstsq(const MatrixXd& A, const VectorXd& b);
+// The same for an A of full column rank (m >= n), by Cholesky of A^T A; min_norm_lstsq when
+// A^T A is not positive definite
+VectorXd least_squares(const MatrixXd& A, const VectorXd& b);
 // The same for an A of full row rank, A^T (A A^T)^-1 b by Cholesky; min_norm_lstsq when A A^T is
 // not positive definite
 VectorXd min_norm_full_rank(const MatrixXd& A, const VectorXd& b);

@@ -67,7 +67,8 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
   for (int i = 0; i < nv; ++i) {  // M = U^T U along the skyline
     const double* ui = U_.data() + static_cast<long>(i) * nv;  // column i of U
     const int fi = fs[i];
-    double d = M(i, i);
+    const int I = nv - 1 - i;  // the entries in reversed order (see kkt.hpp)
+    double d = M(I, I);
     for (int k = fi; k < i; ++k) d -= ui[k] * ui[k];
     if (!(d > 0) || !std::isfinite(d)) return false;
     const double r = std::sqrt(d);
@@ -77,7 +78,7 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
     for (int t = rk_off_[i]; t < rk_off_[i + 1]; ++t) {
       const int j = rk_[t];
       const double* uj = U_.data() + static_cast<long>(j) * nv;
-      double s = M(i, j);
+      double s = M(nv - 1 - j, I);  // M(i, j) reversed: an upper entry of M
       for (int k = std::max(fi, fs[j]); k < i; ++k) s -= ui[k] * uj[k];
       U_(i, j) = s * id;
     }
@@ -88,7 +89,7 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
     for (int t = yc_off_[i]; t < yc_off_[i + 1]; ++t) {
       const int c = yc_[t];
       double* y = Y_.data() + static_cast<long>(c) * nv;
-      double s = Jc(c, i);
+      double s = Jc(c, nv - 1 - i);
       for (int k = std::max(fs[i], ystart_[c]); k < i; ++k) s -= ui[k] * y[k];
       y[i] = s * id;
     }
@@ -123,7 +124,7 @@ void Kkt::solve(const double* f, const double* g, double* a, double* l) {
   double* z = z_.data();
   for (int i = 0; i < nv; ++i) {  // z = U^-T f
     const double* ui = U_.data() + static_cast<long>(i) * nv;
-    double s = f ? f[i] : 0.0;
+    double s = f ? f[nv - 1 - i] : 0.0;
     for (int k = fs[i]; k < i; ++k) s -= ui[k] * z[k];
     z[i] = s * invd_[i];
   }
@@ -151,9 +152,10 @@ void Kkt::solve(const double* f, const double* g, double* a, double* l) {
   }
   for (int i = nv - 1; i >= 0; --i) {  // a = U^-1 w
     double s = w[i];
-    for (int t = rk_off_[i]; t < rk_off_[i + 1]; ++t) s -= U_(i, rk_[t]) * a[rk_[t]];
-    a[i] = s * invd_[i];
+    for (int t = rk_off_[i]; t < rk_off_[i + 1]; ++t) s -= U_(i, rk_[t]) * w[rk_[t]];
+    w[i] = s * invd_[i];  // w's entries below i are done with: a, reversed, in place
   }
+  for (int i = 0; i < nv; ++i) a[nv - 1 - i] = w[i];
 }
 
 void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
@@ -165,7 +167,7 @@ void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
   s_.resize(m);
   double *Z = zm_.data(), *L = lm_.data(), *A = am_.data(), *s = s_.data();
   for (int i = 0; i < nv; ++i) {
-    for (int j = 0; j < m; ++j) s[j] = B(i, j);
+    for (int j = 0; j < m; ++j) s[j] = B(nv - 1 - i, j);
     const double* ui = U_.data() + static_cast<long>(i) * nv;
     for (int k = fs[i]; k < i; ++k) {
       const double u = ui[k];
@@ -222,7 +224,7 @@ void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
   }
   out.resize(nv + nc, m);
   for (int i = 0; i < nv; ++i)
-    for (int j = 0; j < m; ++j) out(i, j) = A[static_cast<long>(i) * m + j];
+    for (int j = 0; j < m; ++j) out(nv - 1 - i, j) = A[static_cast<long>(i) * m + j];
   for (int c = 0; c < nc; ++c)
     for (int j = 0; j < m; ++j) out(nv + c, j) = L[static_cast<long>(c) * m + j];
 }

@@ -81,6 +81,21 @@ VectorXd min_norm_full_rank(const MatrixXd& A, const VectorXd& b) {
   return min_norm_lstsq(A, b);
 }
 
+VectorXd least_squares(const MatrixXd& A, const VectorXd& b) {
+  const Eigen::Index m = A.rows(), n = A.cols();
+  if (n > 0 && m >= n) {  // full column rank: (A^T A) x = A^T b by Cholesky
+    MatrixXd AtA(n, n);
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (Eigen::Index i = j; i < n; ++i) AtA(i, j) = A.col(i).dot(A.col(j));
+    const Eigen::LLT<MatrixXd> llt(AtA);
+    if (llt.info() == Eigen::Success) {
+      VectorXd x = llt.solve(A.transpose() * b);
+      if (x.allFinite()) return x;
+    }
+  }
+  return min_norm_lstsq(A, b);
+}
+
 bool lu_solve(const MatrixXd& T, const VectorXd& r, VectorXd& u) {
   const Eigen::Index n = T.rows();
   if (n != T.cols() || n > 16) {
@@ -173,16 +188,19 @@ bool solve_task(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const V
     double rmin = std::numeric_limits<double>::infinity();
     for (Eigen::Index i = 0; i < m; ++i) rmin = std::min(rmin, std::fabs(QR(i, i)));
     if (rmin > qr_rank_margin(m) * std::fabs(QR(0, 0))) {
-      const MatrixXd Q = qr.householderQ();
+      // Q applied to vectors, never formed: u_0 = Q [y; 0], null(T) = Q [0; I]
       const VectorXd rp = qr.colsPermutation().transpose() * r;
-      const VectorXd y = QR.topLeftCorner(m, m).triangularView<Eigen::Upper>().transpose().solve(rp);
-      const VectorXd u0 = Q.leftCols(m) * y;
+      VectorXd y = VectorXd::Zero(n);
+      y.head(m) = QR.topLeftCorner(m, m).triangularView<Eigen::Upper>().transpose().solve(rp);
+      const VectorXd u0 = qr.householderQ() * y;
       if (P == nullptr) {
         u = u0;
         return false;
       }
-      const MatrixXd Zn = Q.rightCols(n - m);
-      u = u0 + Zn * min_norm_lstsq(*P * Zn, *pp - *P * u0);
+      MatrixXd Zn = MatrixXd::Zero(n, n - m);
+      Zn.bottomRows(n - m).setIdentity();
+      Zn.applyOnTheLeft(qr.householderQ());
+      u = u0 + Zn * least_squares(*P * Zn, *pp - *P * u0);
       return false;
     }
   }
