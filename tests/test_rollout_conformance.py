@@ -180,3 +180,16 @@ def test_the_genes_decode_to_the_suites_gains():
     g = GAIN_SPACES["paper"].decode(np.column_stack(GAINS))
     np.testing.assert_array_equal(g["kp"][:, 0], GAINS[0])
     np.testing.assert_array_equal(g["kd"][:, 0], GAINS[1])
+
+
+@pytest.mark.parametrize("base,fitness,kp,kd", [("fixed", 18.362679, 71.568, 10.127),
+                                                ("floating", 18.378750, 74.174, 10.316)])
+def test_the_papers_tuning_finds_what_it_always_found(base, fitness, kp, kd, compiled):
+    """HEA 20 x 30, seed 0: the result of every coopid before the one step, to 1e-6 and 1e-3."""
+    from coopid.tuning.tune import tune_gains
+
+    r = tune_gains(coopid.load_system("paper", base=base), "hea", popsize=20, generations=30, seed=0,
+                   validate=False)
+    assert r.best_fitness == pytest.approx(fitness, rel=1e-6)
+    assert r.best_gains["kp"] == pytest.approx(kp, rel=1e-3) and r.best_gains["kd"] == pytest.approx(kd, rel=1e-3)
+    assert r.meta["rollout_path"] == "engine"
