@@ -22,7 +22,7 @@ def test_rollouts_match_the_simulator(any_system):
         r = coopid.simulate(system, coopid.CooperativeController(system, kp=kp, kd=kd), t_final=0.5, dt=0.005)
         ref = reference_fitness(r, station_keeping=(system.base == "flying"))
         assert out.fitness[i] == pytest.approx(ref, rel=1e-6)  # measured 3e-13 .. 7e-8
-    assert out.pinocchio_time > 0
+    assert out.rollout_time > 0
 
 
 def _random_configurations(model, rng, n):

@@ -112,7 +112,7 @@ class MissingDependency(CoopidError, ImportError):
 
 
 class KernelBuildError(CoopidError):
-    """The compiled rollout kernel cannot be built, loaded or run (no compiler, no headers, ...).
+    """The compiled engine cannot be built, loaded or run (no compiler, no headers, ...).
 
     Attributes:
         reason: Why, with the compiler's output where there is one.

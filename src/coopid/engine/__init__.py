@@ -93,20 +93,23 @@ def use_compiled(engine: str, controller: Any, system: Any = None) -> bool:
     return not why and KERNEL.use()
 
 
-# The C++ model and index sets of a system, built once per system and dropped with it. The
-# model's text is compared at every use, so a model changed in place after a first run (its
-# gravity, an inertia) is rebuilt rather than simulated stale (about 1 ms for two Pandas).
+# The C++ model and index sets of a system, built once per system and dropped with it, with a
+# copy of the Python model it was built from: the two are compared at every use (Pinocchio's
+# Model == compares every joint, inertia, placement, frame, limit and gravity, in microseconds),
+# so a model changed in place after a first run (its gravity, an inertia) is rebuilt rather than
+# simulated stale.
 _systems: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
 
 
 def _prepared(system: Any) -> SystemArrays:
-    text = system.model.saveToString()
+    import pinocchio as pin
+
     with _lock:
         cached = _systems.get(system)
-        if cached is None or cached[0] != text:
+        if cached is None or cached[0] != system.model:
             model = CModel(KERNEL.load(), system.model)
-            cached = _systems[system] = (text, model, SystemArrays(system, model.handle))
+            cached = _systems[system] = (pin.Model(system.model), model, SystemArrays(system, model.handle))
         return cached[2]
 
 

@@ -55,7 +55,7 @@ class Kernel:
         source: The folder of its C++ sources: every ``*.cpp`` is a translation unit, every
             ``*.h`` / ``*.hpp`` a header the cache key covers.
         name: The library's file-name prefix in the cache folder.
-        what: What it is, for messages ("rollout kernel").
+        what: What it is, for messages ("engine").
         fallback: What runs without it, for the notice ("the NumPy rollout, several times slower").
         bind: Sets the argument and return types of the library's functions (an
             ``AttributeError`` for a missing function makes the library unusable).

@@ -47,7 +47,7 @@ def _evaluate_chunk(problem: FitnessProblem, X: np.ndarray) -> FitnessBatch:
 def _merge(parts: list[FitnessBatch]) -> FitnessBatch:
     return FitnessBatch(np.concatenate([p.values for p in parts]),
                         tuple(r for p in parts for r in p.reasons),
-                        sum(p.pinocchio_time for p in parts))
+                        sum(p.rollout_time for p in parts))
 
 
 def _chunks(n: int, k: int) -> list[np.ndarray]:

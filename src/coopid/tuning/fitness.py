@@ -215,7 +215,7 @@ class FitnessBatch:
 
     values: np.ndarray
     reasons: tuple[str, ...]
-    pinocchio_time: float = 0.0  # [s] inside the Pinocchio calls
+    rollout_time: float = 0.0  # [s] the rollouts' wall time
 
 
 @dataclass
@@ -247,7 +247,7 @@ class FitnessProblem:
         """Fitness of the gene vectors ``X`` (P, dim)."""
         g = self.space.decode(X)
         out = self.rollout.run(g["kp"], g["kd"], g.get("base_kp"), g.get("base_kd"))
-        return FitnessBatch(out.fitness, out.reasons, out.pinocchio_time)
+        return FitnessBatch(out.fitness, out.reasons, out.rollout_time)
 
     def describe(self) -> dict[str, Any]:
         """The problem's settings for the tuning record, with its trajectory's description."""
@@ -330,7 +330,7 @@ def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory
         if not np.all(np.isfinite(g)) or np.any(g < 0):
             raise InvalidArgument(name, g, "non-negative finite gains")
     out = r.run(kp, kd, base_kp, base_kd)
-    return FitnessBatch(out.fitness, out.reasons, out.pinocchio_time)
+    return FitnessBatch(out.fitness, out.reasons, out.rollout_time)
 
 
 def fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory: Any = None,

@@ -20,7 +20,7 @@ class RolloutOutcome:
         reasons: Why each diverged ("" otherwise).
         errors: Absolute errors of the controlled variables at every sample t_0 .. t_N,
             (P, n_steps + 1, n_vars), when recorded (NaN after a divergence).
-        pinocchio_time: Wall time spent inside the Pinocchio calls [s].
+        rollout_time: Wall time of the rollouts [s] (summed over the chunks of a population).
         projections: Number of (individual, step) pairs whose state was projected.
     """
 
@@ -28,5 +28,5 @@ class RolloutOutcome:
     diverged: np.ndarray
     reasons: tuple[str, ...]
     errors: np.ndarray | None = None
-    pinocchio_time: float = 0.0
+    rollout_time: float = 0.0
     projections: int = 0

@@ -98,7 +98,7 @@ class _Recorder:
         self.mean_f: list[float] = []
         self.generation = 0
         self.rollouts = 0
-        self.pin_time = 0.0
+        self.rollout_time = 0.0
         self.reasons: dict[str, int] = {}
         self._best = (None, math.inf)
         self._t0 = time.perf_counter()
@@ -119,7 +119,7 @@ class _Recorder:
                 raise CoopidError(f"the evaluator returned {out.values.shape} values for {len(todo)} individuals")
             f[todo] = out.values
             self.rollouts += len(todo)
-            self.pin_time += out.pinocchio_time
+            self.rollout_time += out.rollout_time
             for r in out.reasons:
                 if r:
                     self.reasons[r.split(" at t")[0]] = self.reasons.get(r.split(" at t")[0], 0) + 1

@@ -240,7 +240,7 @@ class BatchRollout:
             record: Keep the absolute errors of every sample t_0 .. t_N.
 
         Returns:
-            The :class:`RolloutOutcome` (``pinocchio_time``: the wall time of the rollouts).
+            The :class:`RolloutOutcome` (``rollout_time``: the wall time of the rollouts).
 
         Raises:
             InvalidArgument: Gains of another shape.

@@ -265,7 +265,7 @@ def tune_gains(
                               q0=ro.q0, v0=ro.v0)
     meta = {"format": TUNING_FORMAT, "format_version": 1, "config": config, "versions": versions(),
             "seed": int(seed), "wall_time": wall, "rollouts": rec.rollouts, "replayed": len(memo),
-            "evaluations": int(len(hist.evaluated_f)), "pinocchio_time": rec.pin_time,
+            "evaluations": int(len(hist.evaluated_f)), "rollout_time": rec.rollout_time,
             "workers": getattr(evaluator, "workers", workers), "diverged": rec.reasons,
             "rollout_path": rollout_path}
     return TuningResult(best, best_f, hist, validation, meta)

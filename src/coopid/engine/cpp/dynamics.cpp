@@ -166,9 +166,15 @@ void Dynamics::forward(const Terms& t, const VectorXd& u, double bg_kp, double b
   }
   m.fb.tail(nc) = -t.drift;
   if (bg_kp != 0.0 || bg_kd != 0.0) m.fb.tail(nc) -= bg_kd * t.vrel + bg_kp * t.perr;
-  kkt_solve(m.fb, m.fx);
-  vdot = m.fx.head(nv);
-  lam = m.fx.tail(nc);
+  vdot.resize(nv);
+  lam.resize(nc);
+  if (m.use_lu) {
+    m.fx = m.lu.solve(m.fb);
+    vdot = m.fx.head(nv);
+    lam = m.fx.tail(nc);
+    return;
+  }
+  m.kkt->solve(m.fb.data(), m.fb.data() + nv, vdot.data(), lam.data());
 }
 
 // coopid.grasp.base_wrenches

@@ -64,8 +64,9 @@ class Dynamics {
 
   // pose_errors: also the grasp pose errors perr (log6), which a held Runge-Kutta stage needs
   // only for Baumgarte correction
-  // same_q: the configuration terms (crba's M, joint placements and Jacobians) are already at q
-  // (the projection left them there), only the velocity terms are computed
+  // same_q: the configuration terms (crba's M, joint placements and Jacobians, the welds'
+  // placements, Jc and perr) are already at q (the projection left them there): only the
+  // velocity terms and the task frames are computed
   void constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors = true,
                         bool same_q = false);
   void full_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool same_q = false);

@@ -85,7 +85,9 @@ void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, 
   const pinocchio::Motion minus_g = -model.gravity;
   data.a[0].setZero();
   for (const auto i : m.accel_joints) data.a[i] = data.a_gf[i] - data.oMi[i].actInv(minus_g);
-  for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(model, data, f);
+  // same_q: the projection left the welds' placements, Jc and perr at q (Dynamics::grasp_errors)
+  if (!same_q)
+    for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(model, data, f);
   t.h = data.nle;
   if (t.Jc.rows() != nc || t.Jc.cols() != nv) t.Jc.setZero(nc, nv);  // weld_rows fills the same entries each time
   t.drift.resize(nc);
@@ -97,7 +99,7 @@ void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, 
     const pinocchio::SE3& oMe = data.oMf[fe];
     const pinocchio::SE3 gMe = data.oMf[fg].actInv(oMe);
     const pinocchio::SE3 eMg = gMe.inverse();  // X = Ad(eMg): motion in g's frame -> e's frame
-    weld_rows(*this, m, k, oMe, t.Jc);
+    if (!same_q) weld_rows(*this, m, k, oMe, t.Jc);
     const pinocchio::Motion ve = pinocchio::getFrameVelocity(model, data, fe, pinocchio::LOCAL);
     const pinocchio::Motion Xvg = eMg.act(pinocchio::getFrameVelocity(model, data, fg, pinocchio::LOCAL));
     const pinocchio::Motion rel = ve - Xvg;  // Jc v, all six components
@@ -105,12 +107,12 @@ void Dynamics::constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, 
     const pinocchio::Motion ag = pinocchio::getFrameAcceleration(model, data, fg, pinocchio::LOCAL);
     const Vec6 dr = (ae - eMg.act(ag) + rel.cross(Xvg)).toVector();
     const Vec6 rv = rel.toVector();
-    const Vec6 lg = pose_errors ? pinocchio::log6(gMe).toVector() : Vec6::Zero();
+    const Vec6 lg = pose_errors && !same_q ? pinocchio::log6(gMe).toVector() : Vec6::Zero();
     for (int i = 0; i < d; ++i) {
       const int a = s.axes[i], row = d * k + i;
       t.drift[row] = dr[a];
       t.vrel[row] = rv[a];
-      t.perr[row] = lg[a];
+      if (!same_q) t.perr[row] = lg[a];
     }
   }
 }
