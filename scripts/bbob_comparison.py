@@ -53,6 +53,10 @@ from pathlib import Path
 
 import numpy as np
 
+from coopid.exceptions import CoopidError
+from coopid.outputs import check_replaceable, text_file, write_file
+from coopid.viz.plots import save_figure
+
 HERE = Path(__file__).parent
 DEFAULT_OUT = HERE.parent / "docs" / "comparison"
 METHODS = ("hea", "hea+10", "cmaes", "de", "random")
@@ -161,7 +165,7 @@ def format_tables(rows: list[dict], budget_factor: int) -> str:
     return "\n".join(out)
 
 
-def plot_ecdf(runs: list[dict], out: Path, budget_factor: int) -> None:
+def plot_ecdf(runs: list[dict], out: Path, budget_factor: int, force: bool = False) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -189,8 +193,7 @@ def plot_ecdf(runs: list[dict], out: Path, budget_factor: int) -> None:
         ax.legend(fontsize=8, loc="upper left")
     fig.suptitle(f"Runtime ECDF, popsize {POPSIZE}, budget {budget_factor} x dim, domain [-5, 5]", fontsize=10)
     fig.tight_layout()
-    for ext in ("png", "svg"):
-        fig.savefig(out / f"bbob_ecdf.{ext}", dpi=130)
+    save_figure(fig, out / "bbob_ecdf", ("png", "svg"), dpi=130, force=force)
     plt.close(fig)
 
 
@@ -204,7 +207,14 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="dimensions 2 5, 2 instances, 50 x dim")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--force", action="store_true", help="replace the files an earlier run wrote into --out")
     a = ap.parse_args(argv)
+    try:  # before hours of runs: a file that would not be replaced
+        for name in ("bbob_ecdf.png", "bbob_ecdf.svg", "bbob_summary.csv", "bbob_runs.csv", "bbob.json"):
+            check_replaceable(a.out / name, a.force, what="file")
+    except CoopidError as exc:
+        print(f"bbob_comparison.py: error: {exc.cli_message()}", file=sys.stderr)
+        return 2
     try:
         import cocoex  # noqa: F401  (the benchmark suite; imported by the workers)
     except ImportError:
@@ -213,7 +223,6 @@ def main(argv=None) -> int:
         return 2
     if a.quick:
         a.dimensions, a.instances, a.budget_factor = [2, 5], 2, 50
-    a.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     tasks = [(d, f, i, m, i - 1, a.budget_factor * d) for d in sorted(a.dimensions, reverse=True)
              for f in a.functions for i in range(1, a.instances + 1) for m in a.methods]
@@ -231,12 +240,12 @@ def main(argv=None) -> int:
     mism = sum((r["final_precision"] <= 1e-8) != r["coco_final_target_hit_any_time"] for r in runs
                if r["evaluated"] == r["budget"])
     print(f"\nruns whose 1e-8 hit disagrees with cocoex final_target_hit (exact-budget runs): {mism}")
-    plot_ecdf(runs, a.out, a.budget_factor)
-    with open(a.out / "bbob_summary.csv", "w", newline="") as fh:
+    plot_ecdf(runs, a.out, a.budget_factor, a.force)
+    with text_file(a.out / "bbob_summary.csv", a.force) as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    with open(a.out / "bbob_runs.csv", "w", newline="") as fh:
+    with text_file(a.out / "bbob_runs.csv", a.force) as fh:
         w = csv.writer(fh)
         w.writerow(["dim", "function", "instance", "method", "seed", "budget", "final_precision", "evals_to_1e-2",
                     "evals_to_1e-8", "wall_time_s"])
@@ -251,7 +260,8 @@ def main(argv=None) -> int:
             "domain": "SearchDomain(init_low=-5, init_high=5, lower=-5, upper=5, min_gene=None)",
             "seed": "instance - 1", "fitness_seen": "f - f_opt (hea+10: f - f_opt + 10)",
             "runtime_s": wall, "workers": a.workers}
-    (a.out / "bbob.json").write_text(json.dumps({"meta": meta, "summary": rows}, indent=2))
+    text = json.dumps({"meta": meta, "summary": rows}, indent=2)
+    write_file(a.out / "bbob.json", lambda fh: fh.write(text.encode()), force=a.force)
     print(f"wrote {a.out}; runtime {wall:.0f} s for {len(runs)} runs")
     return 0
 

@@ -40,11 +40,16 @@ import argparse
 import csv
 import json
 import math
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from coopid.exceptions import CoopidError
+from coopid.outputs import check_replaceable, text_file, write_file
+from coopid.viz.plots import save_figure
 
 HERE = Path(__file__).parent
 DEFAULT_OUT = HERE.parent / "docs" / "comparison"
@@ -214,7 +219,7 @@ def format_tables(table: dict) -> str:
     return "\n".join(lines)
 
 
-def plot(runs: list[dict], table: dict, out: Path, budget: int) -> list[list]:
+def plot(runs: list[dict], table: dict, out: Path, budget: int, force: bool = False) -> list[list]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -259,13 +264,12 @@ def plot(runs: list[dict], table: dict, out: Path, budget: int) -> list[list]:
     fig.suptitle(f"Best-so-far fitness, median and interquartile band over seeds; popsize {POPSIZE}, "
                  f"budget {budget}", fontsize=10)
     fig.tight_layout()
-    for ext in ("png", "svg"):
-        fig.savefig(out / f"convergence.{ext}", dpi=130)
+    save_figure(fig, out / "convergence", ("png", "svg"), dpi=130, force=force)
     plt.close(fig)
     return rows
 
 
-def plot_landscape(grids: dict, optimum: dict, table: dict, out: Path) -> None:
+def plot_landscape(grids: dict, optimum: dict, table: dict, out: Path, force: bool = False) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -298,8 +302,7 @@ def plot_landscape(grids: dict, optimum: dict, table: dict, out: Path) -> None:
         ax.set_title(f"{PROBLEMS[problem][0]} base, 2 gains: {len(kp)} x {len(kd)} log grid")
         ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    for ext in ("png", "svg"):
-        fig.savefig(out / f"landscape.{ext}", dpi=130)
+    save_figure(fig, out / "landscape", ("png", "svg"), dpi=130, force=force)
     plt.close(fig)
 
 
@@ -329,11 +332,20 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="processes (2)")
     ap.add_argument("--quick", action="store_true", help="2 seeds, budget 100, 21 x 17 grid: a smoke test")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder ({DEFAULT_OUT})")
+    ap.add_argument("--force", action="store_true", help="replace the files an earlier run wrote into --out")
     a = ap.parse_args(argv)
     if a.quick:
         a.seeds, a.budget, a.grid = 2, 100, (21, 17)
     nm2, nm6 = (60, 120) if a.quick else (400, 1500)
-    a.out.mkdir(parents=True, exist_ok=True)
+    outputs = (["convergence.png", "convergence.svg", "landscape.png", "landscape.svg", "curves.csv", "runs.csv",
+                "summary.csv", "summary.json"]
+               + [f"grid_{p}.csv" for p in a.problems if PROBLEMS[p][1] == "paper"])
+    try:  # before hours of runs: a file that would not be replaced
+        for name in outputs:
+            check_replaceable(a.out / name, a.force, what="file")
+    except CoopidError as exc:
+        print(f"compare_optimizers.py: error: {exc.cli_message()}", file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     two = [p for p in a.problems if PROBLEMS[p][1] == "paper"]
     kp = np.logspace(0, 5, a.grid[0])
@@ -428,13 +440,13 @@ def main(argv=None) -> int:
             print(f"  within {100 * float(tol):g}%: {100 * s['fraction_of_log_grid']:.2f}% of the grid; {rng}")
 
     # files
-    curve_rows = plot(runs, table, a.out, a.budget)
-    plot_landscape(grids, optimum, table, a.out)
-    with open(a.out / "curves.csv", "w", newline="") as fh:
+    curve_rows = plot(runs, table, a.out, a.budget, a.force)
+    plot_landscape(grids, optimum, table, a.out, a.force)
+    with text_file(a.out / "curves.csv", a.force) as fh:
         w = csv.writer(fh)
         w.writerow(["problem", "method", "evaluations", "q25", "median", "q75"])
         w.writerows([r[:3] + [f"{v:.6g}" for v in r[3:]] for r in curve_rows])
-    with open(a.out / "runs.csv", "w", newline="") as fh:
+    with text_file(a.out / "runs.csv", a.force) as fh:
         w = csv.writer(fh)
         w.writerow(["problem", "method", "seed", "best_f", "best_x", "evals_to_1pct", "generations",
                     "evaluated", "diverged_evals", "wall_time_s"])
@@ -443,7 +455,7 @@ def main(argv=None) -> int:
             w.writerow([r["problem"], r["method"], r["seed"], f"{r['best_f']:.6f}",
                         " ".join(f"{v:.6g}" for v in r["best_x"]), "" if math.isinf(e) else int(e),
                         r["generations"], r["evaluated"], r["diverged"], f"{r['wall_time']:.2f}"])
-    with open(a.out / "summary.csv", "w", newline="") as fh:
+    with text_file(a.out / "summary.csv", a.force) as fh:
         w = csv.writer(fh)
         w.writerow(["problem", "method", "median", "best", "worst", "q25", "q75", "evals_to_1pct_median",
                     "never_within_1pct", "seeds", "gap_best_pct", "gap_median_pct", "best_x"])
@@ -460,7 +472,7 @@ def main(argv=None) -> int:
                 w.writerow([p, "reference optimum", f"{t['optimum']['f']:.6f}"] + [""] * 9 +
                            [" ".join(f"{v:.6g}" for v in t["optimum"]["x"])])
     for p, (gkp, gkd, F) in grids.items():
-        with open(a.out / f"grid_{p}.csv", "w", newline="") as fh:
+        with text_file(a.out / f"grid_{p}.csv", a.force) as fh:
             w = csv.writer(fh)
             w.writerow(["kp", "kd", "fitness"])
             for i, x in enumerate(gkp):
@@ -476,8 +488,8 @@ def main(argv=None) -> int:
             "nelder_mead_maxfev": {"2": nm2, "6": nm6}, "workers": a.workers,
             "runtime_s": {"runs_and_grid": t1 - t0, "refinement": t2 - t1, "total": time.perf_counter() - t0},
             "coopid": getattr(coopid, "__version__", None)}
-    (a.out / "summary.json").write_text(json.dumps({"meta": meta, "tables": table, "grid_stats": gstats},
-                                                   indent=2, default=float))
+    text = json.dumps({"meta": meta, "tables": table, "grid_stats": gstats}, indent=2, default=float)
+    write_file(a.out / "summary.json", lambda fh: fh.write(text.encode()), force=a.force)
     print(f"\nwrote {a.out}; runtime {time.perf_counter() - t0:.0f} s "
           f"(runs and grid {t1 - t0:.0f} s, refinement {t2 - t1:.0f} s)")
     return 0

@@ -25,17 +25,9 @@ import coopid
 from coopid.cli.simulate import format_summary
 from coopid.exceptions import CoopidError
 from coopid.trajectories import parse_trajectory
+from coopid.viz.plots import write_figures
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def write_figures(result, folder: Path) -> list[Path]:
-    """The run's figures, with coopid's figure writer wherever this version keeps it."""
-    try:
-        from coopid.viz.plots import write_figures as write
-    except ImportError:
-        from coopid.plots import write_figures as write
-    return write(result, folder, formats=("png",), dpi=110)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,10 +48,10 @@ def main(argv: list[str] | None = None) -> int:
         run = result.save(Path(args.out) / args.base, force=True)  # replaces only an earlier run
         print(format_summary(result, run))
         figures = Path(args.out) / f"{args.base}-figures"
-        written = coopid.results.atomic_directory(figures, lambda tmp: write_figures(result, tmp), force=True)
-        print(f"  figures             {written} ({len(list(written.glob('*.png')))} PNG files)")
+        written = write_figures(result, figures, formats=("png",), dpi=110, force=True)  # only an earlier set
+        print(f"  figures             {figures} ({len(written)} PNG files)")
     except CoopidError as exc:
-        print(f"own_system.py: error: {exc}", file=sys.stderr)
+        print(f"own_system.py: error: {exc.cli_message()}", file=sys.stderr)
         return 2
     return 1 if result.diverged else 0
 

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import coopid
 from coopid.exceptions import CoopidError
+from coopid.outputs import check_replaceable
 from coopid.viz.replay import replay
 
 HERE = Path(__file__).parent
@@ -73,8 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.t_final > 0:
         parser.error("--t-final must be positive")
     try:
-        if args.html is not None and args.html.exists() and not args.force:
-            raise coopid.OutputExists(f"{args.html} exists; pass --force to replace it")
+        if args.html is not None:  # before the simulations: a path that would be refused
+            check_replaceable(args.html, args.force, what="file")
         folders = simulate_both(args.t_final, args.runs)
         rep = replay(folders, html=args.html, force=args.force, port=args.port, wrenches=args.wrenches,
                      open_browser=args.html is None and not args.no_open)
@@ -88,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
                 except KeyboardInterrupt:
                     pass
     except CoopidError as exc:
-        print(f"replay_meshcat: error: {exc}", file=sys.stderr)
+        print(f"replay_meshcat: error: {exc.cli_message()}", file=sys.stderr)
         return 2
     return 0
 

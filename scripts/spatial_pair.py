@@ -71,7 +71,7 @@ def main() -> None:
               f"{1e3 * e[:, :3].max():.2f} mm, max orientation error {1e3 * e[:, 3:].max():.2f} mrad; "
               f"error at the end {1e3 * np.linalg.norm(result.object_error[-1, :3]):.3f} mm")
         folder = result.save(args.out / "runs" / label, force=True)
-        write_figures(result, args.out / "figures" / label, formats="png", dpi=90)
+        write_figures(result, args.out / "figures" / label, formats="png", dpi=90, force=True)
         runs.append(folder)
     t0 = time.perf_counter()
     rep = replay(runs, html=args.out / "replay.html", force=True)

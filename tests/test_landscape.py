@@ -49,4 +49,4 @@ def test_draws_into_given_axes_and_checks_shapes(tmp_path):
     files = save_figure(own, tmp_path / "sub" / "land", ("png", "svg"))
     assert [f.name for f in files] == ["land.png", "land.svg"]
     assert all(f.stat().st_size > 1000 for f in files)
-    assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["land.png", "land.svg"]  # no leftovers
+    assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == [".coopid-outputs.json", "land.png", "land.svg"]

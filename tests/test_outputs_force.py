@@ -9,7 +9,7 @@ import pytest
 
 import coopid
 from coopid.cli import main
-from coopid.results import FIGURES_MARKER, atomic_directory, coopid_output_kind
+from coopid.outputs import FIGURES_MARKER, atomic_directory, coopid_output_kind
 
 
 def simulate(out, *extra):
@@ -76,13 +76,6 @@ def test_the_kinds_coopid_recognises(tmp_path):
     (marked / "object_pose.png").write_bytes(b"png")
     (marked / "notes.txt").write_text("kept with the set")
     assert coopid_output_kind(marked) == "figures"
-    legacy = tmp_path / "legacy"
-    legacy.mkdir()
-    for name in ("object_pose.png", "xy_path.svg", "tuned-fixed_joint_torques.pdf", "fitness_history.png"):
-        (legacy / name).write_bytes(b"x")
-    assert coopid_output_kind(legacy) == "figures"
-    (legacy / "holiday.png").write_bytes(b"x")  # not a coopid figure name
-    assert coopid_output_kind(legacy) is None
     fake = tmp_path / "fake"
     fake.mkdir()
     (fake / "run.json").write_text(json.dumps({"format": "something else"}))

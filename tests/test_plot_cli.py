@@ -1,10 +1,8 @@
-"""``coopid plot`` (coopid.cli.plot) and the deprecated coopid.plots alias."""
+"""``coopid plot`` (coopid.cli.plot)."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
-import sys
 
 import matplotlib
 
@@ -46,8 +44,9 @@ def test_cmd_plot_writes_refuses_and_replaces(floating_run, tmp_path, capsys):
     # the figures, and the marker that makes the folder a coopid figure set for a later --force
     assert sorted(p.name for p in out.iterdir()) == sorted([f"{n}.png" for n in plots.FIGURES] + ["figures.json"])
     (out / "mine.txt").write_text("keep")
-    with pytest.raises(coopid.OutputExists, match="--force"):
+    with pytest.raises(coopid.OutputExists, match="force=True") as info:
         args.func(args)
+    assert "pass --force" in info.value.cli_message()
     assert (out / "mine.txt").exists()
     args = _plot_parser().parse_args(["plot", str(run), "--out", str(out), "--force", "--format", "svg",
                                       "--dpi", "40"])
@@ -88,15 +87,3 @@ def test_coopid_main_runs_plot(floating_run, tmp_path, capsys):
     assert cli.main(["plot", str(tmp_path / "nope"), "--out", str(tmp_path / "f2")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("coopid plot: error:") and "Traceback" not in err
-
-
-# -- the old import path --------------------------------------------------------------------------
-def test_coopid_plots_warns_and_still_exposes_the_api(monkeypatch, floating_run, tmp_path):
-    monkeypatch.delitem(sys.modules, "coopid.plots", raising=False)
-    with pytest.warns(DeprecationWarning, match="coopid.viz.plots"):
-        old = importlib.import_module("coopid.plots")
-    assert old.write_figures is plots.write_figures
-    assert old.add_plot_parser is plot_cli.add_parser and old.cmd_plot is plot_cli.run
-    assert set(plots.__all__) | {"add_plot_parser", "cmd_plot"} == set(old.__all__)
-    paths = old.write_figures(floating_run, tmp_path / "figs", formats="png", dpi=30)
-    assert [p.stem for p in paths] == list(old.FIGURES)

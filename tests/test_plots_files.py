@@ -47,8 +47,12 @@ def test_write_figures_writes_every_figure_atomically(floating_run, fixed_run, t
     assert len(plt.get_fignums()) == n_figs  # not registered with pyplot
     assert [p.name for p in paths[::2]] == [f"hand-{n}.png" for n in plots.FIGURES]
     assert all(p.stat().st_size > 1000 for p in paths)
-    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == sorted(p.name for p in paths)
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == sorted([p.name for p in paths] + ["figures.json"])
     assert (tmp_path / "figs" / "hand-xy_path.svg").read_text().lstrip().startswith("<?xml")
+    assert coopid.outputs.coopid_output_kind(tmp_path / "figs") == "figures"  # a figure set, as coopid plot writes
+    with pytest.raises(coopid.OutputExists, match="exists"):
+        plots.write_figures(floating_run, tmp_path / "figs", formats="png")
+    assert len(plots.write_figures(floating_run, tmp_path / "figs", formats="png", dpi=20, force=True)) == 7
     paths = plots.write_figures(fixed_run, tmp_path / "fixed", formats=".PNG", dpi=30)
     assert len(paths) == len(plots.FIGURES) - 1 and not any("base_motion" in p.name for p in paths)
     with pytest.raises(coopid.UnknownName, match="'png'"):

@@ -26,7 +26,7 @@ def spatial_run(tmp_path_factory):
 def test_spatial_figures_are_written_with_the_planar_names(spatial_run, tmp_path):
     import matplotlib.image
 
-    paths = plots.write_figures(spatial_run, tmp_path, formats="png", dpi=80)
+    paths = plots.write_figures(spatial_run, tmp_path / "figs", formats="png", dpi=80)
     assert [p.stem for p in paths] == list(plots.FIGURES)  # a free base: base motion too
     for p in paths:
         img = matplotlib.image.imread(str(p))

@@ -1,8 +1,7 @@
-"""``coopid replay``, ``python -m coopid.replay`` (the deprecated alias) and the replay script."""
+"""``coopid replay`` (``python -m coopid replay``) and the replay script."""
 
 from __future__ import annotations
 
-import importlib
 import re
 import socket
 import subprocess
@@ -16,14 +15,11 @@ pytest.register_assert_rewrite("replay_support")
 
 from replay_support import ROOT  # noqa: E402
 
-import coopid.cli.replay  # noqa: E402
-from coopid.viz import replay as rp  # noqa: E402  (after the meshcat check)
-
 pytest_plugins = ["replay_support"]
 
 
 def test_cli_serves_for_a_duration(runs):
-    proc = subprocess.Popen([sys.executable, "-m", "coopid.replay", *map(str, runs), "--port", "0",
+    proc = subprocess.Popen([sys.executable, "-m", "coopid", "replay", *map(str, runs), "--port", "0",
                              "--no-open", "--duration", "3"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
@@ -50,13 +46,3 @@ def test_script_writes_side_by_side_html(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert html.is_file() and "hand-floating" in proc.stdout
     assert (tmp_path / "runs" / "hand-fixed" / "run.json").is_file()
-
-
-def test_old_module_warns_and_still_works(monkeypatch):
-    """``coopid.replay`` (before coopid.viz.replay) still works for one release, with a warning."""
-    monkeypatch.delitem(sys.modules, "coopid.replay", raising=False)
-    with pytest.warns(DeprecationWarning, match=r"coopid\.replay moved to coopid\.viz\.replay"):
-        old = importlib.import_module("coopid.replay")
-    assert old.replay is rp.replay and old.show is rp.show and old.MeshcatServer is rp.MeshcatServer
-    assert set(rp.__all__) <= set(old.__all__)
-    assert old.add_replay_parser is coopid.cli.replay.add_parser and old.cmd_replay is coopid.cli.replay.run

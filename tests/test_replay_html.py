@@ -25,7 +25,8 @@ def test_static_html_is_complete_atomic_and_never_overwritten(runs, tmp_path, no
     assert [r.base for r in rep.runs] == ["fixed", "floating"]
     assert rep.runs[0].frames == int(RUN_SECONDS * 30) + 1
     assert "wrote" in rep.summary() and "hand-floating" in rep.summary()
-    assert [p.name for p in out.parent.iterdir()] == ["replay.html"]  # no temporary left
+    # no temporary left; the manifest lists the page as coopid's, for a later --force
+    assert sorted(p.name for p in out.parent.iterdir()) == [".coopid-outputs.json", "replay.html"]
     html = out.read_text()
     page_script = html.split("new MeshCat.Viewer")[1]
     assert ".connect(" not in page_script, "the offline replay must not try to reach a server"
@@ -51,7 +52,7 @@ def test_static_html_is_complete_atomic_and_never_overwritten(runs, tmp_path, no
     assert code == 2 and "exists" in err and "--force" in err
     code, stdout, _ = cli(str(runs[0]), "--html", str(out), "--force")
     assert code == 0 and "wrote" in stdout and out.read_bytes() != before
-    assert [p.name for p in out.parent.iterdir()] == ["replay.html"]
+    assert sorted(p.name for p in out.parent.iterdir()) == [".coopid-outputs.json", "replay.html"]
 
 
 @needs_chromium
@@ -66,5 +67,5 @@ def test_static_html_replays_in_chromium(runs, tmp_path):
 
 
 def test_html_that_is_a_folder(runs, tmp_path, no_servers_left):
-    with pytest.raises(rp.ReplayError, match="is a folder"):
+    with pytest.raises(OutputExists, match="is a folder"):
         rp.replay(runs[:1], html=tmp_path, force=True)

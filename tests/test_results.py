@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import coopid
-from coopid.results import FORMAT_VERSION, atomic_directory
+from coopid.outputs import atomic_directory
+from coopid.results import FORMAT_VERSION
 
 
 @pytest.fixture(scope="module")

@@ -83,14 +83,18 @@ def test_spec_needs_neither_pinocchio_nor_numpy():
     root = Path(coopid.spec.__file__).parent
     seen, todo, outside = set(), ["spec"], set()
     while todo:
-        name = todo.pop()
+        name = todo.pop()  # dotted, below coopid
         if name in seen:
             continue
         seen.add(name)
-        tree = ast.parse((root / f"{name}.py").read_text())
-        for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and node.level == 1:
-                todo.append(node.module)
+        module = root / f"{name.replace('.', '/')}.py"
+        is_package = not module.is_file()
+        path = root / name.replace(".", "/") / "__init__.py" if is_package else module
+        package = name.split(".") if is_package else name.split(".")[:-1]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level >= 1:
+                base = package[:len(package) - (node.level - 1)]
+                todo.append(".".join(base + ([node.module] if node.module else [])))
             elif isinstance(node, ast.ImportFrom):
                 outside.add(node.module.split(".")[0])
             elif isinstance(node, ast.Import):

@@ -32,6 +32,10 @@ __all__ = [
 class CoopidError(Exception):
     """Root of all coopid errors."""
 
+    def cli_message(self) -> str:
+        """The message in the command line's words (``--force`` for ``force=True``); the same by default."""
+        return str(self)
+
 
 class InvalidArgument(CoopidError, ValueError):
     """An argument has a value coopid cannot use.
@@ -92,7 +96,27 @@ class ResultFormatError(CoopidError):
 
 
 class OutputExists(CoopidError):
-    """An output path that exists and would be overwritten without ``force``."""
+    """An output path that exists: not replaced without ``force``, nor ever when it is not coopid's.
+
+    The message names the remedy in the caller's words: ``force=True`` from Python,
+    ``--force`` on the command line (:meth:`cli_message`); in ``message``, ``{path}`` stands
+    for the path and ``{force}`` for the option.
+
+    Attributes:
+        path: The output path.
+    """
+
+    def __init__(self, message: str, path: object = None) -> None:
+        self.path = path
+        self.template = message
+        super().__init__(self._words("force=True"))
+
+    def _words(self, force: str) -> str:
+        return self.template.replace("{path}", str(self.path)).replace("{force}", force)
+
+    def cli_message(self) -> str:
+        """The message with ``--force`` for the option."""
+        return self._words("--force")
 
 
 class MissingDependency(CoopidError, ImportError):

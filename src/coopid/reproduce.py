@@ -36,8 +36,9 @@ from .defaults import (
     SIM_T_FINAL,
 )
 from .exceptions import InvalidArgument
+from .outputs import atomic_directory
 from .report import BASES, PAPER_CLAIMS, render_report, report_numbers
-from .results import atomic_directory, versions
+from .results import versions
 
 __all__ = ["ReproduceConfig", "reproduce", "report_numbers", "render_report", "PAPER_CLAIMS"]
 
@@ -192,7 +193,7 @@ def _run_figures(run: Path, folder: Path, formats: tuple[str, ...]) -> None:
 def _tuning_figures(folder: Path, base: str, formats: tuple[str, ...]) -> None:
     """figures/tuning-<base>/: the best gains and the fitness per generation of a saved tuning."""
     from .viz.plots import fitness_history, gain_history
-    from .viz.plots.files import save_figure
+    from .viz.plots.files import figure_files
 
     hist = np.load(folder / "tuning" / base / "history.npz")
     out = folder / "figures" / f"tuning-{base}"
@@ -200,14 +201,14 @@ def _tuning_figures(folder: Path, base: str, formats: tuple[str, ...]) -> None:
                                                     title=f"HEA best gains per generation, {base} base")),
                       ("fitness_history", fitness_history(hist["best_f"], hist["mean_f"],
                                                           title=f"HEA fitness per generation, {base} base"))):
-        save_figure(fig, out / name, formats)
+        figure_files(fig, out / name, formats)
         _close(fig)
 
 
 def _landscape_figure(folder: Path, formats: tuple[str, ...]) -> None:
     """figures/landscape/fitness_landscape.*: the saved landscape with the gains marked."""
     from .tuning.ablation import REFERENCE_GAINS, ablation_numbers
-    from .viz.plots.files import save_figure
+    from .viz.plots.files import figure_files
     from .viz.plots.landscape import fitness_landscape
 
     a = ablation_numbers(folder / "ablation")
@@ -219,7 +220,7 @@ def _landscape_figure(folder: Path, formats: tuple[str, ...]) -> None:
              titles["unlimited"]: {**refs, "coopid HEA, no limit": [(e["kp"], e["kd"]) for e in a["no_torque_limit"]]}}
     fig = fitness_landscape(kp, kd, {titles["limited"]: limited, titles["unlimited"]: unlimited}, marks,
                             title="Fitness (eq. 14) of the paper's two gains, fixed base")
-    save_figure(fig, folder / "figures" / "landscape" / "fitness_landscape", formats)
+    figure_files(fig, folder / "figures" / "landscape" / "fitness_landscape", formats)
 
 
 def _close(fig: Any) -> None:

@@ -25,25 +25,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .exceptions import ResultFormatError
-from .outputs import (
-    FIGURE_NAMES,
-    FIGURES_FORMAT,
-    FIGURES_MARKER,
-    OUTPUT_KINDS,
-    RUN_FORMAT,
-    atomic_directory,
-    check_replaceable,
-    coopid_output_kind,
-)
+from .outputs import RUN_FORMAT, atomic_directory
 from .poses import pose_errors
 from .spec import BASE_MODES
 
 if TYPE_CHECKING:
     from .system import System
 
-__all__ = ["read_npz", "SimulationResult", "FORMAT", "FORMAT_VERSION", "SETTLING_TOLERANCE", "versions",
-           "atomic_directory", "check_replaceable", "coopid_output_kind", "FIGURES_MARKER", "FIGURES_FORMAT",
-           "FIGURE_NAMES", "OUTPUT_KINDS"]
+__all__ = ["read_npz", "SimulationResult", "FORMAT", "FORMAT_VERSION", "SETTLING_TOLERANCE", "versions"]
 
 FORMAT = RUN_FORMAT
 FORMAT_VERSION = 1

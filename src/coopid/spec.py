@@ -373,14 +373,22 @@ class SystemSpec:
 
         return cls.from_dict(read_system_table(path), where=str(path))
 
-    def to_toml(self, path: str | os.PathLike) -> Path:
+    def to_toml(self, path: str | os.PathLike, force: bool = False) -> Path:
         """Write the spec as a system file that :meth:`from_toml` reads back equal.
 
         URDF paths inside the file's folder are written relative to it, others absolute.
 
+        Args:
+            path: The ``.toml`` file to write.
+            force: Replace ``path`` if it is a system file coopid wrote; a file of the user's
+                (one written by hand, or edited since) is never replaced.
+
         Returns:
             The path written.
+
+        Raises:
+            OutputExists: ``path`` exists and ``force`` is false, or coopid did not write it.
         """
         from .system_file import write_system_table
 
-        return write_system_table(self.to_dict(absolute=True), path)
+        return write_system_table(self.to_dict(absolute=True), path, force=force)

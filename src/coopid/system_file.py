@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import SpecError
+from .outputs import write_file
 
 __all__ = ["is_system_file", "read_system_table", "toml_value", "write_system_table"]
 
@@ -87,18 +88,23 @@ def read_system_table(path: str | os.PathLike) -> dict[str, Any]:
     return data
 
 
-def write_system_table(data: Mapping[str, Any], path: str | os.PathLike) -> Path:
+def write_system_table(data: Mapping[str, Any], path: str | os.PathLike, force: bool = False) -> Path:
     """Write a spec's table (:meth:`SystemSpec.to_dict` with absolute paths) as a system file.
 
-    URDFs in the file's folder (or below it) are written relative to it, others absolute; the
-    file is written to a temporary name and renamed into place.
+    URDFs in the file's folder (or below it) are written relative to it, others absolute. The
+    file is one of coopid's outputs on its own (:func:`coopid.outputs.write_file`): written
+    atomically, and an existing file replaced only with ``force`` and only when coopid wrote it.
 
     Args:
         data: The spec's keys and values.
-        path: The ``.toml`` file to write (replaced if it exists).
+        path: The ``.toml`` file to write.
+        force: Replace ``path`` if it is a system file coopid wrote (never one of the user's).
 
     Returns:
         The path written.
+
+    Raises:
+        OutputExists: ``path`` exists and ``force`` is false, or coopid did not write it.
     """
     path = Path(path)
     folder = path.absolute().parent
@@ -123,11 +129,8 @@ def write_system_table(data: Mapping[str, Any], path: str | os.PathLike) -> Path
             lines += ["", f"[[{key}]]"] + [f"{_key(k)} = {toml_value(v)}" for k, v in item.items()]
     for key, table in tables.items():
         lines += ["", f"[{_key(key)}]"] + [f"{_key(k)} = {toml_value(v)}" for k, v in table.items()]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
-    return path
+    text = ("\n".join(lines) + "\n").encode("utf-8")
+    return write_file(path, lambda fh: fh.write(text), force=force)
 
 
 def _key(key: str) -> str:

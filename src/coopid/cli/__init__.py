@@ -52,7 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except CoopidError as exc:
-        print(f"coopid {args.command}: error: {exc}", file=sys.stderr)
+        print(f"coopid {args.command}: error: {exc.cli_message()}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"coopid {args.command}: interrupted; nothing was written", file=sys.stderr)

@@ -3,17 +3,13 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ..defaults import CONTROL_PERIOD
-from ..exceptions import OutputExists
 from ..presets import preset_names
-from ..results import check_replaceable
 from ..spec import BASE_MODES
 from .argtypes import integer, real
 
-__all__ = ["add_system_options", "control_period", "finite", "int_at_least", "nonnegative", "positive",
-           "refuse_existing"]
+__all__ = ["add_system_options", "control_period", "finite", "int_at_least", "nonnegative", "positive"]
 
 positive = real(0, strict=True)
 nonnegative = real(0)
@@ -40,16 +36,3 @@ def add_system_options(parser: argparse.ArgumentParser) -> None:
                         help=f"system preset ({', '.join(preset_names())}) or the path of a system "
                              "file (.toml, see docs/own-robot.md) (default: paper)")
     parser.add_argument("--base", default="fixed", choices=BASE_MODES, help="base mode (default: fixed)")
-
-
-def refuse_existing(out: Path, force: bool) -> None:
-    """Refuse an existing ``out`` unless ``force`` and it is coopid's own output.
-
-    Checked before any time is spent; :func:`coopid.outputs.check_replaceable` says why.
-
-    Raises:
-        OutputExists: ``out`` exists without ``--force``, or is not a coopid output.
-    """
-    if (out.exists() or out.is_symlink()) and not force:
-        raise OutputExists(f"{out} exists; pass --force to replace it")
-    check_replaceable(out, force)

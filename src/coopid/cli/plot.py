@@ -14,12 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import InvalidArgument
-from ..outputs import atomic_directory, coopid_output_kind, mark_figures
+from ..outputs import atomic_directory, check_replaceable, coopid_output_kind, mark_figures
 from ..results import SimulationResult
-from ..viz.plots.files import FIGURES, FORMATS, check_formats, write_figures
+from ..viz.plots.files import FIGURES, FORMATS, check_formats, figure_files, run_figure_files
 from ..viz.plots.runs import as_result, run_label
 from .argtypes import integer
-from .options import refuse_existing
 
 __all__ = ["TUNING_FIGURES", "add_parser", "run", "write_tuning_figures"]
 
@@ -41,7 +40,6 @@ def write_tuning_figures(tuning: Any, out_dir: Path, formats: tuple[str, ...], d
     Returns:
         The paths written.
     """
-    from ..viz.plots.files import save_figure
     from ..viz.plots.style import PYPLOT
     from ..viz.plots.tuning_figures import fitness_history, gain_history
 
@@ -56,9 +54,9 @@ def write_tuning_figures(tuning: Any, out_dir: Path, formats: tuple[str, ...], d
         PYPLOT.reset(token)
     paths = []
     for name, fig in figs.items():
-        paths += save_figure(fig, out_dir / name, formats, dpi)
+        paths += figure_files(fig, out_dir / name, formats, dpi)
     if tuning.validation is not None:
-        paths += write_figures(as_result(tuning.validation), out_dir, formats, prefix=_VALIDATION, dpi=dpi)
+        paths += run_figure_files(as_result(tuning.validation), out_dir, formats, prefix=_VALIDATION, dpi=dpi)
     return paths
 
 
@@ -122,14 +120,14 @@ def run(args: argparse.Namespace) -> int:
     if out_abs == run_abs or out_abs in run_abs.parents:
         raise InvalidArgument("--out", str(out), f"a folder that is not the run folder {run_dir} "
                                                  "and does not contain it (it would be replaced)")
-    refuse_existing(out, args.force)
+    check_replaceable(out, args.force)
     written: list[Path] = []
 
     def write(tmp: Path) -> None:
         if tuning is not None:
             written.extend(write_tuning_figures(tuning, tmp, formats, args.dpi))
         else:
-            written.extend(write_figures(result, tmp, formats, dpi=args.dpi))
+            written.extend(run_figure_files(result, tmp, formats, dpi=args.dpi))
         mark_figures(tmp, [p.name for p in written])  # so a later --force knows the folder is coopid's
 
     atomic_directory(out, write, force=args.force)

@@ -52,7 +52,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "Ctrl-C), or written to one self-contained HTML file that plays offline.")
     p.add_argument("runs", nargs="+", metavar="RUN", help="result folder written by coopid simulate")
     p.add_argument("--html", metavar="FILE", help="write a self-contained HTML replay instead of serving")
-    p.add_argument("--force", action="store_true", help="replace --html FILE if it exists")
+    p.add_argument("--force", action="store_true", help="replace --html FILE if it is a replay page coopid wrote")
     p.add_argument("--port", type=_port, default=None,
                    help=f"web port on 127.0.0.1 (default: first free from {DEFAULT_PORT}; 0: any free)")
     p.add_argument("--wrenches", action="store_true", help="draw the grasp forces as arrows")

@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, SIM_T_FINAL
+from ..outputs import check_replaceable
 from ..viz.plots.files import FORMATS
-from .options import int_at_least, positive, refuse_existing
+from .options import int_at_least, positive
 
 __all__ = ["add_parser", "run"]
 
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from ..reproduce import ReproduceConfig, reproduce
 
     out = Path(args.out)
-    refuse_existing(out, args.force)
+    check_replaceable(out, args.force)
     if args.quick:
         cfg = ReproduceConfig(popsize=6, generations=3, seed=args.seed, t_final=1.0, workers=args.workers,
                               formats=tuple(args.format), landscape_points=15)

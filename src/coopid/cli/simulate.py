@@ -8,8 +8,9 @@ from typing import Any
 
 from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
 from ..engine import ENGINES
+from ..outputs import check_replaceable
 from ..trajectories import TRAJECTORY_KINDS
-from .options import add_system_options, control_period, finite, nonnegative, positive, refuse_existing
+from .options import add_system_options, control_period, finite, nonnegative, positive
 
 __all__ = ["TRAJECTORIES", "add_parser", "format_summary", "run"]
 
@@ -64,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from ..trajectories import parse_trajectory
 
     out = Path(args.out)
-    refuse_existing(out, args.force)  # before spending the run's time
+    check_replaceable(out, args.force)  # before spending the run's time
     system = load_system(args.system, base=args.base)
     trajectory = parse_trajectory(args.trajectory, system)
     limit = None if isinstance(args.torque_limit, _DefaultLimit) else args.torque_limit

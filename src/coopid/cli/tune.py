@@ -13,11 +13,11 @@ import numpy as np
 
 from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
 from ..exceptions import CoopidError, InvalidArgument, OutputExists
-from ..results import coopid_output_kind
+from ..outputs import check_replaceable, coopid_output_kind
 from ..trajectories import TRAJECTORY_KINDS
 from ..tuning.fitness import GAIN_SPACES
 from ..tuning.optimizers import OPTIMIZERS
-from .options import add_system_options, int_at_least, positive, refuse_existing
+from .options import add_system_options, int_at_least, positive
 
 __all__ = ["add_parser", "format_tuning", "partial_folder", "run"]
 
@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     partial = partial_folder(out)
     finished = args.resume and coopid_output_kind(out) == "tuning"  # extended in place
     if not finished:
-        refuse_existing(out, args.force)
+        check_replaceable(out, args.force)
     system = load_system(args.system, base=args.base, visual=False)  # a tuning draws nothing
     trajectory = _trajectory(args, system, out, partial)  # a bad one is refused before any work
     wrote_checkpoint = False
@@ -129,8 +129,8 @@ def run(args: argparse.Namespace) -> int:
         wrote_checkpoint = True
     if partial.exists() and not args.resume:
         if not args.force:
-            raise OutputExists(f"an interrupted run of {out} is in {partial}; pass --resume to continue it "
-                               "or --force to start again")
+            raise OutputExists(f"an interrupted run of {{path}} is in {partial}; pass --resume to continue it "
+                               "or {force} to start again", out)
         shutil.rmtree(partial)
     limit = None if isinstance(args.torque_limit, _DefaultLimit) else args.torque_limit
     options = {"torque_limit": limit}

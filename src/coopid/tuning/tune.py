@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import CoopidError, InvalidArgument, ResultFormatError
-from ..outputs import TUNING_FORMAT
-from ..results import SimulationResult, atomic_directory, read_npz, versions
+from ..outputs import TUNING_FORMAT, atomic_directory
+from ..results import SimulationResult, read_npz, versions
 from ..system import System
 from ..trajectories import CircleTrajectory, trajectory_from_dict
 from .evaluate import make_evaluator

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from ...exceptions import MissingDependency
 from .arm_base_figures import base_forces, base_motion, internal_forces, joint_torques
-from .files import FIGURES, FORMATS, figures, write_figures
+from .files import FIGURES, FORMATS, figures, save_figure, write_figures
 from .object_figures import object_pose, object_velocity, xy_path
 from .runs import run_label
 from .style import COLORS
@@ -37,4 +37,4 @@ from .tuning_figures import fitness_history, gain_history
 
 __all__ = ["COLORS", "FIGURES", "FORMATS", "MissingDependency", "base_forces", "base_motion", "figures",
            "fitness_history", "gain_history", "internal_forces", "joint_torques", "object_pose",
-           "object_velocity", "run_label", "write_figures", "xy_path"]
+           "object_velocity", "run_label", "save_figure", "write_figures", "xy_path"]

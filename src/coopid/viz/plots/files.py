@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ...exceptions import InvalidArgument, UnknownName
-from ...outputs import atomic_file
+from ...outputs import atomic_directory, atomic_file, check_replaceable, mark_figures, write_file
 from ...results import SimulationResult
 from .arm_base_figures import base_forces, base_motion, internal_forces, joint_torques
 from .object_figures import object_pose, object_velocity, xy_path
@@ -19,7 +19,8 @@ from .style import PYPLOT
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURES", "FORMATS", "check_formats", "figures", "save_atomic", "save_figure", "write_figures"]
+__all__ = ["FIGURES", "FORMATS", "check_formats", "figure_files", "figures", "run_figure_files", "save_atomic",
+           "save_figure", "write_figures"]
 
 #: File formats :func:`write_figures` and ``coopid plot`` write.
 FORMATS = ("png", "svg", "pdf", "eps", "ps")
@@ -80,68 +81,126 @@ def check_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _metadata(fmt: str) -> dict[str, Any] | None:
+    """SVG and PDF files carry no date, so the same figure gives the same file."""
+    return {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt)
+
+
 def save_atomic(fig: Figure, path: Path, fmt: str, dpi: float) -> None:
     """Save ``fig`` as ``path`` in format ``fmt`` atomically (:func:`coopid.outputs.atomic_file`).
 
-    SVG and PDF files carry no date, so the same figure gives the same file.
+    For a file inside a folder coopid is writing (it replaces ``path`` unconditionally);
+    :func:`save_figure` writes a figure on its own.
     """
-    meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt)
-    atomic_file(path, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi, metadata=meta))
+    atomic_file(path, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi, metadata=_metadata(fmt)))
 
 
-def save_figure(fig: Figure, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"),
-                dpi: float = 150) -> list[Path]:
-    """Write ``fig`` as ``stem.<format>`` for each format, each file atomically (:func:`save_atomic`).
-
-    The figure's layout is solved for the first format only; the others reuse it (the layout
-    engine is switched off afterwards, so call this once per figure).
-
-    Args:
-        fig: A matplotlib figure.
-        stem: Path without the extension; its folder is created.
-        formats: File formats, from :data:`FORMATS`.
-        dpi: Resolution of raster formats.
-
-    Returns:
-        The files written.
-    """
-    stem = Path(stem)
+def _each_format(fig: Figure, stem: Path, formats: Sequence[str], save: Callable[[Path, str], object]) -> list[Path]:
     stem.parent.mkdir(parents=True, exist_ok=True)
     out = []
     for i, fmt in enumerate(formats):
         path = stem.with_name(f"{stem.name}.{fmt}")
-        save_atomic(fig, path, fmt, dpi)
+        save(path, fmt)
         out.append(path)
         if i == 0:  # the layout is done: the other formats reuse it instead of solving it again
             fig.set_layout_engine("none")
     return out
 
 
+def figure_files(fig: Figure, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"),
+                 dpi: float = 150) -> list[Path]:
+    """Write ``fig`` as ``stem.<format>`` inside a folder coopid is writing (files of that name replaced).
+
+    Used by the writers of coopid's folders (``coopid plot``, ``coopid reproduce``), which
+    own the whole folder; each file is written atomically (:func:`save_atomic`). The layout
+    is solved for the first format only (call this once per figure).
+
+    Returns:
+        The files written.
+    """
+    return _each_format(fig, Path(stem), formats, lambda path, fmt: save_atomic(fig, path, fmt, dpi))
+
+
+def save_figure(fig: Figure, stem: str | os.PathLike, formats: Sequence[str] = ("png", "svg"),
+                dpi: float = 150, force: bool = False) -> list[Path]:
+    """Write ``fig`` as ``stem.<format>`` for each format, each one of coopid's files on its own.
+
+    Each file is written atomically and recorded as coopid's (:func:`coopid.outputs.write_file`):
+    an existing file of that name is replaced only with ``force``, and only when coopid wrote
+    it; a file of the user's is never replaced. The figure's layout is solved for the first
+    format only; the others reuse it (the layout engine is switched off afterwards, so call
+    this once per figure).
+
+    Args:
+        fig: A matplotlib figure.
+        stem: Path without the extension; its folder is created.
+        formats: File formats, from :data:`FORMATS`.
+        dpi: Resolution of raster formats.
+        force: Replace files coopid wrote earlier.
+
+    Returns:
+        The files written.
+
+    Raises:
+        OutputExists: A file exists and ``force`` is false, or it is not one coopid wrote
+            (checked for every format before any is written).
+        UnknownName: A format that is not in :data:`FORMATS`.
+    """
+    fmts = check_formats(formats)
+    stem = Path(stem)
+    for fmt in fmts:
+        check_replaceable(stem.with_name(f"{stem.name}.{fmt}"), force, what="file")
+    return _each_format(fig, stem, fmts, lambda path, fmt: write_file(
+        path, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi, metadata=_metadata(fmt)), force=force))
+
+
+def run_figure_files(result: SimulationResult, folder: Path, formats: Sequence[str], prefix: str = "",
+                     dpi: float = 150, trajectory: Any = None) -> list[Path]:
+    """Write every figure of a run into ``folder``, a folder coopid is writing (:func:`figure_files`).
+
+    Returns:
+        The paths written, figure by figure, format by format.
+    """
+    token = PYPLOT.set(False)
+    try:
+        figs = figures(result, trajectory=trajectory)
+    finally:
+        PYPLOT.reset(token)
+    paths = []
+    for name, fig in figs.items():
+        paths += figure_files(fig, folder / f"{prefix}{name}", formats, dpi)
+    return paths
+
+
 def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | os.PathLike,
                   formats: str | Sequence[str] = ("png", "svg"), prefix: str = "",
-                  dpi: float = 150, trajectory: Any = None) -> list[Path]:
-    """Write every figure of a run into ``out_dir`` as ``{prefix}{name}.{format}``.
+                  dpi: float = 150, trajectory: Any = None, force: bool = False) -> list[Path]:
+    """Write every figure of a run as a new folder ``out_dir``, named ``{prefix}{name}.{format}``.
 
-    Each file is written to a temporary file in ``out_dir`` and renamed into place, so a
-    reader never sees half a file; existing files of the same name are replaced. The
-    figures are not registered with pyplot (no window opens, nothing to close).
+    The folder is written as a temporary folder and renamed into place, and marked as a
+    figure set (:func:`coopid.outputs.mark_figures`), as ``coopid plot`` writes it: an existing
+    ``out_dir`` is replaced only with ``force``, and only when it is one of coopid's outputs
+    (:func:`coopid.outputs.check_replaceable`). The figures are not registered with pyplot
+    (no window opens, nothing to close).
 
     Args:
         result: A result, or the path of a result folder.
-        out_dir: Folder to write into; created if missing.
+        out_dir: The folder to create.
         formats: File formats, from :data:`FORMATS`.
         prefix: Prepended to every file name (no path separators).
         dpi: Resolution of raster formats [dots per inch].
         trajectory: Passed to :func:`object_velocity`.
+        force: Replace ``out_dir`` if it is one of coopid's outputs.
 
     Returns:
-        The paths written, figure by figure, format by format.
+        The paths written (inside ``out_dir``), figure by figure, format by format.
 
     Raises:
         UnknownName: A format that is not in :data:`FORMATS`.
         InvalidArgument: Empty ``formats``, a ``prefix`` with a path separator, a bad ``dpi``,
             or an empty result.
         ResultFormatError: ``result`` is a path that holds no readable result.
+        OutputExists: ``out_dir`` exists and ``force`` is false, or it is not coopid's.
     """
     fmts = check_formats(formats)
     if os.sep in prefix or "/" in prefix:
@@ -150,14 +209,12 @@ def write_figures(result: SimulationResult | str | os.PathLike, out_dir: str | o
         raise InvalidArgument("dpi", dpi, "a positive number")
     r = as_result(result)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    token = PYPLOT.set(False)
-    try:
-        figs = figures(r, trajectory=trajectory)
-    finally:
-        PYPLOT.reset(token)
-    paths = []
-    for name, fig in figs.items():
-        paths += save_figure(fig, out / f"{prefix}{name}", fmts, dpi)
-    return paths
+    check_replaceable(out, force)
+    names: list[str] = []
 
+    def write(tmp: Path) -> None:
+        names.extend(p.name for p in run_figure_files(r, tmp, fmts, prefix, dpi, trajectory))
+        mark_figures(tmp, names)
+
+    atomic_directory(out, write, force=force)
+    return [out / name for name in names]

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ...exceptions import OutputExists, ReplayError
+from ...exceptions import ReplayError
+from ...outputs import check_replaceable
 from .html import write_html
 from .layout import DEFAULT_FPS
 from .runs import RunInfo, load_runs
@@ -104,7 +105,8 @@ def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, 
         runs: Result folders and/or :class:`~coopid.SimulationResult` objects (or one).
         html: Write the replay to this self-contained HTML file (it autoplays when opened)
             and stop the server; None: keep serving it live.
-        force: Replace an existing ``html`` file.
+        force: Replace an existing ``html`` file if it is a replay page coopid wrote (never a
+            file of the user's).
         port: Web port of the live server (see :class:`MeshcatServer`; None: first free
             from 7000, 0: any free port).
         wrenches: Draw the grasp forces as arrows.
@@ -121,17 +123,15 @@ def replay(runs, *, html: str | os.PathLike | None = None, force: bool = False, 
         A :class:`Replay`; call ``close()`` (or use ``with``) to stop a live one.
 
     Raises:
-        OutputExists: ``html`` exists and ``force`` is false (checked before any work).
+        OutputExists: ``html`` exists and ``force`` is false, or it is not a file coopid wrote
+            (checked before any work).
         ResultFormatError: A run folder that is missing, incomplete or corrupt.
         MissingReplayDependency: meshcat is not installed (also a ReplayError).
         ReplayError: No port, a run whose system cannot be loaded, bad options.
     """
     if html is not None:
         html = Path(html)
-        if html.is_dir():
-            raise ReplayError(f"{html} is a folder; give the name of the HTML file to write")
-        if html.exists() and not force:
-            raise OutputExists(f"{html} exists; pass force=True (--force) to replace it")
+        check_replaceable(html, force, what="file")
     check_options(fps, spacing, wrench_scale)
     loaded = load_runs(runs, system, labels)  # fail on bad runs before starting a server
     opts = Options(wrenches, float(fps), None if spacing is None else float(spacing), wrench_scale, True,

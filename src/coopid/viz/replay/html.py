@@ -10,15 +10,14 @@ spatial robot's links) are stored once each, however many links use them
 from __future__ import annotations
 
 import base64
-import contextlib
 import json
 import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ...exceptions import OutputExists, ReplayError
+from ...exceptions import ReplayError
+from ...outputs import check_replaceable, write_file
 
 if TYPE_CHECKING:  # pragma: no cover
     import meshcat
@@ -114,55 +113,28 @@ def share_meshes(messages: Iterable[bytes]) -> tuple[list[bytes], list[str]]:
 def write_html(viewer: meshcat.Visualizer, path: str | os.PathLike, force: bool = False) -> Path:
     """Write the viewer's scene as one self-contained HTML file that replays offline.
 
-    The file is written to a temporary file beside ``path`` and moved into place, so an
-    interrupted write leaves nothing half-written.
+    The file is one of coopid's outputs on its own (:func:`coopid.outputs.write_file`): written
+    atomically, and an existing ``path`` is replaced only with ``force`` and only when coopid
+    wrote it (a replay page written earlier, unchanged since), never a file of the user's.
 
     Args:
         viewer: The visualizer whose scene (objects, camera, animation) is saved.
         path: The HTML file to create.
-        force: Replace ``path`` if it exists.
+        force: Replace ``path`` if it is a replay page coopid wrote.
 
     Returns:
         The path written.
 
     Raises:
-        OutputExists: ``path`` exists and ``force`` is false.
-        ReplayError: ``path`` is a folder or cannot be written.
+        OutputExists: ``path`` exists and ``force`` is false, it is not a file coopid wrote,
+            or it is a folder.
+        ReplayError: ``path`` cannot be written.
     """
     path = Path(path)
-    if path.is_dir():
-        raise ReplayError(f"{path} is a folder; give the name of the HTML file to write")
-    if path.exists() and not force:
-        raise OutputExists(f"{path} exists; pass force=True (--force) to replace it")
-    html = viewer.static_html()
+    check_replaceable(path, force, what="file")
+    html = viewer.static_html().encode("utf-8")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        return write_file(path, lambda fh: fh.write(html), force=force)
     except OSError as exc:
         raise ReplayError(f"cannot write {path}: {exc.strerror or exc}") from exc
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(html)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; give it a normal file's mode
-        if force:
-            os.replace(tmp, path)
-        else:
-            try:  # a hard link never replaces a file created meanwhile
-                os.link(tmp, path)
-            except FileExistsError:
-                raise OutputExists(f"{path} exists; pass force=True (--force) to replace it") from None
-            except OSError:  # no hard links on this file system
-                if path.exists():
-                    raise OutputExists(f"{path} exists; pass force=True (--force) to replace it") from None
-                os.replace(tmp, path)
-    except OSError as exc:
-        raise ReplayError(f"cannot write {path}: {exc.strerror or exc}") from exc
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-    return path
 
