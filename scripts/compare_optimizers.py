@@ -115,13 +115,13 @@ def grid_chunk(base: str, kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
 
 
 def _fit_log(base: str, z: np.ndarray) -> float:
-    from coopid.tuning.fitness import fitness
+    from coopid.tuning.fitness import gain_fitness
 
     g = 10.0 ** np.asarray(z, float)
     if len(g) == 2:
-        v = fitness(_system(base), g[0], g[1])
+        v = gain_fitness(_system(base), g[0], g[1])
     else:
-        v = fitness(_system(base), g[:3], g[3:])
+        v = gain_fitness(_system(base), g[:3], g[3:])
     return v if math.isfinite(v) else 1e30
 
 
@@ -137,15 +137,15 @@ def refine(base: str, x0: list[float], maxfev: int) -> dict:
 
 
 def reference_gains(base: str, space: str) -> dict:
-    from coopid.tuning.fitness import fitness
+    from coopid.tuning.fitness import gain_fitness
 
     s = _system(base)
     out = {}
     for name, (kp, kd) in (("paper gains", PAPER_GAINS), ("hand-tuned", HAND_GAINS)):
         if space == "paper":
-            out[name] = fitness(s, kp, kd)
+            out[name] = gain_fitness(s, kp, kd)
         else:
-            out[name] = fitness(s, [kp] * 3, [kd] * 3)
+            out[name] = gain_fitness(s, [kp] * 3, [kd] * 3)
     return out
 
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import coopid
-from coopid.tuning.fitness import fitness
+from coopid.tuning.fitness import gain_fitness
 from coopid.tuning.tune import tune_gains
 from coopid.viz.plots import write_figures
 from coopid.viz.replay import replay
@@ -56,7 +56,7 @@ def main() -> None:
                        validate=False)
     t_tune = time.perf_counter() - t0
     kp, kd = tuned.best_gains["kp"], tuned.best_gains["kd"]
-    f_hand = fitness(bare, *HAND)
+    f_hand = gain_fitness(bare, *HAND)
     print(f"HEA, {args.popsize} x {args.generations} generations, seed {args.seed}: {t_tune:.1f} s; "
           f"kp {kp:.3f}, kd {kd:.3f}, fitness {tuned.best_fitness:.5g} (hand-tuned kp 25, kd 10: {f_hand:.5g})")
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import coopid
-from coopid.tuning.fitness import fitness
+from coopid.tuning.fitness import gain_fitness
 from coopid.tuning.tune import tune_gains
 
 HERE = Path(__file__).parent
@@ -38,7 +38,7 @@ def main() -> None:
         hand = coopid.simulate(system, coopid.CooperativeController(system, kp=16, kd=10), t_final=4.0, dt=1e-3)
         tuned = tune_gains(system, "hea", popsize=args.popsize, generations=args.generations, seed=args.seed)
         for label, run, gains, f in (
-            ("hand-tuned", hand, (16.0, 10.0), fitness(system, 16, 10)),
+            ("hand-tuned", hand, (16.0, 10.0), gain_fitness(system, 16, 10)),
             ("HEA", tuned.validation, (tuned.best_gains["kp"], tuned.best_gains["kd"]), tuned.best_fitness),
         ):
             s = run.summary()

@@ -12,7 +12,7 @@ from coopid.dynamics import compute_terms
 from coopid.exceptions import InvalidArgument
 from coopid.grasp import equal_share_map, internal_rows, split_wrench, squeeze_wrench
 from coopid.tuning.ablation import run_ablation, settling_time
-from coopid.tuning.fitness import FitnessConfig, FitnessProblem, fitness
+from coopid.tuning.fitness import FitnessConfig, FitnessProblem, gain_fitness
 from coopid.tuning.rollout import BatchRollout
 from coopid.tuning.tune import tune_gains
 
@@ -24,17 +24,17 @@ def test_no_torque_limit_changes_nothing_when_nothing_saturates(fixed_system):
     ctrl = coopid.CooperativeController(fixed_system, kp=QUIET[0], kd=QUIET[1])
     r = coopid.simulate(fixed_system, ctrl, t_final=0.5, dt=0.005)
     assert not r.saturated().any() and np.abs(r.commanded_torque).max() < 0.5 * 50
-    assert fitness(fixed_system, *QUIET, apply_torque_limit=False) == fitness(fixed_system, *QUIET)
-    limited, unlimited = fitness(fixed_system, *LOUD), fitness(fixed_system, *LOUD, apply_torque_limit=False)
+    assert gain_fitness(fixed_system, *QUIET, apply_torque_limit=False) == gain_fitness(fixed_system, *QUIET)
+    limited, unlimited = gain_fitness(fixed_system, *LOUD), gain_fitness(fixed_system, *LOUD, apply_torque_limit=False)
     assert unlimited < 0.8 * limited  # the computed torques track better than the clipped ones
-    assert unlimited == fitness(fixed_system, *LOUD, torque_limit=math.inf)
+    assert unlimited == gain_fitness(fixed_system, *LOUD, torque_limit=math.inf)
 
 
 def test_errors_after_each_step_are_the_start_errors_shifted_by_one_sample(fixed_system, tmp_path):
     ctrl = coopid.CooperativeController(fixed_system, kp=16, kd=10)
     coopid.simulate(fixed_system, ctrl, t_final=0.5, dt=0.005).save(tmp_path / "r")
     e = np.abs(coopid.SimulationResult.load(tmp_path / "r").object_error)  # t_0 .. t_N, N = 100
-    start, after = fitness(fixed_system, 16, 10), fitness(fixed_system, 16, 10, error_sample="after")
+    start, after = gain_fitness(fixed_system, 16, 10), gain_fitness(fixed_system, 16, 10, error_sample="after")
     assert start == pytest.approx(e[:-1].sum(), rel=1e-11)
     assert after == pytest.approx(e[1:].sum(), rel=1e-11)
     assert after - start == pytest.approx(e[-1].sum() - e[0].sum(), rel=1e-9)

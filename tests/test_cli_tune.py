@@ -10,7 +10,7 @@ from conftest import SMALL, InterruptAfter, same_history
 
 import coopid
 from coopid.cli import main
-from coopid.tuning.fitness import fitness
+from coopid.tuning.fitness import gain_fitness
 from coopid.tuning.tune import TuningResult, tune_gains
 
 
@@ -24,10 +24,10 @@ def test_cli_tune_the_paper_experiment(tmp_path, capsys):
     assert "best gains" in text and "validation" in text
     r = TuningResult.load(out)
     system = coopid.load_system("paper")
-    hand, paper = fitness(system, 16, 10), fitness(system, 42950.816466, 312.897062)
+    hand, paper = gain_fitness(system, 16, 10), gain_fitness(system, 42950.816466, 312.897062)
     assert r.best_fitness < 0.6 * hand  # measured 18.36 against 38.80
     assert r.best_fitness <= paper  # the paper's gains score 42.98 here (saturation)
-    assert r.best_fitness == pytest.approx(fitness(system, r.best_gains["kp"], r.best_gains["kd"]), rel=1e-12)
+    assert r.best_fitness == pytest.approx(gain_fitness(system, r.best_gains["kp"], r.best_gains["kd"]), rel=1e-12)
     assert r.validation is not None and r.validation.summary()["settling_time"] < 2.0
     meta = json.loads((out / "tuning.json").read_text())
     assert meta["config"]["popsize"] == 20 and meta["evaluations"] == 1220

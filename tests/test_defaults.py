@@ -73,11 +73,11 @@ def test_simulation_fitness_and_tuning_defaults():
 
 
 def test_fitness_defaults_are_the_paper_procedure(fixed_system):
-    """fitness() without options is the rollout of the defaults, and a different setting
+    """gain_fitness() without options is the rollout of the defaults, and a different setting
     gives a different value (the defaults are really used)."""
-    from coopid.tuning.fitness import fitness
+    from coopid.tuning.fitness import gain_fitness
 
-    f = fitness(fixed_system, D.HAND_KP, D.HAND_KD)
-    assert f == fitness(fixed_system, D.HAND_KP, D.HAND_KD, t_max=D.FITNESS_T_MAX, dt=D.FITNESS_DT,
+    f = gain_fitness(fixed_system, D.HAND_KP, D.HAND_KD)
+    assert f == gain_fitness(fixed_system, D.HAND_KP, D.HAND_KD, t_max=D.FITNESS_T_MAX, dt=D.FITNESS_DT,
                         torque_limit=D.TORQUE_LIMIT)
-    assert f != pytest.approx(fitness(fixed_system, D.HAND_KP, D.HAND_KD, t_max=0.25), rel=1e-3)
+    assert f != pytest.approx(gain_fitness(fixed_system, D.HAND_KP, D.HAND_KD, t_max=0.25), rel=1e-3)

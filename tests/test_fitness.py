@@ -16,7 +16,7 @@ from coopid.tuning.fitness import (
     FitnessConfig,
     FitnessProblem,
     batch_fitness,
-    fitness,
+    gain_fitness,
     gain_space,
 )
 
@@ -27,7 +27,7 @@ def test_fitness_of_the_hand_tuned_gains_matches_a_saved_simulation(fixed_system
     ctrl = coopid.CooperativeController(fixed_system, kp=16, kd=10, torque_limit=50)
     coopid.simulate(fixed_system, ctrl, t_final=0.5, dt=0.005).save(tmp_path / "r")
     saved = coopid.SimulationResult.load(tmp_path / "r")
-    f = fitness(fixed_system, 16, 10)
+    f = gain_fitness(fixed_system, 16, 10)
     assert f == pytest.approx(reference_fitness(saved), rel=1e-11)  # measured 3e-13
     assert 38 < f < 40  # 38.80: the initial 0.43 m + rad error decays slowly
 
@@ -38,7 +38,7 @@ def test_batch_composition_does_not_change_results(fixed_system):
     rng = np.random.default_rng(1)
     kp, kd = rng.uniform(0, 300, 7), rng.uniform(0, 40, 7)
     together = batch_fitness(fixed_system, kp, kd).values
-    alone = np.array([fitness(fixed_system, a, b) for a, b in zip(kp, kd, strict=True)])
+    alone = np.array([gain_fitness(fixed_system, a, b) for a, b in zip(kp, kd, strict=True)])
     np.testing.assert_array_equal(together, alone)
 
 
@@ -47,7 +47,7 @@ def test_diverged_rollout_is_inf_with_a_reason(fixed_system):
     assert math.isfinite(out.values[0]) and out.values[1] == math.inf
     assert out.reasons[0] == "" and "diverged" in out.reasons[1]
     # the scalar function and the problem that optimisers see score it +inf as well
-    assert fitness(fixed_system, 1e9, 1e6, torque_limit=math.inf) == math.inf
+    assert gain_fitness(fixed_system, 1e9, 1e6, torque_limit=math.inf) == math.inf
     problem = FitnessProblem(fixed_system, config=FitnessConfig(torque_limit=math.inf))
     batch = problem(np.array([[1e9, 1e6], [16.0, 10.0]]))
     assert batch.values[0] == math.inf and "diverged" in batch.reasons[0]
@@ -124,7 +124,7 @@ def test_bad_gains_are_refused(fixed_system):
     with pytest.raises(coopid.InvalidArgument, match="`kd`"):
         batch_fitness(fixed_system, [16.0], [math.nan])
     with pytest.raises(coopid.InvalidArgument, match="`t_max`"):
-        fitness(fixed_system, 16, 10, t_max=0.123)
+        gain_fitness(fixed_system, 16, 10, t_max=0.123)
 
 
 def test_torque_limit_only_matters_when_it_is_reached(any_system):
@@ -136,9 +136,9 @@ def test_torque_limit_only_matters_when_it_is_reached(any_system):
                           t_final=0.5, dt=0.005)
     arms = [i for name, idx in s.input_groups().items() if name != "base" for i in idx]
     assert np.abs(run.commanded_torque[:, arms]).max() < 40.0  # measured 26 N m
-    hand = [fitness(s, 16, 10, torque_limit=lim) for lim in (50.0, 80.0, math.inf)]
+    hand = [gain_fitness(s, 16, 10, torque_limit=lim) for lim in (50.0, 80.0, math.inf)]
     assert hand[0] == hand[1] == hand[2]
-    tuned = [fitness(s, 42950.816466, 312.897062, torque_limit=lim) for lim in (50.0, 80.0)]
+    tuned = [gain_fitness(s, 42950.816466, 312.897062, torque_limit=lim) for lim in (50.0, 80.0)]
     assert tuned[0] != tuned[1]
 
 

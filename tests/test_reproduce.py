@@ -10,7 +10,7 @@ import pytest
 import coopid
 from coopid.cli import main
 from coopid.reproduce import report_numbers
-from coopid.tuning.fitness import fitness
+from coopid.tuning.fitness import gain_fitness
 from coopid.tuning.tune import TuningResult
 
 
@@ -48,7 +48,7 @@ def test_report_numbers_are_the_saved_ones(folder):
     tuned = TuningResult.load(folder / "tuning" / "fixed")
     assert report["tuning"]["fixed"]["best_fitness"] == tuned.best_fitness
     system = coopid.load_system("paper")
-    assert tuned.best_fitness == pytest.approx(fitness(system, tuned.best_gains["kp"], tuned.best_gains["kd"]),
+    assert tuned.best_fitness == pytest.approx(gain_fitness(system, tuned.best_gains["kp"], tuned.best_gains["kd"]),
                                                rel=1e-12)
     assert f"kp {tuned.best_gains['kp']:.5g}" in text
     assert report_numbers(folder)["runs"] == report["runs"]  # the report is reproducible from the files
@@ -78,7 +78,7 @@ def test_ablation_section_recomputed_from_the_files(folder):
             assert (e["kp"], e["kd"], e["fitness"]) == saved
             assert f"| {e['kp']:.5g} | {e['kd']:.5g} | {e['fitness']:.6g} |" in text
         e = a[name][1]  # the fitness is the fitness of the switch it names
-        assert e["fitness"] == pytest.approx(fitness(system, e["kp"], e["kd"], **opts), rel=1e-12)
+        assert e["fitness"] == pytest.approx(gain_fitness(system, e["kp"], e["kd"], **opts), rel=1e-12)
     assert set(a["no_torque_limit"][0]) >= {"seed", "kp", "kd", "fitness"}
     main_tuning = TuningResult.load(folder / "tuning" / "fixed")  # reused as the baseline's seed 0, not rerun
     reused = TuningResult.load(folder / "ablation" / "baseline" / "seed-0")

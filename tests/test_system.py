@@ -160,3 +160,9 @@ def test_describe_is_what_results_store(flying_system):
     assert d["inputs"] == list(flying_system.input_names) and d["input_limit"][:3] == [500.0] * 3
     assert d["input_groups"] == {"base": [0, 1, 2], "arm1": [3, 4, 5], "arm2": [6, 7, 8]}
     np.testing.assert_array_equal(d["q0"], flying_system.q0)
+
+
+def test_a_system_prints_as_one_line(floating_system):
+    text = repr(floating_system)
+    assert text == str(floating_system) and "\n" not in text and len(text) < 200
+    assert "'paper'" in text and "floating base" in text and "arm1 (3 joints)" in text and "nu 6" in text

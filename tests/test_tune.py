@@ -72,3 +72,16 @@ def test_bad_tuning_input(tmp_path):
     with pytest.raises(coopid.ResultFormatError, match="corrupt"):
         tune_gains(system, checkpoint_dir=tmp_path, resume=True, **SMALL)
     assert (tmp_path / "checkpoint.npz").read_bytes() == b"not a checkpoint"  # nothing overwritten
+
+
+def test_best_gains_read_as_a_pair_and_by_name(serial_run, tmp_path):
+    g = serial_run.best_gains
+    kp, kd = g  # a named pair: the values in the space's order, never the names
+    assert (kp, kd) == (g["kp"], g["kd"]) == (g.kp, g.kd) and isinstance(kp, float)
+    assert dict(g) == {**g} == {"kp": kp, "kd": kd} and list(g.keys()) == ["kp", "kd"]
+    with pytest.raises(coopid.UnknownName, match="valid: 'kp', 'kd'"):
+        g["kx"]
+    with pytest.raises(AttributeError, match="genes: kp, kd"):
+        _ = g.kx
+    back = type(serial_run).load(serial_run.save(tmp_path / "t"))
+    assert back.best_gains == g and tuple(back.best_gains) == (kp, kd)

@@ -23,7 +23,7 @@ import coopid
 import coopid.engine
 from coopid.cli import main
 from coopid.trajectories import CircleTrajectory, ConstantPose, QuinticTrajectory, parse_trajectory
-from coopid.tuning.fitness import FitnessConfig, batch_fitness, fitness
+from coopid.tuning.fitness import FitnessConfig, batch_fitness, gain_fitness
 from coopid.tuning.rollout import BatchRollout
 from coopid.tuning.tune import TuningResult, tune_gains
 
@@ -46,10 +46,10 @@ def moving_state(system, t=0.2):
 
 
 def test_the_paper_preset_still_tunes_on_the_paper_circle(fixed_system):
-    ref = fitness(fixed_system, 16.0, 10.0)
+    ref = gain_fitness(fixed_system, 16.0, 10.0)
     for given in (CircleTrajectory(), {"kind": "circle"}, "circle:center=0,-1.5:radius=0.2", "default"):
-        assert fitness(fixed_system, 16.0, 10.0, trajectory=given) == ref  # bit for bit
-    assert fitness(fixed_system, 16.0, 10.0, trajectory=CircleTrajectory(radius=0.1)) != ref
+        assert gain_fitness(fixed_system, 16.0, 10.0, trajectory=given) == ref  # bit for bit
+    assert gain_fitness(fixed_system, 16.0, 10.0, trajectory=CircleTrajectory(radius=0.1)) != ref
     a = tune_gains(fixed_system, validate=False, **TINY)
     b = tune_gains(fixed_system, validate=False, trajectory=CircleTrajectory(), **TINY)
     np.testing.assert_array_equal(a.history.evaluated_f, b.history.evaluated_f)
@@ -60,11 +60,11 @@ def test_the_paper_preset_still_tunes_on_the_paper_circle(fixed_system):
 def test_a_system_file_tunes_on_its_own_task(own):
     task = parse_trajectory("default", own)
     assert task == CircleTrajectory(center=(-0.05, -1.1), radius=0.1, angle_amplitude=0.1, k=0.5)
-    assert fitness(own, 16.0, 10.0) == fitness(own, 16.0, 10.0, trajectory=task)
+    assert gain_fitness(own, 16.0, 10.0) == gain_fitness(own, 16.0, 10.0, trajectory=task)
     # the paper's circle is 0.4 m from this box: what tuning on it before would have measured
-    assert fitness(own, 16.0, 10.0, trajectory=CircleTrajectory()) > 20 * fitness(own, 16.0, 10.0)
+    assert gain_fitness(own, 16.0, 10.0, trajectory=CircleTrajectory()) > 20 * gain_fitness(own, 16.0, 10.0)
     # holding the initial pose from rest: no error to sum (no gravity in the example's plane)
-    assert fitness(own, 16.0, 10.0, trajectory="hold") < 1e-9
+    assert gain_fitness(own, 16.0, 10.0, trajectory="hold") < 1e-9
 
 
 def test_trajectory_in_every_form_and_in_fitness_options(own):
@@ -83,7 +83,7 @@ def test_trajectory_in_every_form_and_in_fitness_options(own):
     with pytest.raises(coopid.InvalidArgument, match="given once"):
         tune_gains(own, trajectory=quintic, fitness_options={"trajectory": quintic}, **TINY)
     with pytest.raises(coopid.UnknownName, match="spiral"):
-        fitness(own, 16.0, 10.0, trajectory="spiral")
+        gain_fitness(own, 16.0, 10.0, trajectory="spiral")
     with pytest.raises(coopid.InvalidArgument, match="trajectory"):
         FitnessConfig(trajectory=42)
 
@@ -120,9 +120,9 @@ def test_rollouts_from_a_given_initial_state_match_the_simulator(own):
         ctrl = coopid.CooperativeController(own, task, kp=kp, kd=kd)
         ref = reference_fitness(coopid.simulate(own, ctrl, t_final=0.5, dt=0.005, q0=q1, v0=v1))
         assert python.fitness[i] == pytest.approx(ref, rel=1e-6)
-    assert fitness(own, 16.0, 10.0, q0=q1, v0=v1) == pytest.approx(python.fitness[0], rel=1e-9)  # either backend
+    assert gain_fitness(own, 16.0, 10.0, q0=q1, v0=v1) == pytest.approx(python.fitness[0], rel=1e-9)  # either backend
     # a moving start costs more than a start at rest, on the same task
-    assert fitness(own, 16.0, 10.0, trajectory="hold", q0=q1, v0=v1) > 1e-3
+    assert gain_fitness(own, 16.0, 10.0, trajectory="hold", q0=q1, v0=v1) > 1e-3
     if coopid.engine.KERNEL.use():
         out = BatchRollout(own, task, q0=q1, v0=v1, backend="engine").run(*np.array(gains).T)
         np.testing.assert_allclose(out.fitness, python.fitness, rtol=1e-9)
@@ -133,13 +133,13 @@ def test_initial_state_is_checked_against_the_grasps(own):
     bad_q = q1.copy()
     bad_q[own.arm_q[0][0]] += 0.01
     with pytest.raises(coopid.GraspViolation):
-        fitness(own, 16.0, 10.0, q0=bad_q)
+        gain_fitness(own, 16.0, 10.0, q0=bad_q)
     bad_v = v1.copy()
     bad_v[own.arm_v[0][0]] += 0.01
     with pytest.raises(coopid.InvalidArgument, match="v0"):
-        fitness(own, 16.0, 10.0, q0=q1, v0=bad_v)
+        gain_fitness(own, 16.0, 10.0, q0=q1, v0=bad_v)
     with pytest.raises(coopid.InvalidArgument, match="q0"):
-        fitness(own, 16.0, 10.0, q0=q1[:-1])
+        gain_fitness(own, 16.0, 10.0, q0=q1[:-1])
     with pytest.raises(coopid.InvalidArgument, match="v0"):
         FitnessConfig(v0=[math.nan] * own.model.nv)
     res = tune_gains(own, q0=q1, v0=v1, validation_t_final=0.05, validation_dt=0.005, **TINY)

@@ -19,6 +19,7 @@ from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, to
 from .exceptions import (
                          CoopidError,
                          GraspViolation,
+                         IKError,
                          InvalidArgument,
                          KernelBuildError,
                          MissingDependency,
@@ -27,7 +28,9 @@ from .exceptions import (
                          RankDeficientTask,
                          ReplayError,
                          ResultFormatError,
+                         SingularConfiguration,
                          SpecError,
+                         UnassignedJoint,
                          UnknownName,
 )
 from .models import load_system
@@ -42,6 +45,7 @@ from .trajectories import (
                          FigureEightTrajectory,
                          QuinticTrajectory,
                          Trajectory,
+                         TrajectoryLike,
                          TrajectoryPoint,
 )
 from .trajectories_spatial import SpatialCircleTrajectory
@@ -58,6 +62,7 @@ __all__ = [
     "Gains",
     "GraspSpec",
     "GraspViolation",
+    "IKError",
     "InvalidArgument",
     "KernelBuildError",
     "MissingDependency",
@@ -71,6 +76,7 @@ __all__ = [
     "SPATIAL_PRESETS",
     "SimulationConfig",
     "SimulationResult",
+    "SingularConfiguration",
     "SpatialCircleTrajectory",
     "SpecError",
     "State",
@@ -78,7 +84,9 @@ __all__ = [
     "SystemSpec",
     "Terms",
     "Trajectory",
+    "TrajectoryLike",
     "TrajectoryPoint",
+    "UnassignedJoint",
     "UnknownName",
     "__version__",
     "compute_terms",

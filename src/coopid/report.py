@@ -72,7 +72,7 @@ def report_numbers(folder: str | Path) -> dict[str, Any]:
     for base in BASES:
         t = TuningResult.load(folder / "tuning" / base)
         out["tuning"][base] = {
-            "best_gains": t.best_gains, "best_fitness": t.best_fitness,
+            "best_gains": t.best_gains.as_dict(), "best_fitness": t.best_fitness,
             "flat_after_generation": _flat_generation(t.history.best_f),
             "generations": t.history.generations, "evaluations": t.meta["evaluations"],
             "wall_time": t.meta["wall_time"], "fitness_paper_gains": ref[base]["paper_gains"],

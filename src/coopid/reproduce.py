@@ -114,7 +114,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         from .controller import CooperativeController
         from .models import load_system
         from .simulator import simulate
-        from .tuning.fitness import fitness
+        from .tuning.fitness import gain_fitness
         from .tuning.tune import tune_gains
 
         # Figures are drawn from the saved files by a second process while this one computes: drawing is
@@ -148,7 +148,8 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
                 tuned.validation.save(tmp / "runs" / f"tuned-{base}")
                 draw(_run_figures, tmp / "runs" / f"tuned-{base}", tmp / "figures" / f"tuned-{base}", cfg.formats)
                 draw(_tuning_figures, tmp, base, cfg.formats)
-                paper_fitness[base] = {"paper_gains": fitness(system, kp, kd), "hand_tuned": fitness(system, 16, 10)}
+                paper_fitness[base] = {"paper_gains": gain_fitness(system, kp, kd),
+                                       "hand_tuned": gain_fitness(system, 16, 10)}
             (tmp / "fitness_of_reference_gains.json").write_text(json.dumps(paper_fitness, indent=2))
 
             from .tuning.ablation import run_ablation

@@ -310,6 +310,13 @@ class System:
             i += len(arm.joints)
         return groups
 
+    def __repr__(self) -> str:
+        """A short summary: name, base, arms, sizes (the whole description is :meth:`describe`)."""
+        arms = ", ".join(f"{a.name} ({len(a.joints)} joints)" for a in self.spec.arms)
+        kind = "spatial" if self.spatial else "planar"
+        return (f"<coopid.System {self.spec.name!r}: {kind}, {self.base} base; arms {arms}; nq {self.model.nq}, "
+                f"nv {self.model.nv}, nu {self.nu}, {len(self.grasps)} grasps (nc {self.nc})>")
+
     def describe(self) -> dict:
         """A JSON-friendly description stored with results.
 

@@ -55,7 +55,7 @@ from .gain_spaces import GAIN_SPACES, GainSpace, gain_space
 from .rollout import ERROR_SAMPLES, BatchRollout
 from .task import describe_trajectory, resolve_trajectory
 
-__all__ = ["GAIN_SPACES", "GainSpace", "gain_space", "FitnessConfig", "FitnessBatch", "FitnessProblem", "fitness",
+__all__ = ["GAIN_SPACES", "GainSpace", "gain_space", "FitnessConfig", "FitnessBatch", "FitnessProblem", "gain_fitness",
            "batch_fitness", "describe_trajectory", "fitness_config"]
 
 
@@ -271,7 +271,7 @@ class FitnessProblem:
 
 
 _SYSTEMS: dict[tuple[int, str], System] = {}
-_ROLLOUTS: dict[tuple, BatchRollout] = {}  # reused by fitness() calls
+_ROLLOUTS: dict[tuple, BatchRollout] = {}  # reused by gain_fitness() calls
 
 
 def _cached_system(spec, base, load):
@@ -333,7 +333,7 @@ def batch_fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory
     return FitnessBatch(out.fitness, out.reasons, out.rollout_time)
 
 
-def fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory: Any = None,
+def gain_fitness(system: System, kp, kd, base_kp=None, base_kd=None, trajectory: Any = None,
             **options: Any) -> float:
     """Eq. 14 for one gain set: scalars (the paper's one kp, one kd) or d values each.
 

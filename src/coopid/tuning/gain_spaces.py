@@ -11,6 +11,7 @@ paper's tuning records'.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -21,7 +22,7 @@ from ..exceptions import InvalidArgument, UnknownName
 if TYPE_CHECKING:  # pragma: no cover
     from ..system import System
 
-__all__ = ["GAIN_SPACES", "PLANAR_AXES", "PLANAR_BASE_AXES", "GainSpace", "gain_space"]
+__all__ = ["GAIN_SPACES", "PLANAR_AXES", "PLANAR_BASE_AXES", "GainSpace", "NamedGains", "gain_space"]
 
 #: Error components of the gains in the plane: the object's x, y, gamma and the base's x, y, theta.
 PLANAR_AXES = ("x", "y", "gamma")
@@ -145,3 +146,83 @@ def gain_space(name: str | GainSpace, system: System | None = None) -> GainSpace
             raise UnknownName("gain space", name, GAIN_SPACES)
         name = GAIN_SPACES[name]
     return name if system is None else name.for_system(system)
+
+
+class NamedGains:
+    """Gene values by name, in the space's order: both a named tuple and a read-only mapping.
+
+    ``kp, kd = tuned.best_gains`` unpacks the values in order (as a tuple would);
+    ``tuned.best_gains["kp"]`` and ``tuned.best_gains.kp`` read one by name; ``dict(g)``,
+    ``{**g}``, :meth:`keys`, :meth:`values` and :meth:`items` give the names with their values.
+    Iterating gives the values (not the names, unlike a dict): a gain set is read as numbers.
+
+    Args:
+        values: Names and values (a mapping, or pairs), in the gain space's order.
+
+    Raises:
+        InvalidArgument: A value that is not a real number.
+    """
+
+    __slots__ = ("_names", "_values")
+
+    def __init__(self, values: Mapping[str, float] | Iterable[tuple[str, float]]) -> None:
+        pairs = list(values.items() if isinstance(values, Mapping) else values)
+        try:
+            self._values = tuple(float(v) for _, v in pairs)
+        except (TypeError, ValueError):
+            raise InvalidArgument("values", values, "gene names with real values") from None
+        self._names = tuple(str(k) for k, _ in pairs)
+
+    def keys(self) -> tuple[str, ...]:
+        """The gene names, in order."""
+        return self._names
+
+    def values(self) -> tuple[float, ...]:
+        """The gene values, in order."""
+        return self._values
+
+    def items(self) -> tuple[tuple[str, float], ...]:
+        """(name, value) pairs, in order."""
+        return tuple(zip(self._names, self._values, strict=True))
+
+    def as_dict(self) -> dict[str, float]:
+        """A plain dict (what ``tuning.json`` stores)."""
+        return dict(self.items())
+
+    def __getitem__(self, key: str | int) -> float:
+        if isinstance(key, str):
+            try:
+                return self._values[self._names.index(key)]
+            except ValueError:
+                raise UnknownName("gene", key, self._names) from None
+        return self._values[key]
+
+    def __getattr__(self, name: str) -> float:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            return self[name]
+        except UnknownName:
+            raise AttributeError(f"no gene {name!r}; genes: {', '.join(self._names)}") from None
+
+    def __iter__(self) -> Iterator[float]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, NamedGains):
+            return self.items() == other.items()
+        if isinstance(other, Mapping):
+            return self.as_dict() == dict(other)
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(self.items())
+
+    def __repr__(self) -> str:
+        return "NamedGains(" + ", ".join(f"{k}={v!r}" for k, v in self.items()) + ")"

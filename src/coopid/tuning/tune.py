@@ -31,6 +31,7 @@ from ..system import System
 from ..trajectories import CircleTrajectory, trajectory_from_dict
 from .evaluate import make_evaluator
 from .fitness import FitnessProblem, fitness_config, gain_space
+from .gain_spaces import NamedGains
 from .optimizers import SearchDomain, check_run, run_optimizer
 from .recorder import _CHECKPOINT, TuningHistory, _read_checkpoint, _Recorder, write_checkpoint_from
 
@@ -42,23 +43,29 @@ class TuningResult:
     """Outcome of :func:`tune_gains`.
 
     Attributes:
-        best_gains: Best gene values by name (``kp``, ``kd`` for the paper's space).
+        best_gains: Best gene values by name, in the space's order (``kp``, ``kd`` for the
+            paper's space): a :class:`~coopid.tuning.gain_spaces.NamedGains`, so both
+            ``kp, kd = result.best_gains`` and ``result.best_gains["kp"]`` work.
         best_fitness: Their fitness.
         history: The :class:`TuningHistory`.
         validation: Simulation of the tuned controller (None if not asked for).
         meta: Configuration, versions, seed, wall time, evaluations.
     """
 
-    best_gains: dict[str, float]
+    best_gains: NamedGains
     best_fitness: float
     history: TuningHistory
     validation: SimulationResult | None = None
     meta: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.best_gains, NamedGains):
+            self.best_gains = NamedGains(self.best_gains)
+
     def write_into(self, folder: Path) -> None:
         """Write the tuning's files into an existing, empty ``folder`` (see :meth:`save`)."""
         np.savez_compressed(folder / "history.npz", **self.history.arrays())
-        meta = {**self.meta, "best_gains": self.best_gains, "best_fitness": self.best_fitness,
+        meta = {**self.meta, "best_gains": self.best_gains.as_dict(), "best_fitness": self.best_fitness,
                 "genes": list(self.history.genes)}
         (folder / "tuning.json").write_text(json.dumps(meta, indent=2, default=float))
         if self.validation is not None:
@@ -112,7 +119,7 @@ class TuningResult:
                                     f"(evaluated_x {x.shape}, evaluated_f {f.shape}, {dim} genes)")
         hist = TuningHistory(tuple(meta["genes"]), **arrays)
         val = SimulationResult.load(path / "validation") if (path / "validation").is_dir() else None
-        return cls(meta["best_gains"], float(meta["best_fitness"]), hist, val, meta)
+        return cls(NamedGains(meta["best_gains"]), float(meta["best_fitness"]), hist, val, meta)
 
     def trajectory(self, system: System | None = None) -> Any:
         """The trajectory the tuning's rollouts followed, rebuilt from ``tuning.json``.
@@ -252,7 +259,7 @@ def tune_gains(
     wall = time.perf_counter() - start
     hist = rec.history()
     best_x, best_f = hist.best_x[-1], float(hist.best_f[-1])
-    best = {g: float(v) for g, v in zip(gs.genes, best_x, strict=True)}
+    best = NamedGains(zip(gs.genes, best_x, strict=True))
     validation = None
     if validate and math.isfinite(best_f):
         gains, ro = gs.decode(best_x[None]), problem.rollout  # the same task as the rollouts
