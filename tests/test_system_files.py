@@ -58,7 +58,7 @@ def test_a_three_arm_system_file_simulates_like_the_same_system_built_in_python(
 
 
 def test_round_trips_of_presets_examples_and_awkward_floats(tmp_path):
-    for spec in (coopid.PRESETS["paper"], coopid.SystemSpec.from_toml(EXAMPLE)):
+    for spec in (*coopid.PRESETS.values(), *coopid.SPATIAL_PRESETS.values(), coopid.SystemSpec.from_toml(EXAMPLE)):
         path = spec.to_toml(tmp_path / f"{spec.name}.toml")
         back = coopid.SystemSpec.from_toml(path)
         assert back == spec and back.task == spec.task
@@ -69,6 +69,29 @@ def test_round_trips_of_presets_examples_and_awkward_floats(tmp_path):
     assert back == odd and back.name == odd.name and back.gravity == odd.gravity
     assert all(a.hex() == b.hex() for a, b in zip(back.initial_base_pose, odd.initial_base_pose, strict=True))
     assert toml_value([1.0, "x", True]) == '[1.0, "x", true]'
+
+
+def test_a_spatial_system_file_names_its_urdfs_relative_to_itself(tmp_path):
+    """A written spatial spec is TOML tables ([robot], [[robot.arms]]) that load the same system;
+    a base URDF beside the file is written relative to it and found from any directory."""
+    pair = coopid.SPATIAL_PRESETS["panda-pair"]
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    shutil.copy(coopid.models_dir() / "panda_pair_base.urdf", folder / "plate.urdf")
+    shutil.copy(coopid.models_dir() / "box.urdf", folder / "box.urdf")
+    robot = replace(pair.robot, base_urdf=str(folder / "plate.urdf"))
+    own = replace(pair, robot=robot, robot_urdf=folder / "plate.urdf", object_urdf=folder / "box.urdf", urdf_dir=None)
+    path = own.to_toml(folder / "pair.toml")
+    text = path.read_text()
+    assert "[robot]" in text and "[[robot.arms]]" in text and 'base_urdf = "plate.urdf"' in text
+    assert 'urdf = "example-robot-data:panda"' in text
+    moved = tmp_path / "moved"
+    shutil.move(folder, moved)
+    back = coopid.SystemSpec.from_toml(moved / "pair.toml")
+    assert back.resolved_robot().base_urdf == str(moved / "plate.urdf")
+    a = coopid.load_system(moved / "pair.toml", base="floating", visual=False)
+    b = coopid.load_system("panda-pair", base="floating", visual=False)
+    assert a.model.nq == b.model.nq and np.abs(a.q0 - b.q0).max() < 1e-12
 
 
 def test_paths_are_relative_to_the_file_and_to_the_cwd_in_python(tmp_path, monkeypatch):

@@ -181,7 +181,7 @@ def _load_spatial(spec: SystemSpec, base: str, visual: bool) -> tuple[pin.Model,
     from .robots.assembly import attach_object, build_robot
 
     root = None if base == "fixed" else pin.JointModelFreeFlyer()
-    robot = build_robot(spec.robot, root, visual=visual)
+    robot = build_robot(spec.resolved_robot(), root, visual=visual)
     arms = {a.name: a for a in robot.arms}
     for arm in spec.arms:
         built = arms.get(arm.name)

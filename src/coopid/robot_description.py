@@ -9,14 +9,17 @@ turn an assembly into the plain dictionary a run stores in ``run.json`` and back
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .exceptions import SpecError
 
-__all__ = ["XYZRPY", "Arm", "ArmMount", "RobotAssembly", "assembly_from_dict", "assembly_to_dict"]
+__all__ = ["ERD_SCHEME", "XYZRPY", "Arm", "ArmMount", "RobotAssembly", "assembly_from_dict", "assembly_to_dict",
+           "with_paths"]
 
+#: The prefix of a URDF reference to a robot of example-robot-data (``"example-robot-data:panda"``).
+ERD_SCHEME = "example-robot-data:"
 #: A pose as x, y, z [m], roll, pitch, yaw [rad] (URDF convention).
 XYZRPY = tuple[float, float, float, float, float, float]
 
@@ -81,6 +84,17 @@ class RobotAssembly:
     arms: tuple[Arm | ArmMount, ...]
     locked: Mapping[str, float] = field(default_factory=dict)
     base_frame: str = "base_center"
+
+
+def with_paths(assembly: RobotAssembly, resolve: Callable[[str | Path], str | Path]) -> RobotAssembly:
+    """The assembly with every URDF path (the base's and each mounted arm's) mapped by ``resolve``.
+
+    :class:`~coopid.spec.SystemSpec` resolves relative paths as it resolves its own URDFs
+    (relative to a system file's folder, or the packaged models for the presets), so that a
+    system file names its URDFs relative to itself.
+    """
+    arms = tuple(replace(a, urdf=resolve(a.urdf)) if isinstance(a, ArmMount) else a for a in assembly.arms)
+    return replace(assembly, base_urdf=resolve(assembly.base_urdf), arms=arms)
 
 
 def assembly_to_dict(assembly: RobotAssembly) -> dict:

@@ -249,6 +249,19 @@ class SystemSpec:
             return models_dir() / p
         return Path(self.urdf_dir if self.urdf_dir is not None else os.getcwd()).absolute() / p
 
+    def resolved_robot(self) -> Any:
+        """The robot assembly with its URDF paths resolved as the spec's own (:meth:`resolve`).
+
+        A relative path in ``robot`` (``base_urdf``, an arm's ``urdf``) is relative to the
+        system file's folder, or to the packaged models for the presets; an
+        ``example-robot-data:<robot>`` reference stays as it is. None for a planar spec.
+        """
+        if self.robot is None:
+            return None
+        from .robot_description import with_paths
+
+        return with_paths(self.robot, lambda p: str(self.resolve(p)))
+
     def check(self) -> None:
         """Structural checks that need no URDF: grasps, arms and joints listed once.
 
@@ -312,7 +325,7 @@ class SystemSpec:
         if self.robot is not None:
             from .robot_description import assembly_to_dict
 
-            out["robot"] = assembly_to_dict(self.robot)
+            out["robot"] = assembly_to_dict(self.resolved_robot() if absolute else self.robot)
             out["initial_from_ik"] = self.initial_from_ik
         return out
 

@@ -48,6 +48,7 @@ from typing import Any
 
 from .exceptions import SpecError
 from .outputs import write_file
+from .robot_description import ERD_SCHEME
 
 __all__ = ["is_system_file", "read_system_table", "toml_value", "write_system_table"]
 
@@ -80,20 +81,37 @@ def read_system_table(path: str | os.PathLike) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"system file {path} is not valid TOML: {exc}") from None
     folder = path.resolve().parent
-    for key in ("robot_urdf", "object_urdf"):
-        if isinstance(data.get(key), str):
-            data[key] = str(folder / Path(data[key]).expanduser())
+    for table, key in _urdf_keys(data):
+        if isinstance(table.get(key), str) and not table[key].startswith(ERD_SCHEME):
+            table[key] = str(folder / Path(table[key]).expanduser())
     if "urdf_dir" in data:
         raise SpecError(f"{path}: 'urdf_dir' is not a system file key (paths are relative to the file)")
     return data
 
 
+def _urdf_keys(data: Mapping[str, Any]) -> list[tuple[dict, str]]:
+    """The (table, key) pairs of a system table that hold URDF paths.
+
+    The robot's and the object's, and in a spatial system's ``[robot]`` the base's and each
+    mounted arm's.
+    """
+    out: list[tuple[dict, str]] = [(data, k) for k in ("robot_urdf", "object_urdf")]  # type: ignore[list-item]
+    robot = data.get("robot")
+    if isinstance(robot, dict):
+        out.append((robot, "base_urdf"))
+        out += [(arm, "urdf") for arm in robot.get("arms", []) if isinstance(arm, dict) and "urdf" in arm]
+    return out
+
+
 def write_system_table(data: Mapping[str, Any], path: str | os.PathLike, force: bool = False) -> Path:
     """Write a spec's table (:meth:`SystemSpec.to_dict` with absolute paths) as a system file.
 
-    URDFs in the file's folder (or below it) are written relative to it, others absolute. The
-    file is one of coopid's outputs on its own (:func:`coopid.outputs.write_file`): written
-    atomically, and an existing file replaced only with ``force`` and only when coopid wrote it.
+    URDFs in the file's folder (or below it) are written relative to it, others absolute
+    (``example-robot-data:<robot>`` references as they are), planar and spatial alike: a
+    spatial system's ``[robot]`` table and its ``[[robot.arms]]`` are written as TOML tables,
+    so that :meth:`SystemSpec.from_toml` reads the file back equal. The file is one of coopid's
+    outputs on its own (:func:`coopid.outputs.write_file`): written atomically, and an existing
+    file replaced only with ``force`` and only when coopid wrote it.
 
     Args:
         data: The spec's keys and values.
@@ -105,32 +123,47 @@ def write_system_table(data: Mapping[str, Any], path: str | os.PathLike, force: 
 
     Raises:
         OutputExists: ``path`` exists and ``force`` is false, or coopid did not write it.
+        SpecError: A value TOML cannot hold (None, an object).
     """
     path = Path(path)
     folder = path.absolute().parent
-    data = dict(data)
-    for key in ("robot_urdf", "object_urdf"):
-        urdf = Path(data[key])
-        try:
-            data[key] = urdf.relative_to(folder).as_posix()
-        except ValueError:
-            pass
-    lines = [f"# coopid system file: {data.get('name', '')}", ""]
-    tables: dict[str, Any] = {}
-    for key, value in data.items():
-        if key in ("arms", "grasps"):
-            continue
-        if isinstance(value, Mapping):
-            tables[key] = value
-        else:
-            lines.append(f"{_key(key)} = {toml_value(value)}")
-    for key in ("arms", "grasps"):
-        for item in data[key]:
-            lines += ["", f"[[{key}]]"] + [f"{_key(k)} = {toml_value(v)}" for k, v in item.items()]
-    for key, table in tables.items():
-        lines += ["", f"[{_key(key)}]"] + [f"{_key(k)} = {toml_value(v)}" for k, v in table.items()]
+    data = json.loads(json.dumps(data))  # a deep copy in plain types (tuples become lists)
+    for table, key in _urdf_keys(data):
+        value = table.get(key)
+        if isinstance(value, str) and not value.startswith(ERD_SCHEME):
+            try:
+                table[key] = Path(value).relative_to(folder).as_posix()
+            except ValueError:
+                pass
+    lines = [f"# coopid system file: {data.get('name', '')}"]
+    _emit_table(lines, (), data)
     text = ("\n".join(lines) + "\n").encode("utf-8")
     return write_file(path, lambda fh: fh.write(text), force=force)
+
+
+def _is_table_list(value: Any) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, Mapping) for v in value)
+
+
+def _emit_table(lines: list[str], where: tuple[str, ...], table: Mapping[str, Any]) -> None:
+    """Append ``table``'s keys: values first, then sub-tables (``[a.b]``) and lists of tables (``[[a.b]]``)."""
+    nested = []
+    for key, value in table.items():
+        if (isinstance(value, Mapping) and value) or _is_table_list(value):
+            nested.append((key, value))
+        elif isinstance(value, Mapping):
+            lines.append(f"{_key(key)} = {{}}")
+        else:
+            lines.append(f"{_key(key)} = {toml_value(value)}")
+    for key, value in nested:
+        name = ".".join(_key(k) for k in (*where, key))
+        if isinstance(value, Mapping):
+            lines += ["", f"[{name}]"]
+            _emit_table(lines, (*where, key), value)
+        else:
+            for item in value:
+                lines += ["", f"[[{name}]]"]
+                _emit_table(lines, (*where, key), item)
 
 
 def _key(key: str) -> str:

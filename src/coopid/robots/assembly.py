@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidArgument, ModelError, UnassignedJoint, UnknownName
-from ..robot_description import XYZRPY, Arm, ArmMount, RobotAssembly, assembly_from_dict, assembly_to_dict
+from ..robot_description import ERD_SCHEME, XYZRPY, Arm, ArmMount, RobotAssembly, assembly_from_dict, assembly_to_dict
 from ..spec import models_dir
 from .erd import package_dirs, robot_urdf
 
@@ -48,7 +48,6 @@ __all__ = [
 ]
 
 #: Prefix of a URDF reference into example-robot-data (``"example-robot-data:panda"``).
-ERD_SCHEME = "example-robot-data:"
 _IDENTITY: XYZRPY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
