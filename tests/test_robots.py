@@ -69,9 +69,27 @@ def test_distribution_without_the_robots_folder_is_a_clear_error(monkeypatch):
         example_robot_data_dir()
 
 
-def test_unknown_robot_lists_the_short_names():
-    with pytest.raises(UnknownName, match="'panda'"):
+def test_every_robot_the_package_holds_is_named():
+    robots = erd.available_robots()
+    folder = example_robot_data_dir()
+    on_disk = sorted(p.relative_to(folder).as_posix() for p in folder.glob("*/*/*.urdf"))
+    assert sorted(robots.values()) == on_disk and len(set(robots)) == len(on_disk)  # each once, by one name
+    assert robots["ur5"] == "ur_description/urdf/ur5_robot.urdf" and robots["ur3"] == "ur_description/urdf/ur3.urdf"
+    assert robots["panda"] == erd.ROBOTS["panda"] and robots["baxter"] == erd.ROBOTS["baxter"]
+    for name, rel in robots.items():
+        assert robot_urdf(name) == folder / rel
+    with pytest.raises(UnknownName, match="'panda'") as err:
         robot_urdf("pandas")
+    assert "'ur5'" in str(err.value) and "'kinova'" in str(err.value)
+
+
+def test_python_m_coopid_robots_lists_them(capsys):
+    from coopid.robots.__main__ import main
+
+    assert main(["--list"]) == 0
+    out = capsys.readouterr().out
+    assert "example-robot-data:<name>" in out
+    assert any(line.split() == ["ur5", "ur_description/urdf/ur5_robot.urdf"] for line in out.splitlines())
 
 
 # -- assembling mounted copies of one arm -----------------------------------------------------

@@ -6,7 +6,9 @@
 - :mod:`coopid.robots.presets`: the ``"panda-pair"`` and ``"baxter"`` geometries, built and
   put on their grasps by inverse kinematics (:mod:`coopid.ik`).
 
-``python -m coopid.robots`` prints each preset's initial grasp. See docs/robots.md.
+``python -m coopid.robots`` prints each preset's initial grasp, ``python -m coopid.robots
+--list`` the robots of the installed example-robot-data (``example-robot-data:<name>``). See
+docs/robots.md.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from .assembly import (
     placement,
     resolve_urdf,
 )
-from .erd import ROBOTS, example_robot_data_dir, package_dirs, robot_urdf
+from .erd import ROBOTS, available_robots, example_robot_data_dir, package_dirs, robot_urdf
 
 __all__ = [
     "ERD_SCHEME",
@@ -32,6 +34,7 @@ __all__ = [
     "AssembledRobot",
     "RobotAssembly",
     "attach_object",
+    "available_robots",
     "build_robot",
     "example_robot_data_dir",
     "package_dirs",

@@ -1,14 +1,47 @@
-"""``python -m coopid.robots``: build each spatial preset and print its initial grasp."""
+"""``python -m coopid.robots``: each spatial preset's initial grasp, or (``--list``) the robots.
+
+``python -m coopid.robots --list`` prints the robots of the installed example-robot-data, by
+the names ``example-robot-data:<name>`` takes, with their URDFs.
+"""
 
 from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import CoopidError
+from .erd import available_robots, example_robot_data_dir
 from .presets import ROBOT_PRESETS, build_preset, limit_margin
 
 
-def main() -> None:
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the presets' initial grasps, or (``--list``) the robots example-robot-data holds."""
+    parser = argparse.ArgumentParser(prog="python -m coopid.robots",
+                                     description=__doc__.splitlines()[0].replace("``", ""))
+    parser.add_argument("--list", action="store_true",
+                        help="list the robots of the installed example-robot-data (names for "
+                             "example-robot-data:<name>) with their URDFs")
+    args = parser.parse_args(argv)
+    if args.list:
+        try:
+            root, robots = example_robot_data_dir(), available_robots()
+        except CoopidError as exc:
+            print(f"python -m coopid.robots: error: {exc}", file=sys.stderr)
+            return 2
+        print(f"{len(robots)} robots in {root} (use as example-robot-data:<name>):")
+        width = max(map(len, robots))
+        for name, path in robots.items():
+            print(f"  {name:<{width}}  {path}")
+        return 0
+    presets()
+    return 0
+
+
+def presets() -> None:
     """Print, for each preset, the seed, the box pose and the inverse kinematics solution."""
     np.set_printoptions(precision=4, suppress=True, linewidth=110)
     for name in ROBOT_PRESETS:
@@ -31,4 +64,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

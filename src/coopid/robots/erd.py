@@ -12,19 +12,22 @@ package_dirs=package_dirs())``).
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 from pathlib import Path
 
 from ..exceptions import MissingDependency, UnknownName
 
-__all__ = ["DISTRIBUTION", "ROBOTS", "example_robot_data_dir", "package_dirs", "robot_urdf"]
+__all__ = ["DISTRIBUTION", "ROBOTS", "available_robots", "example_robot_data_dir", "package_dirs", "robot_urdf"]
 
 #: The distribution that ships the robot descriptions.
 DISTRIBUTION = "example-robot-data"
 _FEATURE = "robots from example-robot-data"
 _MARKER = ("share", "example-robot-data", "robots")
 
-#: Short names of the robots coopid uses, and their URDF relative to :func:`example_robot_data_dir`.
+#: Short names of the robots coopid's presets use, and their URDF relative to
+#: :func:`example_robot_data_dir` (every robot the installed package holds is in
+#: :func:`available_robots`).
 ROBOTS: dict[str, str] = {
     "panda": "panda_description/urdf/panda.urdf",
     "baxter": "baxter_description/urdf/baxter.urdf",
@@ -70,22 +73,63 @@ def package_dirs() -> list[str]:
     return [str(example_robot_data_dir().parents[1])]
 
 
+def available_robots() -> dict[str, str]:
+    """Every robot the installed example-robot-data holds: short name -> URDF path relative to its folder.
+
+    A robot's name is its URDF's file name without ``.urdf``, and without a trailing
+    ``_robot`` where that name is not taken (``ur_description/urdf/ur5_robot.urdf`` is
+    ``"ur5"``, ``ur5_gripper.urdf`` is ``"ur5_gripper"``, ``panda.urdf`` is ``"panda"``). Where
+    two packages hold a URDF of the same name, each is named ``<package>-<name>``, the
+    package's folder without ``_description`` (``"anymal_c_simple-anymal"``).
+
+    Returns:
+        The names in alphabetical order, with their relative URDF paths (POSIX).
+
+    Raises:
+        MissingDependency: example-robot-data is not installed.
+    """
+    return dict(_scan(example_robot_data_dir()))
+
+
+@functools.lru_cache(maxsize=4)
+def _scan(root: Path) -> tuple[tuple[str, str], ...]:
+    files = sorted(p.relative_to(root).as_posix() for p in root.glob("*/*/*.urdf"))
+    stems = {f.rsplit("/", 1)[1][:-len(".urdf")] for f in files}
+    named: dict[str, list[str]] = {}
+    for f in files:
+        stem = f.rsplit("/", 1)[1][:-len(".urdf")]
+        short = stem[:-len("_robot")] if stem.endswith("_robot") and stem[:-len("_robot")] not in stems else stem
+        named.setdefault(short, []).append(f)
+    out = {}
+    for short, paths in named.items():
+        if len(paths) == 1:
+            out[short] = paths[0]
+        else:
+            for f in paths:
+                package = f.split("/", 1)[0].removesuffix("_description").removesuffix("_data")
+                out[f"{package}-{short}"] = f
+    return tuple(sorted(out.items()))
+
+
 def robot_urdf(name: str) -> Path:
     """The URDF of an example-robot-data robot.
 
     Args:
-        name: A short name of :data:`ROBOTS` (``"panda"``, ``"baxter"``) or a path relative to
-            :func:`example_robot_data_dir` (``"ur_description/urdf/ur5_robot.urdf"``).
+        name: A robot of :func:`available_robots` (``"panda"``, ``"ur5"``, ``"kinova"``) or a
+            path relative to :func:`example_robot_data_dir`
+            (``"ur_description/urdf/ur5_robot.urdf"``).
 
     Returns:
         The absolute path of the URDF file.
 
     Raises:
-        UnknownName: Neither a short name nor an existing relative path.
+        UnknownName: Neither a robot's name nor an existing relative path (the message lists
+            the robots the installed package holds; ``python -m coopid.robots --list`` too).
         MissingDependency: example-robot-data is not installed.
     """
     root = example_robot_data_dir()
-    path = root / ROBOTS.get(name, name)
-    if not path.is_file():
-        raise UnknownName("example-robot-data robot", name, sorted(ROBOTS))
+    robots = available_robots()
+    path = root / robots.get(name, ROBOTS.get(name, name))
+    if not path.is_file() or path.suffix != ".urdf":
+        raise UnknownName("example-robot-data robot", name, list(robots))
     return path
