@@ -9,7 +9,7 @@ import sys
 import pytest
 
 import coopid
-from coopid.cli import SUBCOMMANDS, main
+from coopid.cli import SUBCOMMANDS, build_parser, main
 
 
 def test_coopid_errors_are_one_line(tmp_path, capsys):
@@ -30,9 +30,10 @@ def test_python_m_coopid_lists_every_subcommand(monkeypatch, capsys):
     assert info.value.code == 0
     text = capsys.readouterr().out
     names = [m.__name__.rsplit(".", 1)[1].replace("_", "-") for m in SUBCOMMANDS]
-    assert names == ["simulate", "tune", "plot", "replay", "reproduce", "build-kernel"]
+    assert names == ["simulate", "tune", "plot", "replay", "reproduce", "grasp", "build-kernel"]
     for name in names:
-        assert name in text
+        assert f"    {name}" in text
+    assert set(build_parser()._subparsers._group_actions[0].choices) == set(names)
     with pytest.raises(SystemExit):
         main(["--version"])
     assert capsys.readouterr().out.strip() == f"coopid {coopid.__version__}"

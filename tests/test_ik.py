@@ -9,14 +9,14 @@ import pinocchio as pin
 import pytest
 
 from coopid.exceptions import IKError, InvalidArgument, SingularConfiguration
-from coopid.ik import SIGMA_THRESHOLD, ArmGrasp, grasp_residual, sigma_min, solve_grasps
+from coopid.ik import SIGMA_THRESHOLD, ArmGrasp, grasp_residual, limit_margin, sigma_min, solve_grasps
 from coopid.robots import attach_object, build_robot, placement
-from coopid.robots.presets import PANDA_PAIR, ROBOT_PRESETS, build_preset, limit_margin
+from coopid.robots.geometries import GEOMETRIES, PANDA_PAIR_GEOMETRY, build_geometry
 
 
-@pytest.fixture(scope="module", params=sorted(ROBOT_PRESETS))
+@pytest.fixture(scope="module", params=sorted(GEOMETRIES))
 def built(request):
-    return build_preset(request.param)
+    return build_geometry(request.param)
 
 
 def test_presets_grasp_to_1e_10_within_limits_and_well_conditioned(built):
@@ -41,20 +41,20 @@ def test_presets_grasp_to_1e_10_within_limits_and_well_conditioned(built):
 
 
 def test_gravity_is_the_presets():
-    assert np.allclose(build_preset("panda-pair").model.gravity.linear, 0.0)
-    assert np.allclose(build_preset("baxter").model.gravity.linear, [0, 0, -9.81])
+    assert np.allclose(build_geometry("panda-pair").model.gravity.linear, 0.0)
+    assert np.allclose(build_geometry("baxter").model.gravity.linear, [0, 0, -9.81])
 
 
 def test_moving_base_and_box_together_keeps_the_joint_solution():
-    fixed = build_preset("panda-pair")
+    fixed = build_geometry("panda-pair")
     offset = placement((0.4, -1.0, 0.3, 0.3, -0.2, 1.2))
     moved = dataclasses.replace(
-        PANDA_PAIR,
+        PANDA_PAIR_GEOMETRY,
         base_xyz_rpy=_xyz_rpy(offset),
-        object_xyz_rpy=_xyz_rpy(offset * placement(PANDA_PAIR.object_xyz_rpy)),
+        object_xyz_rpy=_xyz_rpy(offset * placement(PANDA_PAIR_GEOMETRY.object_xyz_rpy)),
     )
     for root in (None, pin.JointModelFreeFlyer()):
-        other = build_preset(moved, root)
+        other = build_geometry(moved, root)
         assert np.allclose(list(other.initial_joints().values()), list(fixed.initial_joints().values()),
                            atol=1e-9)
 
@@ -64,9 +64,9 @@ def _xyz_rpy(M: pin.SE3) -> tuple[float, ...]:
 
 
 def test_box_out_of_reach_is_an_ik_error_with_arm_residual_and_iterations():
-    far = dataclasses.replace(PANDA_PAIR, object_xyz_rpy=(0.0, 3.0, 0.6, 0.0, 0.0, 0.0))
+    far = dataclasses.replace(PANDA_PAIR_GEOMETRY, object_xyz_rpy=(0.0, 3.0, 0.6, 0.0, 0.0, 0.0))
     with pytest.raises(IKError, match="arm 'left'.*residual") as err:
-        build_preset(far)
+        build_geometry(far)
     assert err.value.arm == "left"
     assert err.value.residual > 1.0  # the box is 3 m away: metres short
     assert 0 < err.value.iterations <= 200
@@ -77,14 +77,14 @@ def test_solution_outside_the_joint_limits_is_refused():
     # Box low between the arms: they reach it only folded past joint 4's limit (-3.07 rad).
     seed = {f"{side}_panda_joint{i + 1}": v for side in ("left", "right")
             for i, v in enumerate((0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785))}
-    close = dataclasses.replace(PANDA_PAIR, object_xyz_rpy=(0.0, 0.0, 0.25, 0.0, 0.0, 0.0), seed=seed)
+    close = dataclasses.replace(PANDA_PAIR_GEOMETRY, object_xyz_rpy=(0.0, 0.0, 0.25, 0.0, 0.0, 0.0), seed=seed)
     with pytest.raises(IKError, match="outside its URDF limits") as err:
-        build_preset(close)
+        build_geometry(close)
     assert err.value.residual <= 1e-10  # reached, but not allowed
 
 
 def test_singular_configuration_is_refused():
-    robot = build_robot(PANDA_PAIR.assembly, visual=False)
+    robot = build_robot(PANDA_PAIR_GEOMETRY.assembly, visual=False)
     model, _, q = attach_object(robot, "box.urdf", visual=False)
     left = robot.arms[0]
     # The arm straight up (joint 4 at 0, outside its limits, hence no limit check) aligns the
@@ -108,9 +108,89 @@ def test_singular_configuration_is_refused():
 
 
 def test_bad_arguments():
-    built = build_preset("panda-pair")
+    built = build_geometry("panda-pair")
     g = built.arm_grasps
     with pytest.raises(InvalidArgument, match="nq = 21"):
         solve_grasps(built.model, built.q0[:-1], g)
     with pytest.raises(InvalidArgument, match="do not share joints"):
         solve_grasps(built.model, built.q0, [g[0], dataclasses.replace(g[0], arm="again")])
+
+
+def _panda_box_at(xyz, seed_posture):
+    """The Panda pair with the box moved to ``xyz`` and one posture as both arms' seed."""
+    seed = {name: seed_posture[int(name[-1]) - 1] if "panda_joint" in name else value
+            for name, value in PANDA_PAIR_GEOMETRY.seed.items()}
+    return dataclasses.replace(PANDA_PAIR_GEOMETRY, object_xyz_rpy=(*xyz, 0.0, 0.0, 0.0), seed=seed)
+
+
+def test_a_failing_seed_is_replaced_by_the_best_of_many_starts():
+    """A seed that puts the left arm's joint 2 past its limit: from the seed alone the solve
+    fails; with starts, each arm's solution is within the limits, on the grasp, and the
+    ranking is the documented one (margin up to 0.2 rad, then sigma_min)."""
+    geometry = _panda_box_at((0.0, 0.4, 0.6), (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785))
+    with pytest.raises(IKError, match="outside its URDF limits"):
+        build_geometry(geometry)
+    built = build_geometry(geometry, starts=24, seed=0)
+    m, q = built.model, built.q0
+    for grasp in built.arm_grasps:
+        choice = built.ik.choices[grasp.arm]
+        assert grasp_residual(m, q, grasp.ee_frame, grasp.object_frame) <= 1e-10
+        assert limit_margin(m, q, grasp.joints) == pytest.approx(choice.margin) and choice.margin > 0.2
+        assert choice.tried == 26 and 1 <= choice.solutions <= 25
+        assert built.ik.sigma_min[grasp.arm] > SIGMA_THRESHOLD
+    assert built.ik.choices["left"].start != "the seed"
+    report = built.ik.report()
+    assert "arm 'left': from " in report and "solutions from 26 starts" in report
+    again = build_geometry(geometry, starts=24, seed=0)
+    assert np.array_equal(again.q0, q) and again.ik.report() == report  # same seed, same choice
+
+
+def test_the_kept_solution_is_the_best_conditioned_of_those_with_room_to_the_limits():
+    from coopid.ik_starts import MARGIN_ENOUGH, best_of_starts
+
+    geometry = _panda_box_at((0.0, 0.4, 0.6), (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785))
+    built = build_geometry(geometry, starts=24, seed=3)
+    m, grasp = built.model, built.arm_grasps[0]
+    results = []
+
+    def attempt(start):  # the seed-only solve, each acceptable solution recorded
+        solved = solve_grasps(m, start, [grasp])
+        results.append((limit_margin(m, solved.q, grasp.joints), solved.sigma_min[grasp.arm]))
+        return solved.q, solved.residual[grasp.arm], solved.iterations[grasp.arm], solved.sigma_min[grasp.arm]
+
+    (q, _, _, s), choice = best_of_starts(m, built.q0, grasp.arm, grasp.joints, attempt, 24,
+                                          np.random.default_rng(3), IKError(grasp.arm, 1.0, 0))
+    best = max(results, key=lambda r: (round(min(r[0], MARGIN_ENOUGH), 6), r[1]))
+    assert (choice.margin, s) == pytest.approx(best)
+
+
+def test_whole_turns_are_taken_out_of_revolute_angles():
+    from coopid.ik_starts import wrap_into_limits
+
+    m = build_geometry("panda-pair").model
+    q = pin.neutral(m)
+    i1, i4 = (m.idx_qs[m.getJointId(f"left_panda_joint{k}")] for k in (1, 4))
+    q[i1], q[i4] = 10.7, -2.0 + 4 * np.pi  # joint 4 is limited to [-3.07, -0.07]
+    wrap_into_limits(m, q, ("left_panda_joint1", "left_panda_joint4"))
+    assert q[i1] == pytest.approx(10.7 - 4 * np.pi) and q[i4] == pytest.approx(-2.0)
+
+
+def test_negative_starts_are_refused():
+    built = build_geometry("panda-pair")
+    with pytest.raises(InvalidArgument, match="starts"):
+        solve_grasps(built.model, built.q0, built.arm_grasps, starts=-1)
+
+
+def test_a_planar_system_without_initial_angles_is_solved_in_its_plane():
+    """The paper's system with no initial angles at all: every arm solved from zero onto its
+    grasp (x, y and the angle about z), within the limits, the object where the spec puts it."""
+    import coopid
+    from coopid.presets import PAPER
+
+    system = coopid.load_system(dataclasses.replace(PAPER, initial_joints={}), base="floating")
+    assert np.abs(system.grasp_errors(system.q0)).max() < 1e-12
+    np.testing.assert_allclose(system.object_pose(system.q0), PAPER.initial_object_pose, atol=1e-12)
+    for arm in PAPER.arms:
+        assert system.initial_grasp.sigma_min[arm.name] > SIGMA_THRESHOLD
+        angles = [system.q0[system.model.idx_qs[system.model.getJointId(j)]] for j in arm.joints]
+        assert all(-np.pi <= a <= np.pi for a in angles)  # whole turns taken out

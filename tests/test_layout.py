@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import importlib.util
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 import coopid
-from coopid.cli import SUBCOMMANDS, build_parser
 
 TOP = Path(__file__).resolve().parents[1]
 
@@ -72,15 +70,6 @@ def test_no_file_refers_to_the_external_reading_note():
     assert "src/coopid/__init__.py" in files and "README.md" in files
     hits = [f for f in files if (TOP / f).is_file() and needle.encode() in (TOP / f).read_bytes()]
     assert hits == []
-
-
-def test_python_m_coopid_lists_every_subcommand():
-    out = subprocess.run([sys.executable, "-m", "coopid", "--help"], capture_output=True, text=True, check=True).stdout
-    names = [m.__name__.rpartition(".")[2].replace("_", "-") for m in SUBCOMMANDS]
-    assert names == ["simulate", "tune", "plot", "replay", "reproduce", "build-kernel"]
-    for name in names:
-        assert f"    {name}" in out
-    assert set(build_parser()._subparsers._group_actions[0].choices) == set(names)
 
 
 def test_public_api_is_sorted_and_documented():

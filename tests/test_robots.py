@@ -23,7 +23,7 @@ from coopid.robots import (
     placement,
     robot_urdf,
 )
-from coopid.robots.presets import BAXTER, PANDA_PAIR
+from coopid.robots.geometries import BAXTER_GEOMETRY, PANDA_PAIR_GEOMETRY
 
 PANDA = tuple(f"panda_joint{i}" for i in range(1, 8))
 FINGERS = {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
@@ -94,7 +94,7 @@ def test_python_m_coopid_robots_lists_them(capsys):
 
 # -- assembling mounted copies of one arm -----------------------------------------------------
 def test_panda_pair_locks_the_fingers_and_keeps_fourteen_arm_joints():
-    fixed = build_robot(PANDA_PAIR.assembly, visual=False)
+    fixed = build_robot(PANDA_PAIR_GEOMETRY.assembly, visual=False)
     assert (fixed.model.nq, fixed.model.nv) == (14, 14)
     names = list(fixed.model.names[1:])
     assert names == [f"{side}_{j}" for side in ("left", "right") for j in PANDA]
@@ -102,7 +102,7 @@ def test_panda_pair_locks_the_fingers_and_keeps_fourteen_arm_joints():
         assert not fixed.model.existJointName(f"{side}_panda_finger_joint1")
         assert fixed.model.existFrame(f"{side}_panda_leftfinger")  # the finger is now a fixed body
     assert [a.ee_frame for a in fixed.arms] == ["left_panda_hand_tcp", "right_panda_hand_tcp"]
-    free = build_robot(PANDA_PAIR.assembly, pin.JointModelFreeFlyer(), visual=False)
+    free = build_robot(PANDA_PAIR_GEOMETRY.assembly, pin.JointModelFreeFlyer(), visual=False)
     assert (free.model.nq, free.model.nv) == (21, 20) and free.model.names[1] == "base_root_joint"
     with_box, _, q = attach_object(fixed, "box.urdf", visual=False)
     assert (with_box.nq, with_box.nv, q.size) == (21, 20, 21)
@@ -121,7 +121,7 @@ def test_locked_value_sets_the_finger_opening():
 
 
 def test_arm_base_link_lands_at_its_mount_pose_on_a_moved_base():
-    robot = build_robot(PANDA_PAIR.assembly, pin.JointModelFreeFlyer(), visual=False)
+    robot = build_robot(PANDA_PAIR_GEOMETRY.assembly, pin.JointModelFreeFlyer(), visual=False)
     m, d = robot.model, robot.model.createData()
     base_pose = placement((0.3, -0.2, 1.1, 0.2, -0.4, 1.0))
     q = pin.neutral(m)
@@ -129,7 +129,7 @@ def test_arm_base_link_lands_at_its_mount_pose_on_a_moved_base():
     q[7:] = np.random.default_rng(0).uniform(-1, 1, 14)  # the arm joints do not move the mounts
     pin.framesForwardKinematics(m, d, q)
     assert d.oMf[m.getFrameId("base_center")].isApprox(base_pose, 1e-12)
-    for mount in PANDA_PAIR.assembly.arms:
+    for mount in PANDA_PAIR_GEOMETRY.assembly.arms:
         expected = base_pose * placement(mount.placement_xyz_rpy)
         assert d.oMf[m.getFrameId(mount.prefix + "panda_link0")].isApprox(expected, 1e-12)
     # the two arms face each other: their base x axes are opposite
@@ -139,7 +139,7 @@ def test_arm_base_link_lands_at_its_mount_pose_on_a_moved_base():
 
 
 def test_fixed_base_is_welded_at_the_given_pose_and_the_box_placed():
-    robot = build_robot(PANDA_PAIR.assembly, visual=False)
+    robot = build_robot(PANDA_PAIR_GEOMETRY.assembly, visual=False)
     base, box = (1.0, 2.0, 0.5, 0.0, 0.0, 0.7), (0.2, 0.3, 1.2, 0.1, 0.2, 0.3)
     m, _, q = attach_object(robot, "box.urdf", base_xyz_rpy=base, object_xyz_rpy=box, visual=False)
     d = m.createData()
@@ -174,24 +174,25 @@ def test_unknown_arm_or_locked_joint_lists_the_urdf_joints():
 
 # -- several arms of one URDF ------------------------------------------------------------------
 def test_baxter_keeps_its_two_arms_and_locks_head_and_grippers():
-    robot = build_robot(BAXTER.assembly, visual=False)
+    robot = build_robot(BAXTER_GEOMETRY.assembly, visual=False)
     m = robot.model
     assert (m.nq, m.nv) == (14, 14)
     assert [a.name for a in robot.arms] == ["left", "right"]
-    for locked in BAXTER.assembly.locked:
+    for locked in BAXTER_GEOMETRY.assembly.locked:
         assert not m.existJointName(locked)
     assert m.existFrame("left_gripper") and m.existFrame("head")
-    free = build_robot(BAXTER.assembly, pin.JointModelFreeFlyer(), visual=False)
+    free = build_robot(BAXTER_GEOMETRY.assembly, pin.JointModelFreeFlyer(), visual=False)
     assert (free.model.nq, free.model.nv) == (21, 20)
 
 
 def test_baxter_with_its_head_unlocked_names_head_pan():
-    locked = {k: v for k, v in BAXTER.assembly.locked.items() if k != "head_pan"}
-    assembly = RobotAssembly(BAXTER.assembly.base_urdf, BAXTER.assembly.arms, locked, base_frame="base")
+    locked = {k: v for k, v in BAXTER_GEOMETRY.assembly.locked.items() if k != "head_pan"}
+    baxter = BAXTER_GEOMETRY.assembly
+    assembly = RobotAssembly(baxter.base_urdf, baxter.arms, locked, base_frame="base")
     with pytest.raises(UnassignedJoint, match="'head_pan'"):
         build_robot(assembly, visual=False)
-    bad = RobotAssembly(BAXTER.assembly.base_urdf, (Arm("left", ("left_s0",), "left_hand_tip"),),
-                        BAXTER.assembly.locked, base_frame="base")
+    bad = RobotAssembly(BAXTER_GEOMETRY.assembly.base_urdf, (Arm("left", ("left_s0",), "left_hand_tip"),),
+                        BAXTER_GEOMETRY.assembly.locked, base_frame="base")
     with pytest.raises(UnknownName, match="left_hand_tip") as err:
         build_robot(bad, visual=False)
     assert "left_gripper" in err.value.valid

@@ -108,9 +108,9 @@ def test_divergence_stops_the_run_with_a_reason(fixed_system):
     def bad(t, s):
         return np.full(6, np.nan) if t > 0.05 else np.zeros(6)
 
-    r = coopid.simulate(fixed_system, bad, t_final=1.0, dt=1e-3)
-    assert r.diverged and "non-finite controller output" in r.reason
-    assert len(r.t) == 51 and np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.joint_torque))
+    # a controller of the user's that returns NaN is a mistake of the controller's: one error
+    with pytest.raises(coopid.ControllerError, match="controller .*bad at t = 0.051 s returned non-finite values"):
+        coopid.simulate(fixed_system, bad, t_final=1.0, dt=1e-3)
     # a wildly unstable loop (huge gains, coarse step, no saturation) blows up and stops
     ctrl = coopid.CooperativeController(fixed_system, kp=1e9, kd=1e5, torque_limit=math.inf)
     r = coopid.simulate(fixed_system, ctrl, t_final=1.0, dt=0.005)
@@ -151,7 +151,7 @@ def test_bad_simulation_arguments(fixed_system):
         coopid.simulate(fixed_system, ok, t_final=float("nan"))
     with pytest.raises(coopid.InvalidArgument, match="`control_period`.*multiple of dt"):
         coopid.simulate(fixed_system, ok, t_final=1.0, dt=0.01, control_period=0.015)
-    with pytest.raises(coopid.InvalidArgument, match="`controller`.*6 inputs"):
+    with pytest.raises(coopid.ControllerError, match=r"shape \(3,\); expected 6 finite inputs"):
         coopid.simulate(fixed_system, lambda t, s: np.zeros(3), t_final=0.1, dt=0.01)
     with pytest.raises(coopid.InvalidArgument, match="`controller`"):
         coopid.simulate(fixed_system, "pd", t_final=0.1)

@@ -48,5 +48,5 @@ def test_spatial_result_round_trip_and_cli(tmp_path, capsys):
     assert r.object_pose.shape[1] == 7 and r.object_error.shape[1] == 6
     assert r.grasp_wrench.shape[1:] == (2, 6) and r.momentum.shape[1] == 6
     assert r.meta["controller"]["torque_limit"] == "urdf effort limits"
-    again = coopid.models.system_from_meta(r.meta, visual=False)
+    again = coopid.loading.system_from_meta(r.meta, visual=False)
     assert again.spatial and again.base == "floating"

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import coopid
-from coopid.models import object_mobility
+from coopid.loading import object_mobility
 from coopid.presets import PAPER
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,10 +42,14 @@ def test_a_joint_in_two_arms():
         coopid.load_system(replace(PAPER, arms=(PAPER.arms[0], arm2)))
 
 
-def test_a_joint_without_an_initial_angle_is_named():
+def test_a_joint_without_an_initial_angle_is_solved_onto_the_grasp():
+    """The paper's angles but one: the grasp solver starts from them (0 for the missing one) and
+    lands on the paper's posture, which is the solution nearest that seed."""
     joints = {k: v for k, v in PAPER.initial_joints.items() if k != "arm2_joint2"}
-    with pytest.raises(coopid.SpecError, match="no angle for joint 'arm2_joint2'"):
-        coopid.load_system(replace(PAPER, initial_joints=joints))
+    system = coopid.load_system(replace(PAPER, initial_joints=joints))
+    assert system.initial_grasp.choices["arm2"].start == "the seed"
+    assert np.abs(system.grasp_errors(system.q0)).max() < 1e-12
+    np.testing.assert_allclose(system.q0, coopid.load_system("paper").q0, atol=1e-9)
 
 
 def test_a_robot_joint_in_no_arm():

@@ -16,7 +16,7 @@ from conftest import three_arm_urdfs
 
 import coopid
 from coopid.cli import main
-from coopid.models import system_from_meta
+from coopid.loading import system_from_meta
 from coopid.system_file import toml_value
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,9 +14,11 @@ object along a trajectory on a fixed, free-floating or free-flying base.
 from __future__ import annotations
 
 from ._version import __version__
+from .control import Controller, State, ee_jacobians
 from .controller import ControlOutput, CooperativeController, Gains
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
 from .exceptions import (
+                         ControllerError,
                          CoopidError,
                          GraspViolation,
                          IKError,
@@ -30,13 +32,14 @@ from .exceptions import (
                          ResultFormatError,
                          SingularConfiguration,
                          SpecError,
+                         TuningWarning,
                          UnassignedJoint,
                          UnknownName,
 )
-from .models import load_system
+from .loading import load_system
 from .presets import PRESETS, SPATIAL_PRESETS
 from .results import SimulationResult
-from .simulator import SimulationConfig, State, simulate
+from .simulator import SimulationConfig, simulate
 from .spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
 from .system import System
 from .trajectories import (
@@ -56,6 +59,8 @@ __all__ = [
     "CircleTrajectory",
     "ConstantPose",
     "ControlOutput",
+    "Controller",
+    "ControllerError",
     "CooperativeController",
     "CoopidError",
     "FigureEightTrajectory",
@@ -86,10 +91,12 @@ __all__ = [
     "Trajectory",
     "TrajectoryLike",
     "TrajectoryPoint",
+    "TuningWarning",
     "UnassignedJoint",
     "UnknownName",
     "__version__",
     "compute_terms",
+    "ee_jacobians",
     "forward_dynamics",
     "kinetic_energy",
     "load_system",

@@ -46,6 +46,7 @@ from .grasp import WRENCH_SPLITS, internal_rows, squeeze_wrench
 from .poses import to_se3
 from .system import System
 from .trajectories import TrajectoryLike
+from .trajectory_base import check_trajectory
 
 __all__ = ["Gains", "ControlOutput", "CooperativeController", "RANK_FALLBACKS", "RANK_TOLERANCE",
            "solve_task", "wrap_angle"]
@@ -218,6 +219,7 @@ class CooperativeController:
         self.system = system
         d = system.d
         self.trajectory = system.default_trajectory() if trajectory is None else trajectory
+        check_trajectory(self.trajectory, system.spatial)
         if not callable(getattr(self.trajectory, "sample", None)):
             raise InvalidArgument("trajectory", trajectory, "an object with a sample(t) method")
         self.gains = Gains(_gain("kp", kp, d), _gain("kd", kd, d),

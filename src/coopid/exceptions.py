@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 __all__ = [
+    "ControllerError",
     "CoopidError",
     "GraspViolation",
     "IKError",
@@ -24,6 +25,7 @@ __all__ = [
     "ResultFormatError",
     "SingularConfiguration",
     "SpecError",
+    "TuningWarning",
     "UnassignedJoint",
     "UnknownName",
 ]
@@ -247,3 +249,20 @@ class RankDeficientTask(ModelError):
             + (hint or "the inputs cannot meet every task row: check that the arms can move the object "
                        "in every direction, or use rank_fallback='damped'")
         )
+
+
+class ControllerError(CoopidError):
+    """A controller returned something that is not the inputs the plant takes.
+
+    Attributes:
+        controller: The controller's name (its ``describe()["type"]``, or its class).
+        t: The time of the call [s].
+    """
+
+    def __init__(self, controller: str, t: float, problem: str, expected: str) -> None:
+        self.controller, self.t = controller, t
+        super().__init__(f"controller {controller} at t = {t:.4g} s returned {problem}; expected {expected}")
+
+
+class TuningWarning(UserWarning):
+    """A tuning that runs but whose result says little (a task with nothing to tune)."""

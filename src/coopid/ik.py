@@ -24,19 +24,24 @@ with aligned wrist axes) could not apply every grasp wrench nor follow every obj
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import IKError, InvalidArgument, SingularConfiguration, UnknownName
+from .ik_starts import IK_STARTS, ArmChoice, best_of_starts, limit_margin, wrap_into_limits
 
 __all__ = [
     "IK_TOLERANCE",
+    "IK_STARTS",
     "SIGMA_THRESHOLD",
     "ArmGrasp",
+    "ArmChoice",
     "IKSolution",
     "grasp_residual",
+    "limit_margin",
     "sigma_min",
     "solve_grasps",
 ]
@@ -73,6 +78,16 @@ class IKSolution:
     residual: dict[str, float]
     iterations: dict[str, int]
     sigma_min: dict[str, float]
+    choices: dict[str, ArmChoice] = field(default_factory=dict)
+
+    def report(self) -> str:
+        """One line per arm: where its solution started and how it ranked."""
+        lines = []
+        for arm, c in self.choices.items():
+            lines.append(f"arm {arm!r}: from {c.start}; residual {self.residual[arm]:.1e}, joint-limit margin "
+                         f"{c.margin:.3f} rad, sigma_min {self.sigma_min[arm]:.4f}"
+                         + (f" (best of {c.solutions} solutions from {c.tried} starts)" if c.tried > 1 else ""))
+        return "\n".join(lines)
 
 
 def _frame(model: pin.Model, name: str) -> int:
@@ -136,14 +151,21 @@ def sigma_min(model: pin.Model, q: np.ndarray, ee_frame: str, joints: Sequence[s
     return _sigma_min(model, data, q, _frame(model, ee_frame), _arm_v(model, grasp))
 
 
-def _sigma_min(model: pin.Model, data: pin.Data, q: np.ndarray, ee: int, iv: np.ndarray) -> float:
-    J = pin.computeFrameJacobian(model, data, q, ee, pin.LOCAL)[:, iv]
+#: The rows of a frame's 6-D error and Jacobian (LOCAL: v then omega) a grasp constrains:
+#: all six in space; x, y and the rotation about z for a planar system (the rest are zero).
+_SPATIAL_ROWS, _PLANAR_ROWS = np.arange(6), np.array([0, 1, 5])
+
+
+def _sigma_min(model: pin.Model, data: pin.Data, q: np.ndarray, ee: int, iv: np.ndarray,
+               rows: np.ndarray = _SPATIAL_ROWS) -> float:
+    J = pin.computeFrameJacobian(model, data, q, ee, pin.LOCAL)[np.ix_(rows, iv)]
     s = np.linalg.svd(J, compute_uv=False)
-    return float(s[5]) if s.size >= 6 else 0.0
+    return float(s[rows.size - 1]) if s.size >= rows.size else 0.0
 
 
 def _solve_arm(model: pin.Model, data: pin.Data, q: np.ndarray, grasp: ArmGrasp, iv: np.ndarray,
-               tolerance: float, max_iterations: int) -> tuple[np.ndarray, float, int]:
+               tolerance: float, max_iterations: int,
+               rows: np.ndarray = _SPATIAL_ROWS) -> tuple[np.ndarray, float, int]:
     ee, obj = _frame(model, grasp.ee_frame), _frame(model, grasp.object_frame)
     e, M = _error(model, data, q, ee, obj)
     r, lam, it = float(np.linalg.norm(e)), _LAMBDA0, 0
@@ -155,9 +177,9 @@ def _solve_arm(model: pin.Model, data: pin.Data, q: np.ndarray, grasp: ArmGrasp,
                 break
             raise IKError(grasp.arm, r, it)
         it += 1
-        J = pin.Jlog6(M) @ pin.computeFrameJacobian(model, data, q, ee, pin.LOCAL)[:, iv]
+        J = (pin.Jlog6(M) @ pin.computeFrameJacobian(model, data, q, ee, pin.LOCAL)[:, iv])[rows]
         dv = np.zeros(model.nv)
-        dv[iv] = -J.T @ np.linalg.solve(J @ J.T + lam * np.eye(6), e)
+        dv[iv] = -J.T @ np.linalg.solve(J @ J.T + lam * np.eye(rows.size), e[rows])
         q_try = pin.integrate(model, q, dv)
         e_try, M_try = _error(model, data, q_try, ee, obj)
         r_try = float(np.linalg.norm(e_try))
@@ -184,8 +206,18 @@ def _check_limits(model: pin.Model, q: np.ndarray, grasp: ArmGrasp, r: float, it
 
 def solve_grasps(model: pin.Model, q_seed: np.ndarray, grasps: Sequence[ArmGrasp], *,
                  tolerance: float = IK_TOLERANCE, max_iterations: int = 200,
-                 sigma_threshold: float = SIGMA_THRESHOLD, check_limits: bool = True) -> IKSolution:
+                 sigma_threshold: float = SIGMA_THRESHOLD, check_limits: bool = True,
+                 starts: int = 0, seed: int = 0, planar: bool = False) -> IKSolution:
     """Solve every arm's joints so that its end-effector frame coincides with its grasp frame.
+
+    Each arm starts from its joints in ``q_seed``. When that start fails (out of reach, past a
+    joint limit, singular) and ``starts`` is positive, the arm is solved again from zero and
+    from ``starts`` configurations drawn uniformly within its joint limits (``seed`` seeds the
+    draws, so the same call gives the same solution). Of the acceptable solutions (residual
+    within ``tolerance``, inside the limits, ``sigma_min`` at least ``sigma_threshold``) the
+    one kept has the largest joint-limit margin, counted up to 0.2 rad (beyond that every
+    margin is as good), then the largest ``sigma_min`` (the farthest from a singularity).
+    :attr:`IKSolution.choices` says where each arm's solution started and how it ranked.
 
     Args:
         model: The model of robot and object (the object placed by its root joint in
@@ -194,37 +226,65 @@ def solve_grasps(model: pin.Model, q_seed: np.ndarray, grasps: Sequence[ArmGrasp
             their poses (they are not moved).
         grasps: One :class:`ArmGrasp` per arm; arms must not share joints.
         tolerance: Largest residual accepted, norm of log6 (m and rad mixed).
-        max_iterations: Largest number of steps per arm (accepted or refused).
+        max_iterations: Largest number of steps per arm and start (accepted or refused).
         sigma_threshold: Smallest singular value of an arm's end-effector Jacobian accepted at
             the solution.
         check_limits: Refuse a solution with an arm joint outside its URDF position limits.
+        starts: Random starts per arm when the seed fails (0: the seed only).
+        seed: Seed of the random starts.
+        planar: The system moves in the world x-y plane (planar root joints, arms turning
+            about z): only x, y and the rotation about z of each grasp are solved, and
+            ``sigma_min`` is that of those three rows.
 
     Returns:
         The :class:`IKSolution`.
 
     Raises:
-        IKError: An arm whose grasp frame is out of reach from the seed (the residual stops
-            decreasing, or ``max_iterations`` is reached), or a solution outside the limits;
-            the message gives the arm, the residual reached and the iterations.
-        SingularConfiguration: An arm whose smallest singular value is below the threshold.
+        IKError: An arm whose grasp frame is out of reach from every start (the residual stops
+            decreasing, or ``max_iterations`` is reached), or whose solutions are all outside
+            the limits; the message gives the arm, the residual reached and the iterations.
+        SingularConfiguration: An arm whose solutions are all singular.
         UnknownName: A frame or joint that does not exist.
-        InvalidArgument: A seed of the wrong size, or two arms sharing a joint.
+        InvalidArgument: A seed of the wrong size, two arms sharing a joint, or a negative
+            number of starts.
     """
     q = np.array(q_seed, dtype=float)
     if q.shape != (model.nq,):
         raise InvalidArgument("q_seed", q.shape, f"a configuration of size nq = {model.nq}")
+    if not (isinstance(starts, int) and starts >= 0):
+        raise InvalidArgument("starts", starts, "a whole number of random starts, 0 or more")
     data = model.createData()
     slices = [_arm_v(model, g) for g in grasps]
     used = np.concatenate(slices) if slices else np.zeros(0, dtype=int)
     if len(set(used.tolist())) != used.size:
         raise InvalidArgument("grasps", [g.arm for g in grasps], "arms that do not share joints")
-    residual, iterations, sig = {}, {}, {}
+    rng = np.random.default_rng(seed)
+    settings = (tolerance, max_iterations, check_limits, sigma_threshold, _PLANAR_ROWS if planar else _SPATIAL_ROWS)
+    residual, iterations, sig, choices = {}, {}, {}, {}
     for grasp, iv in zip(grasps, slices, strict=True):
-        q, r, it = _solve_arm(model, data, q, grasp, iv, tolerance, max_iterations)
-        if check_limits:
-            _check_limits(model, q, grasp, r, it)
-        s = _sigma_min(model, data, q, _frame(model, grasp.ee_frame), iv)
-        if s < sigma_threshold:
-            raise SingularConfiguration(grasp.arm, r, it, s, sigma_threshold)
+        try:
+            q1, r, it, s = _attempt(model, data, q, grasp=grasp, iv=iv, settings=settings)
+            choices[grasp.arm] = ArmChoice("the seed", limit_margin(model, q1, grasp.joints), 1, 1)
+        except IKError as first:
+            if starts == 0:
+                raise
+            attempt = partial(_attempt, model, data, grasp=grasp, iv=iv, settings=settings)
+            (q1, r, it, s), choices[grasp.arm] = best_of_starts(model, q, grasp.arm, grasp.joints, attempt,
+                                                                starts, rng, first)
+        q = q1
         residual[grasp.arm], iterations[grasp.arm], sig[grasp.arm] = r, it, s
-    return IKSolution(q=q, residual=residual, iterations=iterations, sigma_min=sig)
+    return IKSolution(q=q, residual=residual, iterations=iterations, sigma_min=sig, choices=choices)
+
+
+def _attempt(model: pin.Model, data: pin.Data, start: np.ndarray, *, grasp: ArmGrasp, iv: np.ndarray,
+             settings: tuple) -> tuple[np.ndarray, float, int, float]:
+    """One arm solved from ``start``: (q, residual, iterations, sigma_min), or IKError."""
+    tolerance, max_iterations, check_limits, sigma_threshold, rows = settings
+    q, r, it = _solve_arm(model, data, start, grasp, iv, tolerance, max_iterations, rows)
+    wrap_into_limits(model, q, grasp.joints)
+    if check_limits:
+        _check_limits(model, q, grasp, r, it)
+    s = _sigma_min(model, data, q, _frame(model, grasp.ee_frame), iv, rows)
+    if s < sigma_threshold:
+        raise SingularConfiguration(grasp.arm, r, it, s, sigma_threshold)
+    return q, r, it, s

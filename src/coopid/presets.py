@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .robots.presets import BAXTER as _BAXTER_ROBOT
-from .robots.presets import PANDA_PAIR as _PANDA_ROBOT
-from .robots.presets import RobotPreset
+from .robots.geometries import BAXTER_GEOMETRY, PANDA_PAIR_GEOMETRY, RobotGeometry
 from .spec import PACKAGED, ArmSpec, GraspSpec, SystemSpec
 
 __all__ = ["BAXTER", "PANDA_PAIR", "PAPER", "PRESETS", "SPATIAL_PRESETS", "preset_names", "spatial_spec"]
@@ -43,8 +41,8 @@ PAPER = SystemSpec(
 
 
 
-def spatial_spec(preset: RobotPreset, task: dict | None = None) -> SystemSpec:
-    """The :class:`SystemSpec` of a spatial robot preset (:mod:`coopid.robots.presets`).
+def spatial_spec(preset: RobotGeometry, task: dict | None = None) -> SystemSpec:
+    """The :class:`SystemSpec` of a spatial robot preset (:mod:`coopid.robots.geometries`).
 
     The arms and grasps are those of the preset's assembly (assembled, prefixed names); the
     initial joints are its seed posture and ``initial_from_ik`` makes :func:`coopid.load_system`
@@ -77,10 +75,10 @@ def spatial_spec(preset: RobotPreset, task: dict | None = None) -> SystemSpec:
 # 4 s, with an orientation oscillation of 0.15 rad about a fixed axis; within the URDF torque
 # limits at kp 25, kd 10 (tests/test_spatial_presets.py checks the peak torques).
 _TILT = math.radians(30.0)
-PANDA_PAIR = spatial_spec(_PANDA_ROBOT, {
+PANDA_PAIR = spatial_spec(PANDA_PAIR_GEOMETRY, {
     "kind": "spatial-circle", "radius": 0.05, "period": 4.0,
     "normal": (0.0, -math.sin(_TILT), math.cos(_TILT)), "axis": (0.0, 0.0, 1.0), "angle_amplitude": 0.15})
-BAXTER = spatial_spec(_BAXTER_ROBOT, {
+BAXTER = spatial_spec(BAXTER_GEOMETRY, {
     "kind": "spatial-circle", "radius": 0.05, "period": 4.0,
     "normal": (-math.sin(_TILT), 0.0, math.cos(_TILT)), "axis": (0.0, 0.0, 1.0), "angle_amplitude": 0.15})
 

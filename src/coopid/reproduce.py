@@ -112,7 +112,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
         from concurrent.futures import ProcessPoolExecutor
 
         from .controller import CooperativeController
-        from .models import load_system
+        from .loading import load_system
         from .simulator import simulate
         from .tuning.fitness import gain_fitness
         from .tuning.tune import tune_gains

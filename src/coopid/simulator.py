@@ -37,6 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .control import State, checked_inputs, describe_controller
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
 from .engine import use_compiled
@@ -49,7 +50,7 @@ from .status import Status, reason
 from .system import System
 from .trajectory_base import sample_points
 
-__all__ = ["STEP", "LoopEnd", "SimulationConfig", "State", "check_model", "closed_loop", "project", "rkmk4_step",
+__all__ = ["STEP", "LoopEnd", "SimulationConfig", "check_model", "closed_loop", "project", "rkmk4_step",
            "simulate"]
 
 #: ``control_period`` default: sample the controller once per integration step.
@@ -69,15 +70,6 @@ class LoopEnd(NamedTuple):
     def reason(self) -> str:
         """Why it stopped, :func:`coopid.status.reason` ("" when it ran to the end)."""
         return reason(self.status, self.stop_time, self.residual)
-
-
-class State(NamedTuple):
-    """What a controller sees: time, configuration, velocity and the dynamics terms there."""
-
-    t: float
-    q: np.ndarray
-    v: np.ndarray
-    terms: Terms
 
 
 def project(system: System, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -214,7 +206,7 @@ def simulate(
     return rec.finish(
         end.rows,
         config=asdict(config),
-        controller=controller.describe() if hasattr(controller, "describe") else repr(controller),
+        controller=describe_controller(controller),
         trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
         diverged=end.status is not Status.OK, reason=end.reason, wall_time=wall, projections=end.projections,
         seed=seed, engine="compiled" if compiled else "python",
@@ -249,7 +241,7 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
         if command is not None:
             out = command(t, state)
             return np.asarray(out.commanded, float), np.asarray(out.applied, float)
-        u = np.asarray(controller(t, state), dtype=float).reshape(-1)
+        u = checked_inputs(controller, t, controller(t, state), system)
         return u, u
 
     hold = config.hold_steps

@@ -19,12 +19,12 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from .defaults import BASE_WRENCH_LIMIT, SPATIAL_BASE_WRENCH_LIMIT
-from .exceptions import ModelError, SpecError
+from .exceptions import SpecError
+from .model_files import PACKAGED, models_dir, resolve_model_path
 
 __all__ = ["ArmSpec", "BASE_MODES", "PACKAGED", "GraspSpec", "SystemSpec", "models_dir"]
 
@@ -36,25 +36,6 @@ __all__ = ["ArmSpec", "BASE_MODES", "PACKAGED", "GraspSpec", "SystemSpec", "mode
 #: - ``"flying"``: the base is free and actuated by a wrench in its own frame (fx, fy, mz in
 #:   the plane, fx fy fz mx my mz in space), so that it can hold station while the arms work.
 BASE_MODES = ("fixed", "floating", "flying")
-
-#: Value of :attr:`SystemSpec.urdf_dir` meaning "coopid's own URDF folder" (:func:`models_dir`),
-#: which the presets use so that they load from any current directory and on any machine.
-PACKAGED = "coopid:models"
-
-
-def models_dir() -> Path:
-    """Folder holding coopid's URDFs, found from the installed package.
-
-    A wheel ships them as ``coopid/models/urdf``; a source checkout (editable install) has
-    them at the top-level ``models/urdf``. The current directory is never consulted.
-    """
-    packaged = Path(str(resources.files("coopid"))) / "models" / "urdf"
-    if packaged.is_dir():
-        return packaged
-    checkout = Path(__file__).resolve().parents[2] / "models" / "urdf"
-    if checkout.is_dir():
-        return checkout
-    raise ModelError(f"coopid's URDF folder is missing (looked in {packaged} and {checkout})")
 
 
 def _names(value: Any, what: str) -> tuple[str, ...]:
@@ -125,7 +106,9 @@ class SystemSpec:
         grasps: Which end-effector holds which object frame.
         base_frame: Frame at the base centre (its pose is the base pose).
         object_frame: Frame at the object centre (its pose is the controlled object pose).
-        initial_joints: Initial angle of every arm joint [rad].
+        initial_joints: Initial angle of arm joints [rad]. When an arm joint has none, or
+            ``initial_from_ik`` is true, :func:`coopid.load_system` solves the initial grasp
+            (:func:`coopid.ik.solve_grasps`), the given angles as the seed and 0 for the others.
         initial_object_pose: Initial (x, y, gamma) of the object frame in the world [m, rad];
             for a spatial system (``robot`` given) the pose of the object's root link,
             (x, y, z, roll, pitch, yaw) [m, rad] (URDF convention).
@@ -146,9 +129,9 @@ class SystemSpec:
             is assembled from arm URDFs (example-robot-data's, mounted copies, locked joints;
             see docs/robots.md) and the object is on a free-flyer joint. ``robot_urdf`` is
             then the assembly's base URDF (informative).
-        initial_from_ik: Spatial systems only: ``initial_joints`` is the seed posture of the
-            inverse kinematics that :func:`coopid.load_system` runs to put every end-effector
-            on its grasp frame (:func:`coopid.ik.solve_grasps`), instead of the initial angles.
+        initial_from_ik: ``initial_joints`` is the seed posture of the inverse kinematics
+            that :func:`coopid.load_system` runs to put every end-effector on its grasp frame
+            (:func:`coopid.ik.solve_grasps`), rather than the initial angles themselves.
     """
 
     name: str
@@ -189,9 +172,8 @@ class SystemSpec:
                 put("base_wrench_limit", SPATIAL_BASE_WRENCH_LIMIT)
             if tuple(self.initial_base_pose) == (0.0, 0.0, 0.0):
                 put("initial_base_pose", (0.0,) * 6)
-        if not isinstance(self.initial_from_ik, bool) or (self.initial_from_ik and self.robot is None):
-            raise SpecError(f"initial_from_ik must be True or False, and True only with a robot assembly, "
-                            f"got {self.initial_from_ik!r}")
+        if not isinstance(self.initial_from_ik, bool):
+            raise SpecError(f"initial_from_ik must be true or false, got {self.initial_from_ik!r}")
 
         for name in ("robot_urdf", "object_urdf"):
             value = getattr(self, name)
@@ -240,14 +222,7 @@ class SystemSpec:
         A relative path is taken relative to :attr:`urdf_dir`: the current directory when
         it is None, :func:`models_dir` when it is :data:`PACKAGED`.
         """
-        p = Path(path)
-        if str(path).startswith("example-robot-data:"):  # resolved by coopid.robots
-            return p
-        if p.is_absolute():
-            return p
-        if self.urdf_dir == PACKAGED:
-            return models_dir() / p
-        return Path(self.urdf_dir if self.urdf_dir is not None else os.getcwd()).absolute() / p
+        return resolve_model_path(path, self.urdf_dir)
 
     def resolved_robot(self) -> Any:
         """The robot assembly with its URDF paths resolved as the spec's own (:meth:`resolve`).
@@ -292,12 +267,6 @@ class SystemSpec:
             twice = sorted({f for f in used if used.count(f) > 1})
             if twice:
                 raise SpecError(f"system {self.name!r}: {kind} {twice[0]!r} is in two grasps")
-        missing = [j for j in seen if j not in self.initial_joints]
-        if missing:
-            raise SpecError(f"system {self.name!r}: initial_joints has no angle for joint "
-                            f"{missing[0]!r}" + (f" (nor for {', '.join(map(repr, missing[1:]))})"
-                                                 if len(missing) > 1 else ""))
-
     # -- dictionaries and files -----------------------------------------------------------
     def to_dict(self, absolute: bool = True) -> dict[str, Any]:
         """The spec as plain JSON/TOML types (what a run stores in ``run.json``).
@@ -326,7 +295,8 @@ class SystemSpec:
             from .robot_description import assembly_to_dict
 
             out["robot"] = assembly_to_dict(self.resolved_robot() if absolute else self.robot)
-            out["initial_from_ik"] = self.initial_from_ik
+        if self.initial_from_ik:
+            out["initial_from_ik"] = True
         return out
 
     @classmethod
@@ -347,7 +317,7 @@ class SystemSpec:
         if unknown:
             raise SpecError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(known))}")
         required = ("name", "robot_urdf", "object_urdf", "arms", "grasps", "base_frame", "object_frame",
-                    "initial_joints", "initial_object_pose")
+                    "initial_object_pose")
         missing = [k for k in required if k not in data]
         if missing:
             raise SpecError(f"{where}: missing key {missing[0]!r} (required: {', '.join(required)})")
@@ -362,7 +332,7 @@ class SystemSpec:
                                     f"got {item!r}")
             return list(items)
 
-        kwargs = {k: v for k, v in data.items() if k not in ("arms", "grasps", "trajectory")}
+        kwargs = {"initial_joints": {}, **{k: v for k, v in data.items() if k not in ("arms", "grasps", "trajectory")}}
         for key in ("name", "base_frame", "object_frame", "description"):
             if key in kwargs and not isinstance(kwargs[key], str):
                 raise SpecError(f"{where}: {key!r} must be a string, got {kwargs[key]!r}")

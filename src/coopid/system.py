@@ -21,7 +21,7 @@ quantities that the system uses.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -54,7 +54,7 @@ class System:
     """A base with arms holding one object, as one Pinocchio model.
 
     Attributes:
-        spec: The :class:`~coopid.models.SystemSpec` it was built from.
+        spec: The :class:`~coopid.spec.SystemSpec` it was built from.
         base: ``"fixed"``, ``"floating"`` or ``"flying"``.
         model: The combined Pinocchio model (robot, then object).
         visual_model: Its visual geometry.
@@ -70,6 +70,9 @@ class System:
         axes: Rows of Pinocchio's 6-D vectors the system uses (:data:`PLANAR_AXES` or all six).
         d: Twist and wrench dimension, ``len(axes)`` (3 or 6).
         pose_size: Size of a pose vector (3 or 7).
+        initial_grasp: How the initial grasp was solved (a :class:`coopid.ik.IKSolution`, its
+            ``report()`` says from which start each arm's solution came), or None when the
+            initial angles were given.
     """
 
     spec: SystemSpec
@@ -91,6 +94,7 @@ class System:
     S: np.ndarray = field(init=False)
     input_names: tuple[str, ...] = field(init=False)
     input_limit: np.ndarray = field(init=False)
+    initial_grasp: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         model, spec = self.model, self.spec
@@ -317,12 +321,21 @@ class System:
         return (f"<coopid.System {self.spec.name!r}: {kind}, {self.base} base; arms {arms}; nq {self.model.nq}, "
                 f"nv {self.model.nv}, nu {self.nu}, {len(self.grasps)} grasps (nc {self.nc})>")
 
+    def initial_joints(self) -> dict[str, float]:
+        """Every arm joint's initial angle [rad] (or position [m]), by name, as in ``q0``.
+
+        For a system whose initial grasp was solved these are the solved angles; a spec with
+        them as ``initial_joints`` loads without solving (``coopid grasp --out`` writes one).
+        """
+        m = self.model
+        return {j: float(self.q0[m.idx_qs[m.getJointId(j)]]) for arm in self.spec.arms for j in arm.joints}
+
     def describe(self) -> dict:
         """A JSON-friendly description stored with results.
 
         ``"spec"`` is the whole spec with absolute URDF paths
         (:meth:`~coopid.spec.SystemSpec.to_dict`), from which
-        :func:`coopid.models.system_from_meta` rebuilds the system without its system file.
+        :func:`coopid.loading.system_from_meta` rebuilds the system without its system file.
         """
         return {
             "name": self.spec.name,

@@ -285,7 +285,9 @@ def parse_trajectory(text: str, system: Any = None) -> Trajectory:
     Examples: ``circle``, ``circle:center=0,-1.5:radius=0.2``,
     ``quintic:goal=0.1,-1.6,0.2:duration=2``, ``figure8:period=6``, ``hold``,
     ``hold:pose=0,-1.7,0``, and ``default``: the system's task (``SystemSpec.task``, the
-    ``[trajectory]`` of its system file), or holding the initial pose when it has none.
+    ``[trajectory]`` of its system file), or holding the initial pose when it has none; or a
+    class of the user's, ``module:Class[:key=value...]`` or ``file.py:Class[:key=value...]``
+    (:mod:`coopid.trajectory_classes`).
     Vector values are numbers separated by commas. See :func:`trajectory_from_dict` for the
     parameters of each kind.
 
@@ -300,6 +302,10 @@ def parse_trajectory(text: str, system: Any = None) -> Trajectory:
         UnknownName: An unknown kind or parameter (listing the valid ones).
         InvalidArgument: A malformed ``key=value``, a missing required parameter or a bad value.
     """
+    from .trajectory_classes import is_class_reference, trajectory_from_class
+
+    if is_class_reference(text):  # a class of the user's: module:Class or file.py:Class
+        return trajectory_from_class(text, system)
     kind, *items = str(text).strip().split(":")
     if kind == "default":
         if items:

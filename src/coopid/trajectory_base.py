@@ -15,7 +15,8 @@ import numpy as np
 
 from .exceptions import InvalidArgument
 
-__all__ = ["Trajectory", "TrajectoryLike", "TrajectoryPoint", "sample_points", "spatial_pose", "split_pose"]
+__all__ = ["Trajectory", "TrajectoryLike", "TrajectoryPoint", "check_trajectory", "sample_points", "spatial_pose",
+           "split_pose"]
 
 
 def _pose_tuple(name: str, value: Any) -> tuple[float, ...]:
@@ -65,6 +66,33 @@ class TrajectoryLike(Protocol):
     def sample(self, t: float) -> TrajectoryPoint:
         """Desired pose, velocity and acceleration at time ``t`` [s]."""
         ...
+
+
+def check_trajectory(trajectory: Any, spatial: bool) -> None:
+    """Refuse a trajectory whose ``sample(0)`` is not a pose, velocity and acceleration of the system's sizes.
+
+    Args:
+        trajectory: The trajectory.
+        spatial: Whether the system is spatial (poses of 7, twists of 6) or planar (3 and 3).
+
+    Raises:
+        InvalidArgument: No ``sample``, or ``sample(0.0)`` returning something else (named with
+            what it should be), or values that are not finite.
+    """
+    sizes = (7, 6, 6) if spatial else (3, 3, 3)
+    expected = (f"an object whose sample(t) returns coopid.TrajectoryPoint(pose ({sizes[0]},), velocity "
+                f"({sizes[1]},), acceleration ({sizes[2]},)) of finite numbers")
+    name = type(trajectory).__name__
+    if not callable(getattr(trajectory, "sample", None)):
+        raise InvalidArgument("trajectory", name, expected)
+    point = trajectory.sample(0.0)
+    try:
+        parts = [np.asarray(getattr(point, k), dtype=float) for k in ("pose", "velocity", "acceleration")]
+    except (AttributeError, TypeError, ValueError):
+        raise InvalidArgument("trajectory", f"{name} whose sample(0) returns {point!r:.80}", expected) from None
+    shapes = tuple(p.shape for p in parts)
+    if shapes != tuple((n,) for n in sizes) or not all(np.isfinite(p).all() for p in parts):
+        raise InvalidArgument("trajectory", f"{name} whose sample(0) has shapes {shapes}", expected)
 
 
 def sample_points(trajectory: TrajectoryLike, times: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -15,13 +15,13 @@ import sys
 from collections.abc import Sequence
 
 from ..exceptions import CoopidError
-from . import build_kernel, plot, replay, reproduce, simulate, tune
+from . import build_kernel, grasp, plot, replay, reproduce, simulate, tune
 from .tune import partial_folder
 
 __all__ = ["SUBCOMMANDS", "build_parser", "main", "partial_folder"]
 
 #: The subcommands, in the order ``coopid --help`` lists them.
-SUBCOMMANDS = (simulate, tune, plot, replay, reproduce, build_kernel)
+SUBCOMMANDS = (simulate, tune, plot, replay, reproduce, grasp, build_kernel)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .._version import __version__
 
     parser = argparse.ArgumentParser(prog="coopid", description="coopid: cooperative multi-arm "
-                                     "manipulation on Pinocchio (simulate, tune, plot, replay, reproduce).")
+                                     "manipulation on Pinocchio (simulate, tune, plot, replay, reproduce, grasp).")
     parser.add_argument("--version", action="version", version=f"coopid {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in SUBCOMMANDS:

@@ -110,7 +110,7 @@ def _system(name: str, runs: list[str]):
     from pathlib import Path
 
     from ..exceptions import ReplayError, ResultFormatError
-    from ..models import load_system
+    from ..loading import load_system
 
     bases = set()
     for run_dir in runs:

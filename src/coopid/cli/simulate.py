@@ -43,7 +43,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     sim.add_argument("--trajectory", default="default", metavar="KIND[:KEY=VALUE...]",
                      help="desired object path: " + ", ".join(TRAJECTORIES) + "; e.g. "
                           "circle:center=0,-1.5:radius=0.2, quintic:goal=0.1,-1.6,0.2:duration=2, "
-                          "hold:pose=0,-1.7,0 (default: the system's own task; the paper's circle for "
+                          "hold:pose=0,-1.7,0, or a class of yours, module:Class[:key=value...] or "
+                          "file.py:Class[:key=value...] (default: the system's own task; the paper's circle for "
                           "'paper', holding the initial pose for a system file without [trajectory])")
     sim.add_argument("--t-final", type=positive, default=SIM_T_FINAL, help=f"duration [s] ({SIM_T_FINAL:g})")
     sim.add_argument("--dt", type=positive, default=SIM_DT, help=f"RKMK4 step [s] ({SIM_DT:g})")
@@ -60,7 +61,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Run ``coopid simulate``; 1 when the run diverged."""
     from ..controller import CooperativeController
-    from ..models import load_system
+    from ..loading import load_system
     from ..simulator import simulate
     from ..trajectories import parse_trajectory
 
@@ -104,7 +105,9 @@ def format_summary(result, out) -> str:
     for name, value in s["max_input"].items():
         unit = "N / N m" if name == "base" else "N m"
         lines.append(f"  max |input| {name:<8}{value:.3f} {unit}")
-    lines.append(f"  saturated samples   {100 * s['saturated_fraction']:.1f} %")
+    lines.append(f"  saturated samples   {100 * s['saturated_fraction']:.1f} %"
+                 + (" (the inputs at their limits most of the run: is the target within reach?)"
+                    if s["saturated_fraction"] > 0.5 else ""))
     lines.append(f"  max grasp residual  {s['max_constraint_residual']:.3e}")
     engine = result.meta.get("engine")
     lines.append(f"  wall time           {s['wall_time']:.2f} s" + (f" ({engine} loop)" if engine else ""))

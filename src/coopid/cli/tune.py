@@ -6,16 +6,17 @@ import argparse
 import json
 import shutil
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..defaults import HEA_GENERATIONS, HEA_POPSIZE, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
-from ..exceptions import CoopidError, InvalidArgument, OutputExists
+from ..exceptions import CoopidError, InvalidArgument, OutputExists, TuningWarning
 from ..outputs import check_replaceable, coopid_output_kind
 from ..trajectories import TRAJECTORY_KINDS
-from ..tuning.fitness import GAIN_SPACES
+from ..tuning.fitness import GAIN_SPACES, FitnessConfig
 from ..tuning.optimizers import OPTIMIZERS
 from .options import add_system_options, int_at_least, positive
 
@@ -52,13 +53,17 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     # Parsed by coopid.trajectories.parse_trajectory once the system is loaded (as for simulate).
     tune.add_argument("--trajectory", default=None, metavar="KIND[:KEY=VALUE...]",
                       help="desired object path of the rollouts and of the validation run, as for "
-                           "coopid simulate: " + ", ".join((*TRAJECTORY_KINDS, "default")) + "; e.g. "
+                           "coopid simulate: " + ", ".join((*TRAJECTORY_KINDS, "default")) + ", or a class "
+                           "of yours, module:Class[:key=value...] or file.py:Class[:key=value...]; e.g. "
                            "circle:center=0,-1.5:radius=0.2, quintic:goal=0.1,-1.6,0.2:duration=2, hold "
                            "(default: the system's own task, the paper's circle for 'paper'; with "
                            "--resume: the trajectory of the tuning being continued)")
     tune.add_argument("--torque-limit", type=positive, default=_DefaultLimit(TORQUE_LIMIT),
                       help=f"|T| limit of every arm joint [N m] (default: the system's, {TORQUE_LIMIT:g} for a "
                            "planar system, each joint's URDF effort limit for a spatial one; inf: none)")
+    tune.add_argument("--t-max", type=positive, default=FitnessConfig.t_max,
+                      help=f"fitness horizon: the rollouts' duration [s], a multiple of their {FitnessConfig.dt:g} s "
+                           f"step ({FitnessConfig.t_max:g}, the paper's)")
     tune.add_argument("--no-validation", action="store_true", help="skip the run with the tuned gains")
     tune.add_argument("--validation-t-final", type=positive, default=SIM_T_FINAL,
                       help=f"duration of the validation run at {SIM_DT:g} s steps [s] ({SIM_T_FINAL:g})")
@@ -105,7 +110,7 @@ def _trajectory(args: argparse.Namespace, system, out: Path, partial: Path):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``coopid tune``; 130 when interrupted (the checkpoint is kept for ``--resume``)."""
-    from ..models import load_system
+    from ..loading import load_system
     from ..tuning.tune import TuningResult, tune_gains, write_checkpoint_from
 
     out = Path(args.out)
@@ -133,13 +138,19 @@ def run(args: argparse.Namespace) -> int:
                                "or {force} to start again", out)
         shutil.rmtree(partial)
     limit = None if isinstance(args.torque_limit, _DefaultLimit) else args.torque_limit
-    options = {"torque_limit": limit}
+    steps = args.t_max / FitnessConfig.dt
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        raise InvalidArgument("--t-max", args.t_max, f"a multiple of the rollouts' step {FitnessConfig.dt:g} s")
+    options = {"torque_limit": limit, "t_max": args.t_max}
     try:
-        result = tune_gains(system, args.optimizer, popsize=args.popsize, generations=args.generations,
-                            seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
-                            fitness_options=options, trajectory=trajectory, checkpoint_dir=partial,
-                            resume=args.resume, progress=not args.no_progress,
-                            validate=not args.no_validation, validation_t_final=args.validation_t_final)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", TuningWarning)
+            warnings.showwarning = _show_warning  # a tuning's warnings in the CLI's words, when they happen
+            result = tune_gains(system, args.optimizer, popsize=args.popsize, generations=args.generations,
+                                seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
+                                fitness_options=options, trajectory=trajectory, checkpoint_dir=partial,
+                                resume=args.resume, progress=not args.no_progress,
+                                validate=not args.no_validation, validation_t_final=args.validation_t_final)
     except CoopidError:
         if wrote_checkpoint:  # e.g. other settings than the tuning's: leave no checkpoint behind
             shutil.rmtree(partial, ignore_errors=True)
@@ -166,6 +177,31 @@ def _describe(record: Any) -> str:
     return " ".join([str(head)] + [f"{k}={value(v)}" for k, v in record.items() if k not in ("kind", "type")])
 
 
+_PYTHON_SHOW_WARNING = warnings.showwarning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """``coopid tune: warning: ...`` on stderr for a TuningWarning; Python's format for the others."""
+    if issubclass(category, TuningWarning):
+        print(f"coopid tune: warning: {message}", file=sys.stderr)
+    else:
+        _PYTHON_SHOW_WARNING(message, category, filename, lineno, file, line)
+
+
+def _gains(gains: dict) -> str:
+    """``kp 16, kd 10`` (a per-axis gain shown once when every axis has the same value)."""
+    shown: dict[str, float] = {}
+    for name, value in gains.items():
+        head = name.rsplit("_", 1)[0] if name.rsplit("_", 1)[-1] in _AXES else name
+        if shown.get(head, value) != value:
+            return ", ".join(f"{k} {v:g}" for k, v in gains.items())
+        shown[head] = value
+    return ", ".join(f"{k} {v:g}" for k, v in shown.items())
+
+
+_AXES = ("x", "y", "z", "gamma", "rx", "ry", "rz", "theta")
+
+
 def format_tuning(result, out) -> str:
     """Human-readable summary of a tuning result."""
     m = result.meta
@@ -175,7 +211,10 @@ def format_tuning(result, out) -> str:
              f"  saved to            {out}",
              f"  trajectory          {_describe(m['config'].get('trajectory'))}",
              f"  best gains          {gains}",
-             f"  best fitness        {result.best_fitness:.6f}",
+             f"  best fitness        {result.best_fitness:.6f}"
+             + (f"  (hand-tuned {_gains(m['hand_tuned']['gains'])}: {m['hand_tuned']['fitness']:.6f})"
+                if isinstance(m.get("hand_tuned"), dict) else ""),
+             f"  fitness horizon     {m['config'].get('t_max', 0.5):g} s",
              f"  evaluations         {m['evaluations']} ({m['rollouts']} rollouts run, {m['replayed']} replayed)",
              f"  wall time           {m['wall_time']:.2f} s "
              f"({m['rollouts'] / max(m['wall_time'], 1e-9):.0f} rollouts/s)"]
@@ -184,5 +223,7 @@ def format_tuning(result, out) -> str:
         st = s["settling_time"]
         head = f"  validation ({result.validation.t[-1]:g} s)".ljust(22)
         lines.append(f"{head}settling {st:.3f} s" if st is not None else f"{head}not settled")
-        lines.append(f"                      saturated samples {100 * s['saturated_fraction']:.1f} %")
+        lines.append(f"                      saturated samples {100 * s['saturated_fraction']:.1f} %"
+                     + (" (the inputs at their limits most of the run: is the target within reach?)"
+                        if s["saturated_fraction"] > 0.5 else ""))
     return "\n".join(lines)

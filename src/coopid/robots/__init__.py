@@ -3,7 +3,7 @@
 - :mod:`coopid.robots.erd`: where example-robot-data's URDFs and meshes are installed.
 - :mod:`coopid.robots.assembly`: mount copies of an arm on a base, or take the arms of one
   URDF, lock the other joints, attach the held object.
-- :mod:`coopid.robots.presets`: the ``"panda-pair"`` and ``"baxter"`` geometries, built and
+- :mod:`coopid.robots.geometries`: the ``"panda-pair"`` and ``"baxter"`` geometries, built and
   put on their grasps by inverse kinematics (:mod:`coopid.ik`).
 
 ``python -m coopid.robots`` prints each preset's initial grasp, ``python -m coopid.robots

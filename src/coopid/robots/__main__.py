@@ -14,8 +14,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import CoopidError
+from ..ik import limit_margin
 from .erd import available_robots, example_robot_data_dir
-from .presets import ROBOT_PRESETS, build_preset, limit_margin
+from .geometries import GEOMETRIES, build_geometry
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -44,9 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def presets() -> None:
     """Print, for each preset, the seed, the box pose and the inverse kinematics solution."""
     np.set_printoptions(precision=4, suppress=True, linewidth=110)
-    for name in ROBOT_PRESETS:
+    for name in GEOMETRIES:
         for label, root in (("fixed", None), ("free-flyer", pin.JointModelFreeFlyer())):
-            built = build_preset(name, root)
+            built = build_geometry(name, root)
             m, q = built.model, built.q0
             print(f"{name} ({label} base): nq = {m.nq}, nv = {m.nv}, gravity = {tuple(built.preset.gravity)} m/s^2")
             if root is not None:

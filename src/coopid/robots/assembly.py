@@ -29,8 +29,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidArgument, ModelError, UnassignedJoint, UnknownName
+from ..model_files import models_dir
 from ..robot_description import ERD_SCHEME, XYZRPY, Arm, ArmMount, RobotAssembly, assembly_from_dict, assembly_to_dict
-from ..spec import models_dir
 from .erd import package_dirs, robot_urdf
 
 __all__ = [

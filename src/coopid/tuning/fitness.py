@@ -264,7 +264,7 @@ class FitnessProblem:
         return {"spec": self.system.spec, "base": self.system.base, "space": self.space, "config": self.config}
 
     def __setstate__(self, state: dict) -> None:
-        from ..models import load_system
+        from ..loading import load_system
 
         self.system = _cached_system(state["spec"], state["base"], load_system)
         self.space, self.config, self._rollout = state["space"], state["config"], None

@@ -34,6 +34,7 @@ from .fitness import FitnessProblem, fitness_config, gain_space
 from .gain_spaces import NamedGains
 from .optimizers import SearchDomain, check_run, run_optimizer
 from .recorder import _CHECKPOINT, TuningHistory, _read_checkpoint, _Recorder, write_checkpoint_from
+from .reference import reference_fitness
 
 __all__ = ["TuningHistory", "TuningResult", "tune_gains", "TUNING_FORMAT", "write_checkpoint_from"]
 
@@ -49,7 +50,9 @@ class TuningResult:
         best_fitness: Their fitness.
         history: The :class:`TuningHistory`.
         validation: Simulation of the tuned controller (None if not asked for).
-        meta: Configuration, versions, seed, wall time, evaluations.
+        meta: Configuration, versions, seed, wall time, evaluations, and ``hand_tuned``: the
+            hand-tuned gains (kp 16, kd 10) and their fitness on the same task
+            (:func:`coopid.tuning.reference.reference_fitness`).
     """
 
     best_gains: NamedGains
@@ -240,6 +243,7 @@ def tune_gains(
     elif resume:
         raise InvalidArgument("resume", True, "used with checkpoint_dir")
     rollout_path = problem.rollout.rollout_path()  # builds the engine here once, not in every worker
+    hand_tuned = reference_fitness(problem)  # warns when the task leaves nothing to tune
     if workers is None:
         workers = 1 if rollout_path == "engine" or scheduler or executor else max(1, min(2, os.cpu_count() or 1))
     evaluator = make_evaluator(workers, scheduler, executor)
@@ -274,5 +278,5 @@ def tune_gains(
             "seed": int(seed), "wall_time": wall, "rollouts": rec.rollouts, "replayed": len(memo),
             "evaluations": int(len(hist.evaluated_f)), "rollout_time": rec.rollout_time,
             "workers": getattr(evaluator, "workers", workers), "diverged": rec.reasons,
-            "rollout_path": rollout_path}
+            "rollout_path": rollout_path, "hand_tuned": hand_tuned}
     return TuningResult(best, best_f, hist, validation, meta)

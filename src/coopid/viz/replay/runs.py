@@ -60,7 +60,7 @@ def load_runs(runs, system: System | None = None, labels: Sequence[str] | None =
     Args:
         runs: Result folders and/or :class:`~coopid.SimulationResult` objects (or one).
         system: The system of every run; None: each run's own, rebuilt from its
-            ``run.json`` by :func:`coopid.models.system_from_meta` (the spec it records, so a
+            ``run.json`` by :func:`coopid.loading.system_from_meta` (the spec it records, so a
             run of a system file replays without the file; a preset's name for older runs),
             once per system and base.
         labels: A label per run (default: folder names, or ``run N``).
@@ -73,7 +73,7 @@ def load_runs(runs, system: System | None = None, labels: Sequence[str] | None =
         ReplayError: Nothing to replay, a run whose system cannot be loaded or whose
             configurations do not fit its system, or labels that do not match the runs.
     """
-    from ...models import system_from_meta
+    from ...loading import system_from_meta
 
     items = [runs] if isinstance(runs, (str, os.PathLike, SimulationResult)) else list(runs)
     if not items:

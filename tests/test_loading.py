@@ -1,4 +1,4 @@
-"""Loading systems (coopid.models.load_system): URDFs of the package or a user's, every base
+"""Loading systems (coopid.loading.load_system): URDFs of the package or a user's, every base
 mode through one code path, visual geometry, and errors that name what is wrong."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 import coopid
-from coopid.models import PAPER
+from coopid.presets import PAPER
 
 
 def test_unknown_names_list_the_valid_ones():
@@ -64,15 +64,3 @@ def test_bad_specs_and_files(tmp_path):
         coopid.load_system(replace(PAPER, object_urdf=junk))
     with pytest.raises(coopid.UnknownName, match="joint 'arm1_joint9'"):
         coopid.load_system(replace(PAPER, initial_joints={**PAPER.initial_joints, "arm1_joint9": 0.0}))
-
-
-def test_moved_names_stay_importable_from_models():
-    """ArmSpec, GraspSpec, SystemSpec, models_dir, PAPER and PRESETS moved to coopid.spec and
-    coopid.presets; coopid.models still offers them, as the same objects."""
-    import coopid.models
-    import coopid.presets
-    import coopid.spec
-
-    for name in ("ArmSpec", "GraspSpec", "SystemSpec", "models_dir"):
-        assert getattr(coopid.models, name) is getattr(coopid.spec, name)
-    assert coopid.models.PAPER is coopid.presets.PAPER and coopid.models.PRESETS is coopid.presets.PRESETS

@@ -15,8 +15,14 @@ user's own spec, or a system file (``.toml``, see :mod:`coopid.system_file`).
 A **spatial** spec (``spec.robot``, a :class:`coopid.robots.RobotAssembly`; the presets
 ``"panda-pair"`` and ``"baxter"``) is assembled by :mod:`coopid.robots` (arm URDFs, locked
 joints), the base welded at ``initial_base_pose`` or freed by a ``JointModelFreeFlyer``, the
-object on a free-flyer joint; with ``initial_from_ik`` the initial joints are solved by
-:func:`coopid.ik.solve_grasps` from the seed ``initial_joints``. See docs/spatial.md.
+object on a free-flyer joint. See docs/spatial.md.
+
+**Initial grasps.** When ``initial_from_ik`` is set, or an arm joint has no initial angle (planar
+and spatial alike), the initial angles are solved by :func:`coopid.ik.solve_grasps`: from
+``initial_joints`` (0 for joints without one), then, where that fails, from zero and
+:data:`coopid.ik.IK_STARTS` seeded random starts per arm; the solutions are ranked by joint-limit
+margin and manipulability, and ``System.initial_grasp`` reports which was chosen
+(``IKSolution.report()``, ``coopid grasp``).
 
 Before anything is simulated the spec is checked (:meth:`SystemSpec.check` and
 :func:`check_against_model`): at least one grasp, every arm and joint listed once, an initial
@@ -37,15 +43,12 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidArgument, ModelError, ResultFormatError, SpecError, UnknownName
-from .presets import PAPER, PRESETS, SPATIAL_PRESETS, preset_names
-from .spec import BASE_MODES, ArmSpec, GraspSpec, SystemSpec, models_dir
+from .presets import PRESETS, SPATIAL_PRESETS, preset_names
+from .spec import BASE_MODES, SystemSpec
 from .system import System
 from .system_file import is_system_file
 
-# ArmSpec, GraspSpec, SystemSpec, models_dir, PAPER and PRESETS moved to coopid.spec and
-# coopid.presets; they stay importable from here.
-__all__ = ["MOBILITY_MODES", "PAPER", "PRESETS", "ArmSpec", "GraspSpec", "SystemSpec", "check_against_model",
-           "load_system", "models_dir", "object_mobility", "system_from_meta"]
+__all__ = ["MOBILITY_MODES", "check_against_model", "load_system", "object_mobility", "system_from_meta"]
 
 #: What :func:`load_system` does when the arms cannot move the object in every direction.
 MOBILITY_MODES = ("error", "warn", "ignore")
@@ -71,7 +74,7 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
     """Load a cooperative system into one Pinocchio model.
 
     Args:
-        spec: A preset name (see :data:`PRESETS` and :data:`~coopid.presets.SPATIAL_PRESETS`),
+        spec: A preset name (see :data:`~coopid.presets.PRESETS` and :data:`~coopid.presets.SPATIAL_PRESETS`),
             the path of a system file (a str or
             Path ending in ``.toml``) or a :class:`SystemSpec`.
         base: ``"fixed"``, ``"floating"`` or ``"flying"``.
@@ -115,8 +118,10 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
         spec = dataclasses.replace(spec, gravity=tuple(gravity))
     spec.check()
     if spec.spatial:
-        model, geom, q0 = _load_spatial(spec, base, visual)
-        return _finish(System(spec=spec, base=base, model=model, visual_model=geom, q0=q0), mobility)
+        model, geom, q0, ik = _load_spatial(spec, base, visual)
+        system = System(spec=spec, base=base, model=model, visual_model=geom, q0=q0)
+        system.initial_grasp = ik
+        return _finish(system, mobility)
 
     robot_path, object_path = spec.resolve(spec.robot_urdf), spec.resolve(spec.object_urdf)
     for label, path in (("robot_urdf", robot_path), ("object_urdf", object_path)):
@@ -155,8 +160,29 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
         q0[model.idx_qs[jid] : model.idx_qs[jid] + 4] = _planar_q(spec.initial_base_pose)
     jid = model.getJointId("object_root_joint")
     q0[model.idx_qs[jid] : model.idx_qs[jid] + 4] = _planar_q(spec.initial_object_pose)
+    ik = _solve_initial_grasp(spec, model, q0, planar=True) if _needs_grasp_solve(spec) else None
+    system = System(spec=spec, base=base, model=model, visual_model=geom, q0=ik.q if ik else q0)
+    system.initial_grasp = ik
+    return _finish(system, mobility)
 
-    return _finish(System(spec=spec, base=base, model=model, visual_model=geom, q0=q0), mobility)
+
+def _needs_grasp_solve(spec: SystemSpec) -> bool:
+    """Whether the initial angles are solved: ``initial_from_ik``, or an arm joint without one."""
+    return spec.initial_from_ik or any(j not in spec.initial_joints for arm in spec.arms for j in arm.joints)
+
+
+def _solve_initial_grasp(spec: SystemSpec, model: pin.Model, q0: np.ndarray, planar: bool) -> Any:
+    """Every arm's initial angles put on its grasp from ``q0`` or other starts (coopid.ik.solve_grasps)."""
+    from .ik import IK_STARTS, ArmGrasp, solve_grasps
+
+    by_ee = {a.ee_frame: a for a in spec.arms}
+    grasps = []
+    for g in spec.grasps:
+        arm = by_ee.get(g.ee_frame)
+        if arm is None:
+            raise SpecError(f"grasp {g.label}: no arm has the end-effector frame {g.ee_frame!r}")
+        grasps.append(ArmGrasp(arm.name, arm.joints, arm.ee_frame, g.object_frame))
+    return solve_grasps(model, q0, grasps, starts=IK_STARTS, planar=planar)
 
 
 def _finish(system: System, mobility: str) -> System:
@@ -175,9 +201,14 @@ def _finish(system: System, mobility: str) -> System:
     return system
 
 
-def _load_spatial(spec: SystemSpec, base: str, visual: bool) -> tuple[pin.Model, pin.GeometryModel, np.ndarray]:
-    """Assemble a spatial spec's model (coopid.robots) and its initial configuration."""
-    from .ik import ArmGrasp, solve_grasps
+def _load_spatial(spec: SystemSpec, base: str, visual: bool) -> tuple[pin.Model, pin.GeometryModel, np.ndarray, Any]:
+    """Assemble a spatial spec's model (coopid.robots), its initial configuration and grasp solution.
+
+    With ``initial_from_ik``, or an arm joint without an initial angle, the grasp is solved
+    from ``initial_joints`` (joints without an angle start at 0); where that seed fails, from
+    :data:`coopid.ik.IK_STARTS` other starts per arm (:func:`coopid.ik.solve_grasps`), the
+    choice reported by ``System.initial_grasp``.
+    """
     from .robots.assembly import attach_object, build_robot
 
     root = None if base == "fixed" else pin.JointModelFreeFlyer()
@@ -197,16 +228,10 @@ def _load_spatial(spec: SystemSpec, base: str, visual: bool) -> tuple[pin.Model,
     check_against_model(spec, model)
     for name, angle in spec.initial_joints.items():
         q0[model.idx_qs[_joint_id(model, name)]] = angle
-    if spec.initial_from_ik:
-        by_ee = {a.ee_frame: a for a in spec.arms}
-        grasps = []
-        for g in spec.grasps:
-            arm = by_ee.get(g.ee_frame)
-            if arm is None:
-                raise SpecError(f"grasp {g.label}: no arm has the end-effector frame {g.ee_frame!r}")
-            grasps.append(ArmGrasp(arm.name, arm.joints, arm.ee_frame, g.object_frame))
-        q0 = solve_grasps(model, q0, grasps).q
-    return model, (geom if geom is not None else pin.GeometryModel()), q0
+    ik = _solve_initial_grasp(spec, model, q0, planar=False) if _needs_grasp_solve(spec) else None
+    if ik is not None:
+        q0 = ik.q
+    return model, (geom if geom is not None else pin.GeometryModel()), q0, ik
 
 
 def check_against_model(spec: SystemSpec, model: pin.Model) -> None:

@@ -9,7 +9,7 @@
   gripper fingers locked at 0) holding the box 0.65 m in front of its base frame and 0.3 m
   above it, turned by pi/2 about z so that its grasp faces face the arms. Gravity -9.81 z.
 
-:func:`build_preset` builds the model (robot, then the box on a free-flyer joint), solves the
+:func:`build_geometry` builds the model (robot, then the box on a free-flyer joint), solves the
 initial grasp from the preset's seed posture with :func:`coopid.ik.solve_grasps` (residual at
 most 1e-10, joints within their URDF limits, well-conditioned Jacobians) and returns it all.
 """
@@ -26,13 +26,13 @@ from ..exceptions import UnknownName
 from ..ik import ArmGrasp, IKSolution, solve_grasps
 from .assembly import XYZRPY, Arm, ArmMount, AssembledRobot, RobotAssembly, attach_object, build_robot
 
-__all__ = ["BAXTER", "PANDA_PAIR", "ROBOT_PRESETS", "BuiltPreset", "RobotPreset", "build_preset", "limit_margin"]
+__all__ = ["BAXTER_GEOMETRY", "GEOMETRIES", "PANDA_PAIR_GEOMETRY", "BuiltGeometry", "RobotGeometry", "build_geometry"]
 
 _PI = math.pi
 
 
 @dataclass(frozen=True)
-class RobotPreset:
+class RobotGeometry:
     """A robot holding the box: its assembly, poses, grasps, seed and gravity (no Pinocchio).
 
     Attributes:
@@ -61,11 +61,11 @@ class RobotPreset:
 
 
 @dataclass(eq=False)
-class BuiltPreset:
+class BuiltGeometry:
     """A preset's model with its initial grasp solved.
 
     Attributes:
-        preset: The :class:`RobotPreset`.
+        preset: The :class:`RobotGeometry`.
         robot: The assembled robot alone.
         model: Robot, then the object on its free-flyer joint ``object_root_joint``; gravity set.
         visual_model: Its visual geometry, or None.
@@ -73,7 +73,7 @@ class BuiltPreset:
         ik: The inverse kinematics solution; ``ik.q`` is the initial configuration.
     """
 
-    preset: RobotPreset
+    preset: RobotGeometry
     robot: AssembledRobot
     model: pin.Model
     visual_model: pin.GeometryModel | None
@@ -96,7 +96,7 @@ _PANDA_FINGERS = {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}  # o
 _LEFT_SEED = (1.2, -0.4, 0.0, -2.3, -1.7, 2.0, -0.4)
 _RIGHT_SEED = (-1.2, -0.4, 0.0, -2.3, 1.7, 2.0, 1.9)
 
-PANDA_PAIR = RobotPreset(
+PANDA_PAIR_GEOMETRY = RobotGeometry(
     name="panda-pair",
     description="Two Franka Panda arms facing each other on a 40 kg plate, holding a 1 kg box; zero gravity",
     assembly=RobotAssembly(
@@ -123,7 +123,7 @@ _BAXTER_LEFT_SEED = (0.4, 0.0, -1.4, 1.4, 0.0, 1.35, 1.75)
 # The right arm mirrors the left one through the x-z plane: s0, e0, w0, w2 change sign.
 _BAXTER_RIGHT_SEED = (-0.4, 0.0, 1.4, 1.4, 0.0, 1.35, -1.75)
 
-BAXTER = RobotPreset(
+BAXTER_GEOMETRY = RobotGeometry(
     name="baxter",
     description="Baxter's own left and right arms (head and grippers locked) holding a 1 kg box; gravity",
     assembly=RobotAssembly(
@@ -144,22 +144,22 @@ BAXTER = RobotPreset(
 )
 
 #: The spatial robot presets by name.
-ROBOT_PRESETS: dict[str, RobotPreset] = {p.name: p for p in (PANDA_PAIR, BAXTER)}
+GEOMETRIES: dict[str, RobotGeometry] = {p.name: p for p in (PANDA_PAIR_GEOMETRY, BAXTER_GEOMETRY)}
 
 
-def build_preset(preset: str | RobotPreset, root_joint: pin.JointModel | None = None, *,
-                 visual: bool = False, **ik_options) -> BuiltPreset:
+def build_geometry(preset: str | RobotGeometry, root_joint: pin.JointModel | None = None, *,
+                 visual: bool = False, **ik_options) -> BuiltGeometry:
     """Build a preset's model and put its end-effectors on the grasp frames.
 
     Args:
-        preset: A name of :data:`ROBOT_PRESETS` or a :class:`RobotPreset`.
+        preset: A name of :data:`GEOMETRIES` or a :class:`RobotGeometry`.
         root_joint: None for a fixed base, ``pin.JointModelFreeFlyer()`` for a free one.
         visual: Load the meshes too (a few seconds).
         **ik_options: Passed to :func:`coopid.ik.solve_grasps` (``tolerance``,
             ``sigma_threshold``, ...).
 
     Returns:
-        The :class:`BuiltPreset`, with the initial configuration in ``ik.q``.
+        The :class:`BuiltGeometry`, with the initial configuration in ``ik.q``.
 
     Raises:
         UnknownName: An unknown preset name, or a grasp naming an arm that does not exist.
@@ -167,9 +167,9 @@ def build_preset(preset: str | RobotPreset, root_joint: pin.JointModel | None = 
         SingularConfiguration: An arm is (nearly) singular on its grasp.
     """
     if isinstance(preset, str):
-        if preset not in ROBOT_PRESETS:
-            raise UnknownName("robot preset", preset, sorted(ROBOT_PRESETS))
-        preset = ROBOT_PRESETS[preset]
+        if preset not in GEOMETRIES:
+            raise UnknownName("robot preset", preset, sorted(GEOMETRIES))
+        preset = GEOMETRIES[preset]
     robot = build_robot(preset.assembly, root_joint, visual=visual)
     model, geom, q = attach_object(robot, preset.object_urdf, base_xyz_rpy=preset.base_xyz_rpy,
                                    object_xyz_rpy=preset.object_xyz_rpy, visual=visual)
@@ -187,23 +187,5 @@ def build_preset(preset: str | RobotPreset, root_joint: pin.JointModel | None = 
             raise UnknownName(f"seed joint of preset {preset.name!r}", jname, list(model.names[1:]))
         q[model.idx_qs[model.getJointId(jname)]] = value
     ik = solve_grasps(model, q, grasps, **ik_options)
-    return BuiltPreset(preset=preset, robot=robot, model=model, visual_model=geom,
+    return BuiltGeometry(preset=preset, robot=robot, model=model, visual_model=geom,
                        arm_grasps=tuple(grasps), ik=ik)
-
-
-def limit_margin(model: pin.Model, q: np.ndarray, joints: tuple[str, ...]) -> float:
-    """Smallest distance of some 1-DoF joints to their URDF position limits [rad or m].
-
-    Args:
-        model: The model.
-        q: A configuration.
-        joints: The joints' names.
-
-    Returns:
-        The smallest margin; negative when a joint is outside its limits.
-    """
-    margins = []
-    for name in joints:
-        i = model.idx_qs[model.getJointId(name)]
-        margins.append(min(q[i] - model.lowerPositionLimit[i], model.upperPositionLimit[i] - q[i]))
-    return float(min(margins))
