@@ -42,6 +42,9 @@ class Ellipse(coopid.Trajectory):
     period: float = 4.0
     swing: float = 0.05
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", tuple(float(x) for x in self.start))  # plain floats for run.json
+
     def sample(self, t: float) -> coopid.TrajectoryPoint:
         """Desired pose, velocity and acceleration at ``t`` [s]."""
         w = 2 * math.pi / self.period

@@ -4,7 +4,8 @@ No model of the dynamics: the object wrench a spring and damper toward the desir
 apply, ``F = kp e + kd (v_d - v)`` (world axes, at the object's centre), is shared among the
 grasps by the pseudo-inverse of the grasp map, ``f = G^+ F`` (each end-effector's wrench on
 the object, world axes at its grasp point), and each arm applies its share through its
-end-effector Jacobian in world axes, ``tau = J_e^T f_k`` (:func:`coopid.ee_jacobians`). It is
+end-effector Jacobian in world axes, ``tau = sum_k J_k^T f_k`` (:func:`coopid.ee_jacobian`
+stacks the J_k as G's columns are stacked, so it is one product). It is
 the classic alternative to coopid's computed-torque ``CooperativeController``: simpler, and
 it lags behind a moving target where the inverse dynamics do not.
 
@@ -42,18 +43,19 @@ class JacobianTransposePD(coopid.Controller):
                  kd: float = 200.0) -> None:
         self.trajectory, self.kp, self.kd = trajectory, float(kp), float(kd)
         self._system = system
-        self._arm_v = np.concatenate(system.arm_v)
-        self._n_base = system.nu - self._arm_v.size  # a flying base's wrench inputs, left at zero
+        self._arm_v = np.concatenate(system.arm_v)  # the arm joints' velocity indices, input order
+        self._base = np.zeros(system.nu - self._arm_v.size)  # a flying base's wrench inputs, left at zero
 
     def __call__(self, t: float, state: coopid.State) -> np.ndarray:
         """The arm torques (after a flying base's zero wrench) at ``t`` and ``state``."""
         terms, ref = state.terms, self.trajectory.sample(t)
         e = self._system.pose_error(ref.pose, terms.object_pose)
         F = self.kp * e + self.kd * (ref.velocity - terms.object_velocity)
-        f = np.linalg.pinv(terms.G) @ F                       # (nc,): d per grasp, world axes
-        d = self._system.d
-        tau = sum(J.T @ f[k * d:(k + 1) * d] for k, J in enumerate(coopid.ee_jacobians(state)))
-        return np.concatenate([np.zeros(self._n_base), tau[self._arm_v]])
+        G = terms.G
+        f = G.T @ np.linalg.solve(G @ G.T, F)         # G^+ F (G has full row rank): d per grasp, stacked
+        tau = coopid.ee_jacobian(state).T @ f          # (nv,): sum over the grasps of J_k^T f_k
+        u = tau[self._arm_v]
+        return np.concatenate([self._base, u]) if self._base.size else u
 
     def describe(self) -> dict:
         """The gains and the trajectory, for the run's record."""

@@ -117,15 +117,18 @@ def test_divergence_is_reported_alike(floating_system):
 def test_which_path_runs(fixed_system, monkeypatch):
     ctrl = coopid.CooperativeController(fixed_system, kp=16.0, kd=10.0)
     assert coopid.simulate(fixed_system, ctrl, t_final=0.01).meta["engine"] == "compiled"
-    plain = lambda t, state: np.zeros(6)  # noqa: E731 - any other callable: the Python loop
-    assert coopid.simulate(fixed_system, plain, t_final=0.01).meta["engine"] == "python"
+    plain = lambda t, state: np.zeros(6)  # noqa: E731 - any other callable: called back in Python
+    assert coopid.simulate(fixed_system, plain, t_final=0.01).meta["engine"] == "compiled"
+    assert coopid.simulate(fixed_system, plain, t_final=0.01, engine="python").meta["engine"] == "python"
 
-    class Mine(coopid.CooperativeController):  # a subclass may change command(): Python loop
+    class Mine(coopid.CooperativeController):  # a subclass may change command(): called back
         pass
 
-    assert coopid.simulate(fixed_system, Mine(fixed_system), t_final=0.01).meta["engine"] == "python"
-    with pytest.raises(InvalidArgument, match="engine"):
-        coopid.simulate(fixed_system, plain, t_final=0.01, engine="compiled")
+    mine = {e: coopid.simulate(fixed_system, Mine(fixed_system), t_final=0.05, engine=e)
+            for e in ("compiled", "python")}
+    assert mine["compiled"].meta["engine"] == "compiled"
+    np.testing.assert_allclose(mine["compiled"].q, mine["python"].q, atol=1e-12)
+    np.testing.assert_allclose(mine["compiled"].commanded_torque, mine["python"].commanded_torque, atol=1e-9)
     with pytest.raises(UnknownName, match="engine"):
         coopid.simulate(fixed_system, ctrl, t_final=0.01, engine="fast")
     monkeypatch.setenv("COOPID_NATIVE", "0")

@@ -64,7 +64,7 @@ def test_jacobian_transpose_pd_tracks_the_ellipse_within_its_documented_error(pa
     assert isinstance(controller, coopid.Controller)
     result = coopid.simulate(paper, controller, t_final=4.0)
     err = np.abs(result.object_error)
-    assert not result.diverged and result.meta["engine"] == "python"
+    assert not result.diverged and result.meta["engine"] in ("compiled", "python")  # called back, or no compiler
     assert err[:, :2].max() < 1.9e-3 and err[:, 2].max() < 2.2e-3 and err[-1000:, :2].max() < 0.75e-3
     record = result.meta["controller"]
     assert record == {"type": "JacobianTransposePD", "kp": 2000.0, "kd": 200.0, "trajectory": path.describe()}
@@ -100,20 +100,36 @@ def test_the_examples_run_as_scripts(name, capsys):
     assert "mm" in capsys.readouterr().out
 
 
-def test_ee_jacobians_are_the_world_aligned_end_effector_jacobians(paper):
-    """Against a finite difference of the end-effector positions and angles."""
+def test_ee_jacobian_is_the_world_aligned_end_effector_jacobian(paper):
+    """Against a finite difference of the end-effector positions and angles, grasp by grasp."""
     ex = _example("joint_pd")
     v = ex.grasp_consistent_velocity(paper, speed=1.0, seed=2) + 0.1  # any velocity
     state = coopid.State(0.0, paper.q0, v, coopid.compute_terms(paper, paper.q0, v))
-    Js = coopid.ee_jacobians(state)
+    Js = coopid.ee_jacobian(state)
+    assert Js.shape == (6, paper.model.nv)
     h = 1e-7
-    for J, grasp in zip(Js, paper.grasps, strict=True):
-        assert J.shape == (3, paper.model.nv)
+    for J, grasp in zip(Js.reshape(2, 3, -1), paper.grasps, strict=True):
         a = pin.SE3(paper.placements(paper.q0).oMf[grasp.ee_frame])
         b = pin.SE3(paper.placements(pin.integrate(paper.model, paper.q0, v * h)).oMf[grasp.ee_frame])
         dp = (b.translation - a.translation) / h
         dth = pin.log3(b.rotation @ a.rotation.T)[2] / h
         np.testing.assert_allclose(J @ v, [dp[0], dp[1], dth], atol=1e-5)
+
+
+@pytest.mark.parametrize(("name", "base"), [("panda-pair", "floating"), ("baxter", "fixed")])
+def test_ee_jacobian_of_spatial_systems_is_pinocchios_world_aligned_frame_jacobian(name, base):
+    """Off the grasp manifold too: the robot's columns of Jc are the end-effectors' own."""
+    system = coopid.load_system(name, base=base, visual=False)
+    rng = np.random.default_rng(1)
+    q = pin.integrate(system.model, system.q0, 0.05 * rng.standard_normal(system.model.nv))
+    v = rng.standard_normal(system.model.nv)
+    J = coopid.ee_jacobian(coopid.State(0.0, q, v, coopid.compute_terms(system, q, v)))
+    data = system.model.createData()
+    pin.computeJointJacobians(system.model, data, q)
+    pin.updateFramePlacements(system.model, data)
+    expected = np.vstack([pin.getFrameJacobian(system.model, data, g.ee_frame, pin.LOCAL_WORLD_ALIGNED)
+                          for g in system.grasps])
+    np.testing.assert_allclose(J, expected, atol=1e-12)
 
 
 class _Returns:

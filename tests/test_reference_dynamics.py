@@ -196,9 +196,11 @@ def reference(system) -> PinocchioReference:
 
 @pytest.fixture(scope="module")
 def coopid_run(system) -> coopid.SimulationResult:
-    """coopid's simulation of the open-loop torque profile (continuous-time input)."""
+    """coopid's simulation of the open-loop torque profile (continuous-time input), on the Python
+    loop: the specification (the engine, which calls such a profile back, is held equal to it by
+    tests/test_engine_callback.py)."""
     result = coopid.simulate(system, lambda t, state: open_loop_torque(t),
-                             t_final=T_FINAL, dt=DT, control_period=None)
+                             t_final=T_FINAL, dt=DT, control_period=None, engine="python")
     assert not result.diverged, result.reason
     assert len(result.t) == int(round(T_FINAL / DT)) + 1
     return result
@@ -374,8 +376,8 @@ def test_simulation_check_detects_wrong_dynamics(system, reference_runs, monkeyp
         return true_fd(terms, np.asarray(u) * (1.0 + 1e-6), baumgarte)
 
     monkeypatch.setattr(coopid.simulator, "forward_dynamics", wrong_fd)
-    result = coopid.simulate(system, lambda t, state: open_loop_torque(t),
-                             t_final=T_FINAL, dt=DT, control_period=None)
+    result = coopid.simulate(system, lambda t, state: open_loop_torque(t),  # the Python loop, mutated
+                             t_final=T_FINAL, dt=DT, control_period=None, engine="python")
     q_r = richardson(system, reference_runs[H_REF], reference_runs[2 * H_REF])
     n = len(result.t)  # a mutant may diverge early; compare the rows it has
     err = np.abs(pose_history(system, q_r[:n], system.object_frame) - result.object_pose).max()

@@ -101,6 +101,7 @@ def test_validation_and_record_follow_the_tuned_trajectory(own, tmp_path):
     assert TuningResult.load(tmp_path / "t").trajectory() == hold_high
 
 
+@pytest.mark.filterwarnings("ignore::coopid.TuningWarning")  # holding the pose: nothing to tune, as it says
 def test_resume_refuses_another_trajectory(own, tmp_path):
     tune_gains(own, validate=False, trajectory="hold", checkpoint_dir=tmp_path, **TINY)
     with pytest.raises(coopid.CoopidError, match="different tuning: trajectory was"):

@@ -14,7 +14,7 @@ object along a trajectory on a fixed, free-floating or free-flying base.
 from __future__ import annotations
 
 from ._version import __version__
-from .control import Controller, State, ee_jacobians
+from .control import Controller, State, ee_jacobian
 from .controller import ControlOutput, CooperativeController, Gains
 from .dynamics import Terms, compute_terms, forward_dynamics, kinetic_energy, total_momentum
 from .exceptions import (
@@ -96,7 +96,7 @@ __all__ = [
     "UnknownName",
     "__version__",
     "compute_terms",
-    "ee_jacobians",
+    "ee_jacobian",
     "forward_dynamics",
     "kinetic_energy",
     "load_system",

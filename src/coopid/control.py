@@ -24,7 +24,7 @@ controller's settings in every result's ``run.json`` (``{"type": "JacobianTransp
   the same for the base (``base_pose``, ...); ``grasp_points`` and ``rot`` of each grasp.
 
 d is 3 for a planar system (x, y and the rotation about z) and 6 for a spatial one (linear,
-then angular). :func:`ee_jacobians` gives each end-effector's Jacobian in world axes, the
+then angular). :func:`ee_jacobian` gives the end-effectors' Jacobian in world axes, the
 one a Jacobian-transpose controller wants (``examples/jacobian_transpose.py``).
 
 The loop checks every output (:func:`checked_inputs`): None, a wrongly shaped array (a (2, 3)
@@ -39,7 +39,6 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
-import pinocchio as pin
 
 from .exceptions import ControllerError
 
@@ -47,7 +46,8 @@ if TYPE_CHECKING:
     from .dynamics import Terms
     from .system import System
 
-__all__ = ["Controller", "State", "checked_inputs", "controller_name", "describe_controller", "ee_jacobians"]
+__all__ = ["Controller", "State", "checked_inputs", "controller_inputs", "controller_name", "describe_controller",
+           "ee_jacobian"]
 
 
 class State(NamedTuple):
@@ -160,6 +160,8 @@ def checked_inputs(controller: Any, t: float, out: Any, system: System) -> np.nd
         raise ControllerError(controller_name(controller), t, f"{type(out).__name__} {out!r:.60}", expected) from None
     if u.shape != (nu,):
         raise ControllerError(controller_name(controller), t, f"an array of shape {u.shape}", expected)
+    if math.isfinite(float(u.sum())):  # the common case, at the cost of one sum
+        return u
     bad = ~np.isfinite(u)
     if bad.any():
         names = [system.input_names[i] for i in np.flatnonzero(bad)]
@@ -167,18 +169,56 @@ def checked_inputs(controller: Any, t: float, out: Any, system: System) -> np.nd
     return u
 
 
-def ee_jacobians(state: State) -> list[np.ndarray]:
-    """Each grasp's end-effector Jacobian in world axes at ``state.q``, in grasp order.
+def controller_inputs(system: System, controller: Any) -> Any:
+    """``control(t, state) -> (commanded, applied)``: the controller as every loop calls it.
 
-    Row block ``k`` maps v to the twist of grasp k's end-effector frame: world linear velocity of
-    its origin and world angular velocity (``LOCAL_WORLD_ALIGNED``), the ``system.axes`` rows
-    (d x nv: x, y, rz planar; all six spatial). ``J.T @ f`` is the generalised force of a world
-    wrench ``f`` applied at the end-effector's origin; the object's ``G`` uses the same axes.
+    A controller with ``command(t, state)`` (a :class:`~coopid.controller.ControlOutput`) gives
+    both; its applied inputs must have the plant's shape (a non-finite value is left to the
+    loop, which ends the run with :attr:`coopid.status.Status.NONFINITE_INPUT`: a diverging
+    computed-torque controller is a result, not a mistake). Any other controller's output is
+    :func:`checked_inputs`, the commanded inputs equal to the applied ones.
     """
-    system = state.terms.system
-    model = system.model
-    data = model.createData()
-    pin.computeJointJacobians(model, data, state.q)
-    pin.updateFramePlacements(model, data)
-    rows = list(system.axes)
-    return [pin.getFrameJacobian(model, data, g.ee_frame, pin.LOCAL_WORLD_ALIGNED)[rows] for g in system.grasps]
+    command = getattr(controller, "command", None)
+    nu = system.nu
+
+    def control(t: float, state: State) -> tuple[np.ndarray, np.ndarray]:
+        if command is not None:
+            out = command(t, state)
+            applied = np.asarray(out.applied, float)
+            if applied.shape != (nu,):
+                raise ControllerError(controller_name(controller), t, f"applied inputs of shape {applied.shape}",
+                                      f"{nu} inputs in the order {', '.join(system.input_names)}")
+            return np.asarray(out.commanded, float), applied
+        u = checked_inputs(controller, t, controller(t, state), system)
+        return u, u
+
+    return control
+
+
+def ee_jacobian(state: State) -> np.ndarray:
+    """The end-effectors' Jacobian in world axes at ``state``: (nc, nv), grasp by grasp.
+
+    Row block ``k`` (d rows) maps v to the twist of grasp k's end-effector frame: the world
+    linear velocity of its origin and the world angular velocity (``LOCAL_WORLD_ALIGNED``), the
+    ``system.axes`` rows (x, y, rz planar; all six spatial). The blocks are stacked as the
+    columns of ``terms.G`` are, so for grasp wrenches ``f`` (nc, each end-effector's wrench on the
+    object, world axes at its grasp point) ``J.T @ f`` is the generalised force the arms apply
+    through them: the Jacobian-transpose law.
+
+    Computed from the terms the controller is handed, with no kinematics of its own: the robot's
+    columns of ``Jc`` are each end-effector's Jacobian in its own frame (a weld's rows are the
+    end-effector's twist minus the grasp frame's, and the grasp frame moves with the object's
+    joints alone), turned into world axes by the end-effector's rotation ``terms.rot``; the
+    object's columns are zero. So it is the same on the Python loop and the engine, and costs a
+    few microseconds.
+    """
+    terms = state.terms
+    system = terms.system
+    d, nv = system.d, terms.Jc.shape[1]
+    J = terms.Jc.reshape(-1, d, nv).copy()
+    J[:, :, system.object_v] = 0.0
+    m = terms.rot.shape[1]  # 2 planar: (vx, vy) turn in the plane, wz is the world's already
+    J[:, :m] = terms.rot @ J[:, :m]
+    if d == 6:
+        J[:, 3:] = terms.rot @ J[:, 3:]
+    return J.reshape(-1, nv)

@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .control import State, checked_inputs, describe_controller
+from .control import State, controller_inputs, describe_controller
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
 from .engine import use_compiled
@@ -48,6 +48,7 @@ from .plan import RunPlan, SimulationConfig
 from .results import SimulationResult
 from .status import Status, reason
 from .system import System
+from .trajectories import ConstantPose
 from .trajectory_base import sample_points
 
 __all__ = ["STEP", "LoopEnd", "SimulationConfig", "check_model", "closed_loop", "project", "rkmk4_step",
@@ -234,21 +235,14 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
         The :class:`LoopEnd`: the samples recorded, how and where it stopped
         (:class:`coopid.status.Status`), the projections made.
     """
-    nu, n, dt = system.nu, config.n_steps + 1, config.dt
-    command = getattr(controller, "command", None)
-
-    def control(t: float, state: State) -> tuple[np.ndarray, np.ndarray]:
-        if command is not None:
-            out = command(t, state)
-            return np.asarray(out.commanded, float), np.asarray(out.applied, float)
-        u = checked_inputs(controller, t, controller(t, state), system)
-        return u, u
+    n, dt = config.n_steps + 1, config.dt
+    control = controller_inputs(system, controller)
 
     hold = config.hold_steps
     bg = config.baumgarte
     projection_tolerance = config.projection_tolerance
     projections, status, residual = 0, Status.OK, 0.0
-    u = u_cmd = np.zeros(nu)
+    u = u_cmd = np.zeros(system.nu)
     k = 0
     try:
         for k in range(n):
@@ -265,9 +259,6 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
             state = State(t, q, v, terms)
             if hold is None or k % hold == 0:
                 u_cmd, u = control(t, state)
-                if u.shape != (nu,):
-                    raise InvalidArgument("controller", f"output of shape {u.shape}",
-                                          f"{nu} inputs ({', '.join(system.input_names)})")
                 if not np.all(np.isfinite(u)):
                     status = Status.NONFINITE_INPUT
                     break
@@ -293,13 +284,26 @@ def _run_compiled(system: System, controller: Any, config: SimulationConfig, tra
     """The same closed loop on the compiled engine (:mod:`coopid.engine`), recording into ``rec``."""
     from . import engine
 
-    plan = RunPlan.sample(config, controller.trajectory, q, v)
-    out = engine.run(system, controller, plan, {name: getattr(rec, name) for name in engine.OUT_ARRAYS})
-    controller.rank_deficient_calls += out.rank_deficient
-    if trajectory is controller.trajectory:
-        rec.desired_pose[:] = plan.pose[:: plan.stride]
-    elif trajectory is not None:
-        rec.desired_pose[:] = sample_points(trajectory, rec.t.tolist())[0]
+    if engine.native_controller(controller):
+        plan = RunPlan.sample(config, controller.trajectory, q, v)
+        out = engine.run(system, controller, plan, {name: getattr(rec, name) for name in engine.OUT_ARRAYS})
+        controller.rank_deficient_calls += out.rank_deficient
+        if trajectory is controller.trajectory:
+            rec.desired_pose[:] = plan.pose[:: plan.stride]
+        elif trajectory is not None:
+            rec.desired_pose[:] = sample_points(trajectory, rec.t.tolist())[0]
+    else:  # the controller in Python, called back once per control period
+        from .engine.callback import ControllerCallback
+
+        plan = RunPlan.sample(config, trajectory if trajectory is not None else ConstantPose(
+            tuple(system.object_pose(q))), q, v)
+        callback = ControllerCallback(system, controller_inputs(system, controller))
+        out = engine.run_callback(system, callback, plan,
+                                  {name: getattr(rec, name) for name in engine.OUT_ARRAYS})
+        if callback.error is not None:
+            raise callback.error
+        if trajectory is not None:
+            rec.desired_pose[:] = plan.pose[:: plan.stride]
     return LoopEnd(out.rows, out.status, out.fail_step * config.dt if out.status else 0.0,
                    out.residual if out.status is Status.GRASP_RESIDUAL else 0.0, out.projections)
 

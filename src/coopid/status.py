@@ -30,6 +30,8 @@ class Status(IntEnum):
     DIVERGED = 3
     #: The closed-chain dynamics (the KKT matrix, or M in a projection) were singular.
     SINGULAR = 4
+    #: A controller called back from the engine raised (the error itself is raised to the caller).
+    CONTROLLER_ERROR = 5
 
 
 def reason(status: int, t: float, residual: float = 0.0) -> str:
@@ -53,4 +55,6 @@ def reason(status: int, t: float, residual: float = 0.0) -> str:
         return f"non-finite controller output at t = {t:.4f} s"
     if s is Status.DIVERGED:
         return f"state diverged in the step from t = {t:.4f} s"
+    if s is Status.CONTROLLER_ERROR:
+        return f"the controller raised an error at t = {t:.4f} s"
     return f"singular closed-chain dynamics at t = {t:.4f} s"

@@ -14,9 +14,11 @@ The Python modules are its specification (``tests/test_engine.py`` and the rollo
 suite check that both agree to 1e-9); the trajectory is sampled in Python at every time the
 loop needs (:class:`~coopid.plan.RunPlan`), so any trajectory object works.
 
-:func:`coopid.simulate` takes it when ``engine="auto"`` (the default) and the controller is a
-:class:`~coopid.CooperativeController` (not a subclass, which may change ``command``); other
-controllers, ``engine="python"`` and ``COOPID_NATIVE=0`` take the Python loop. The result's
+:func:`coopid.simulate` takes it when ``engine="auto"`` (the default): a
+:class:`~coopid.CooperativeController` (not a subclass, which may change ``command``) is computed
+in C++; any other controller is called back in Python once per control period with the plant's
+state and terms (:mod:`.callback`, :func:`run_callback`). ``engine="python"`` and
+``COOPID_NATIVE=0`` take the Python loop. The result's
 ``meta["engine"]`` says which ran. The fitness rollouts (:mod:`coopid.tuning.rollout`) run on
 :func:`run_many`, individuals split over threads.
 
@@ -43,8 +45,8 @@ from .marshal import RunArrays, SystemArrays
 from .model import CModel, unsupported
 from .structs import OUT_ARRAYS, EngineOut, bind
 
-__all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "ManyRuns", "RunArrays", "compiled_reason", "run",
-           "run_many", "use_compiled"]
+__all__ = ["ENGINES", "KERNEL", "OUT_ARRAYS", "CompiledRun", "ManyRuns", "RunArrays", "compiled_reason",
+           "native_controller", "run", "run_callback", "run_many", "use_compiled"]
 
 #: What ``simulate(engine=...)`` accepts.
 ENGINES = ("auto", "compiled", "python")
@@ -55,13 +57,26 @@ KERNEL = Kernel(Path(__file__).with_name("cpp"), "engine", "engine", "the Python
                 first=("terms.cpp", "svd.cpp", "linalg.cpp", "dynamics.cpp", "model.cpp"))
 
 
-def compiled_reason(controller: Any, system: Any = None) -> str | None:
-    """Why the closed loop of ``controller`` (on the plant ``system``) cannot run on the engine; None when it can."""
+def native_controller(controller: Any) -> bool:
+    """Whether the engine computes ``controller`` itself, rather than calling it back in Python.
+
+    It computes a :class:`~coopid.CooperativeController` (not a subclass, which may change
+    ``command``); any other controller is called back (:mod:`.callback`).
+    """
     from ..controller import CooperativeController
 
-    if type(controller) is not CooperativeController:
-        return f"the controller is a {type(controller).__name__}, not a coopid CooperativeController"
-    for s in dict.fromkeys(x for x in (system, controller.system) if x is not None):
+    return type(controller) is CooperativeController
+
+
+def compiled_reason(controller: Any, system: Any = None) -> str | None:
+    """Why ``controller`` on the plant ``system`` cannot run on the engine (None when it can).
+
+    Every controller can: a :class:`~coopid.CooperativeController` is computed in C++, any
+    other callable is called back in Python (:mod:`.callback`); only a model with joints the
+    engine does not transcribe cannot.
+    """
+    models = [system, getattr(controller, "system", None) if native_controller(controller) else None]
+    for s in dict.fromkeys(x for x in models if x is not None):
         why = unsupported(s.model)
         if why:
             return why
@@ -156,15 +171,57 @@ def run(system: Any, controller: Any, plan: RunPlan, arrays: dict[str, np.ndarra
         The :class:`CompiledRun`.
     """
     plant, model = _pair(system, controller)
+    out = EngineOut(**_out_pointers(arrays))
+    _call(plant, model, ctypes.byref(RunArrays(controller, plan, record=True).struct), ctypes.byref(out), 1, 1)
+    return _result(out)
+
+
+def run_callback(system: Any, callback: Any, plan: RunPlan, arrays: dict[str, np.ndarray]) -> CompiledRun:
+    """One simulation of ``system`` on the engine under a controller in Python, recording into ``arrays``.
+
+    Args:
+        system: The plant.
+        callback: The :class:`~coopid.engine.callback.ControllerCallback` the engine calls at
+            every control sample; its ``error`` holds what the controller raised.
+        plan: The run's :class:`~coopid.plan.RunPlan` (its trajectory samples are not read by
+            the controller; the recording's desired pose is taken from them).
+        arrays: As for :func:`run`.
+
+    Returns:
+        The :class:`CompiledRun` (``Status.CONTROLLER_ERROR`` when the controller raised).
+    """
+    plant = _prepared(system)
+    out = EngineOut(**_out_pointers(arrays))
+    run_arrays = RunArrays(_Inert(system, plan), plan, record=True)
+    run_arrays.struct.control = callback.function
+    run_arrays.struct.control_buffers = ctypes.pointer(callback.struct)
+    _call(plant, None, ctypes.byref(run_arrays.struct), ctypes.byref(out), 1, 1)
+    return _result(out)
+
+
+class _Inert:
+    """The CooperativeController settings a called-back run's structure holds and never reads."""
+
+    def __init__(self, system: Any, plan: RunPlan) -> None:
+        from ..controller import Gains
+
+        zero = np.zeros(system.d)
+        self.gains = Gains(zero, zero, zero, zero)
+        self.squeeze, self.posture_gains, self.wrench_split = None, None, "min-norm"
+        self.input_limit = np.full(system.nu, np.inf)
+        self.base_pose = np.asarray(system.base_pose(plan.q0), float)
+        self.internal_object = np.zeros(system.nc)
+        self.posture = np.zeros(sum(len(a) for a in system.arm_q))
+
+
+def _out_pointers(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     ptrs = {}
     for name in OUT_ARRAYS:
         a = arrays[name]
         if a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
             raise InvalidArgument(f"arrays[{name!r}]", a.dtype, "a writeable C-contiguous float64 array")
         ptrs[name] = a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-    out = EngineOut(**ptrs)
-    _call(plant, model, ctypes.byref(RunArrays(controller, plan, record=True).struct), ctypes.byref(out), 1, 1)
-    return _result(out)
+    return ptrs
 
 
 class ManyRuns(NamedTuple):

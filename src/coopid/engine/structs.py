@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import ctypes
 
-__all__ = ["EngineOut", "EngineRun", "EngineSystem", "ModelDesc", "OUT_ARRAYS", "bind"]
+__all__ = ["CONTROL_BUFFERS", "CONTROL_FN", "ControlBuffers", "EngineOut", "EngineRun", "EngineSystem", "ModelDesc",
+           "OUT_ARRAYS", "bind"]
 
 _I, _D = ctypes.c_int, ctypes.c_double
 _PI, _PD, _PC = ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_double), ctypes.c_char_p
@@ -35,6 +36,22 @@ class EngineSystem(ctypes.Structure):
         ("n_other", _I), ("other", _PI)]
 
 
+#: The arrays of ``CoopidControlBuffers``, in order: what a Python controller called back reads and writes.
+CONTROL_BUFFERS = ("q", "v", "M", "h", "Jc", "drift", "vrel", "perr", "G", "J_object", "drift_object", "J_base",
+                   "drift_base", "object_pose", "object_velocity", "base_pose", "base_velocity", "rot",
+                   "grasp_points", "u_cmd", "u")
+
+
+class ControlBuffers(ctypes.Structure):
+    """``CoopidControlBuffers``: Python's arrays the engine fills before each call back."""
+
+    _fields_ = [(n, _PD) for n in CONTROL_BUFFERS]
+
+
+#: ``CoopidControlFn``: (ctx, t) -> 0, or nonzero when the controller raised.
+CONTROL_FN = ctypes.CFUNCTYPE(_I, ctypes.c_void_p, _D)
+
+
 class EngineRun(ctypes.Structure):
     """``CoopidEngineRun``: a run's integrator and controller settings and trajectory samples."""
 
@@ -43,7 +60,8 @@ class EngineRun(ctypes.Structure):
         (n, _PD) for n in ("q0", "v0", "kp", "kd", "base_kp", "base_kd", "limit", "base_hold")] + [
         ("squeeze_mode", _I), ("squeeze", _D), ("internal_object", _PD), ("split", _I), ("posture", _I),
         ("kp_posture", _D), ("kd_posture", _D), ("posture_q", _PD), ("traj_stride", _I),
-        ("traj_pose", _PD), ("traj_vel", _PD), ("traj_acc", _PD)]
+        ("traj_pose", _PD), ("traj_vel", _PD), ("traj_acc", _PD), ("control", CONTROL_FN),
+        ("control_ctx", ctypes.c_void_p), ("control_buffers", ctypes.POINTER(ControlBuffers))]
 
 
 #: The recorded arrays of ``CoopidEngineOut``, in order (SimulationResult's names).

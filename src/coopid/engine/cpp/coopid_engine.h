@@ -15,7 +15,21 @@ enum CoopidStatus {
   COOPID_NONFINITE_INPUT = 2,  // the controller returned a non-finite input
   COOPID_DIVERGED = 3,         // the state became non-finite or |v| > max_state in a step
   COOPID_SINGULAR = 4,         // singular closed-chain dynamics
+  COOPID_CONTROLLER_ERROR = 5, // a controller called back into Python raised (it holds the error)
 };
+
+// The arrays a controller called back into Python reads and writes, owned by Python (row-major):
+// before each call the engine writes the plant's state and terms at the sample into them, as
+// coopid.dynamics.Terms holds them (rot: ng x 3 x 3, grasp_points: ng x 3); the controller
+// writes the commanded and applied inputs (nu each) into u_cmd and u.
+struct CoopidControlBuffers {
+  double *q, *v, *M, *h, *Jc, *drift, *vrel, *perr, *G, *J_object, *drift_object, *J_base, *drift_base,
+      *object_pose, *object_velocity, *base_pose, *base_velocity, *rot, *grasp_points, *u_cmd, *u;
+};
+
+// A controller in Python, called at time t with the buffers filled; nonzero when it failed (the
+// run stops with COOPID_CONTROLLER_ERROR and Python raises the controller's error).
+typedef int (*CoopidControlFn)(void* ctx, double t);
 
 // A Pinocchio model joint by joint and frame by frame (coopid.engine.model.describe): the
 // engine rebuilds it with Pinocchio's own Model::addJoint and Model::addFrame. Limits, damping
@@ -88,6 +102,9 @@ struct CoopidEngineRun {
   const double* traj_pose;  // (n_steps * stride + 1) x pose size
   const double* traj_vel;   // ... x d
   const double* traj_acc;   // ... x d
+  CoopidControlFn control;  // non-null: this controller instead of the CooperativeController's
+  void* control_ctx;        // its first argument
+  const CoopidControlBuffers* control_buffers;  // what it reads and writes
 };
 
 // What a run returns (arrays of n_steps + 1 rows, the first `rows` filled).

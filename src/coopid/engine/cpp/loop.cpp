@@ -35,14 +35,16 @@ class Loop {
 
   void run(const CoopidEngineRun& run, CoopidEngineOut& o) {
     r_ = &run;
+    failed_ = false;
     ctrl_.reset(run);
     loop(o);
   }
 
  private:
   // The controller at sample `idx` and state (q, v), whose plant terms `t` are factored
-  bool control(int idx, const VectorXd& q, const VectorXd& v, const Terms& t, VectorXd& u_cmd, VectorXd& u,
+  bool control(int idx, const VectorXd& q, const VectorXd& v, Terms& t, VectorXd& u_cmd, VectorXd& u,
                VectorXd* err) {
+    if (r_->control) return call_back(idx, q, v, t, u_cmd, u);
     if (!model_) {
       ctrl_.command(idx, q, v, t, plant_, u_cmd, u, err);
       return true;
@@ -50,6 +52,45 @@ class Loop {
     model_->full_terms(q, v, tm_);
     if (!model_->factor(tm_)) return false;
     ctrl_.command(idx, q, v, tm_, *model_, u_cmd, u, err);
+    return true;
+  }
+  // A controller in Python (CoopidEngineRun::control) at sample `idx`; false when it raised
+  bool call_back(int idx, const VectorXd& q, const VectorXd& v, Terms& t, VectorXd& u_cmd, VectorXd& u) {
+    const int stride = r_->traj_stride;
+    const double time = (idx / stride + 0.5 * (idx % stride)) * r_->dt;  // t_k, t_k + dt/2, t_k + dt
+    const CoopidControlBuffers& b = *r_->control_buffers;
+    using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const auto put = [](double* dst, const auto& src) {
+      Eigen::Map<RowMat>(dst, src.rows(), src.cols()) = src;
+    };
+    plant_.fill_mass(t);  // M (in Pinocchio's data since crba) is the controller's to read
+    put(b.q, q);
+    put(b.v, v);
+    put(b.M, t.M);
+    put(b.h, t.h);
+    put(b.Jc, t.Jc);
+    put(b.drift, t.drift);
+    put(b.vrel, t.vrel);
+    put(b.perr, t.perr);
+    put(b.G, t.G);
+    put(b.J_object, t.Jo);
+    put(b.drift_object, t.oacc);
+    put(b.object_pose, t.opose);
+    put(b.object_velocity, t.ovel);
+    if (t.Jb.size() > 0) {  // the base's task frame (computed whenever a run records)
+      put(b.J_base, t.Jb);
+      put(b.drift_base, t.bacc);
+      put(b.base_pose, t.bpose);
+      put(b.base_velocity, t.bvel);
+    }
+    for (size_t i = 0; i < t.rot.size(); ++i) {
+      put(b.rot + 9 * i, t.rot[i]);
+      put(b.grasp_points + 3 * i, t.gpt[i]);
+    }
+    failed_ = r_->control(r_->control_ctx, time) != 0;
+    if (failed_) return false;
+    u_cmd = Eigen::Map<const VectorXd>(b.u_cmd, nu_);
+    u = Eigen::Map<const VectorXd>(b.u, nu_);
     return true;
   }
   void loop(CoopidEngineOut& o);
@@ -62,6 +103,7 @@ class Loop {
   std::unique_ptr<Dynamics> model_;  // the controller's model when it is not the plant
   Controller ctrl_;
   const int nv_, nu_, nc_, d_;
+  bool failed_ = false;  // the Python controller raised
   Terms tm_;  // the controller model's terms
   VectorXd q0_, v0_, kth_[4], kv_[4], theta_, qi_, vi_, ui_, uc_, lami_;  // the RKMK4 stages
   VectorXd dq_, q_old_;  // the projection's steps
@@ -156,7 +198,7 @@ void Loop::loop(CoopidEngineOut& o) {
     const bool sample = r.hold == 0 || k % r.hold == 0;
     if (sample) {
       if (!control(k * stride, q, v, t, u_cmd, u, r.record ? nullptr : &e)) {
-        o.status = COOPID_SINGULAR;
+        o.status = failed_ ? COOPID_CONTROLLER_ERROR : COOPID_SINGULAR;
         break;
       }
       if (!u.allFinite()) {
@@ -176,7 +218,7 @@ void Loop::loop(CoopidEngineOut& o) {
     // the forward dynamics at the controller's sample: its affine map [v'; lam] = A u + b holds them
     // (the same KKT solve of the same terms) unless Baumgarte correction changes the right-hand side
     // or the controller's model is not the plant
-    if (sample && !model_ && !bg) ctrl_.affine(u, vdot, lam);
+    if (sample && !model_ && !bg && !r.control) ctrl_.affine(u, vdot, lam);
     else plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam);
     if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
     if (k == n - 1) break;
@@ -205,7 +247,7 @@ void Loop::loop(CoopidEngineOut& o) {
       plant_.dexp_inv(q0_, theta_, vi_, kth_[st + 1]);
     }
     if (singular) {  // as numpy's LinAlgError in the step: the sample is not counted
-      o.status = COOPID_SINGULAR;
+      o.status = failed_ ? COOPID_CONTROLLER_ERROR : COOPID_SINGULAR;
       break;
     }
     const double w[4] = {dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0};
