@@ -59,18 +59,30 @@ def limit_margin(model: pin.Model, q: np.ndarray, joints: Sequence[str]) -> floa
 
 def _starts(model: pin.Model, q: np.ndarray, joints: Sequence[str], count: int,
             rng: np.random.Generator) -> Iterator[tuple[str, np.ndarray]]:
-    """The other starts of an arm: zero (clipped to the limits), then ``count`` uniform draws within them."""
-    idx = _arm_q(model, joints)
-    lo = np.array([model.lowerPositionLimit[i] for i in idx])
-    hi = np.array([model.upperPositionLimit[i] for i in idx])
-    finite = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e3)
-    lo, hi = np.where(finite, lo, -math.pi), np.where(finite, hi, math.pi)
-    draws = [("zero", np.clip(np.zeros(len(idx)), lo, hi))]
-    draws += [(f"random start {k + 1}", rng.uniform(lo, hi)) for k in range(count)]
-    for label, values in draws:
+    """The other starts of an arm: zero, then ``count`` uniform draws within the joint limits.
+
+    A joint of one coordinate (revolute, prismatic) is drawn within its URDF limits (within
+    +-pi when it has none), and zero is clipped into them; a continuous joint (cos, sin) at an
+    angle drawn in (-pi, pi], zero at angle 0; other joints keep their seed.
+    """
+    def draw(zero: bool) -> np.ndarray:
         start = q.copy()
-        start[idx] = values
-        yield label, start
+        for name in joints:
+            jid = model.getJointId(name)
+            i, nq = model.idx_qs[jid], model.nqs[jid]
+            if nq == 1:
+                lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+                if not (np.isfinite(lo) and np.isfinite(hi) and hi - lo < 1e3):
+                    lo, hi = -math.pi, math.pi
+                start[i] = min(max(0.0, lo), hi) if zero else rng.uniform(lo, hi)
+            elif nq == 2 and model.nvs[jid] == 1:
+                angle = 0.0 if zero else rng.uniform(-math.pi, math.pi)
+                start[i:i + 2] = math.cos(angle), math.sin(angle)
+        return start
+
+    yield "zero", draw(True)
+    for k in range(count):
+        yield f"random start {k + 1}", draw(False)
 
 
 def best_of_starts(model: pin.Model, q: np.ndarray, arm: str, joints: Sequence[str],
@@ -135,5 +147,9 @@ def wrap_into_limits(model: pin.Model, q: np.ndarray, joints: Sequence[str]) -> 
 
 
 def _arm_q(model: pin.Model, joints: Sequence[str]) -> list[int]:
-    """Configuration indices of an arm's joints."""
-    return [model.idx_qs[model.getJointId(j)] for j in joints]
+    """Configuration indices of an arm's joints (every coordinate of each)."""
+    out: list[int] = []
+    for name in joints:
+        jid = model.getJointId(name)
+        out.extend(range(model.idx_qs[jid], model.idx_qs[jid] + model.nqs[jid]))
+    return out

@@ -151,10 +151,7 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
 
     q0 = pin.neutral(model)
     for name, angle in spec.initial_joints.items():
-        jid = _joint_id(model, name)
-        if model.nqs[jid] != 1:
-            raise ModelError(f"initial_joints[{name!r}]: joint has nq={model.nqs[jid]}, expected 1")
-        q0[model.idx_qs[jid]] = angle
+        _set_angle(model, q0, name, angle)
     if base != "fixed":
         jid = model.getJointId("base_root_joint")
         q0[model.idx_qs[jid] : model.idx_qs[jid] + 4] = _planar_q(spec.initial_base_pose)
@@ -227,7 +224,7 @@ def _load_spatial(spec: SystemSpec, base: str, visual: bool) -> tuple[pin.Model,
     model.gravity = pin.Motion(np.asarray(spec.gravity, dtype=float), np.zeros(3))
     check_against_model(spec, model)
     for name, angle in spec.initial_joints.items():
-        q0[model.idx_qs[_joint_id(model, name)]] = angle
+        _set_angle(model, q0, name, angle)
     ik = _solve_initial_grasp(spec, model, q0, planar=False) if _needs_grasp_solve(spec) else None
     if ik is not None:
         q0 = ik.q
@@ -363,6 +360,19 @@ def system_from_meta(meta: Mapping[str, Any], mobility: str = "ignore", visual: 
     if not isinstance(sys_meta.get("name"), str):
         raise ResultFormatError("the run's metadata records neither a system spec nor a preset name")
     return load_system(sys_meta["name"], base=base, mobility=mobility, visual=visual)
+
+
+def _set_angle(model: pin.Model, q: np.ndarray, name: str, angle: float) -> None:
+    """Put joint ``name`` at ``angle``: its one coordinate, or (cos, sin) for a continuous joint."""
+    jid = _joint_id(model, name)
+    i, nq = model.idx_qs[jid], model.nqs[jid]
+    if nq == 1:
+        q[i] = angle
+    elif nq == 2 and model.nvs[jid] == 1:  # a continuous (unbounded revolute) joint
+        q[i:i + 2] = math.cos(angle), math.sin(angle)
+    else:
+        raise ModelError(f"initial_joints[{name!r}]: joint {model.joints[jid].shortname()} has {nq} coordinates; "
+                         "an initial angle sets a joint of one degree of freedom")
 
 
 def _joint_id(model: pin.Model, name: str) -> int:

@@ -20,6 +20,7 @@ quantities that the system uses.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -327,8 +328,14 @@ class System:
         For a system whose initial grasp was solved these are the solved angles; a spec with
         them as ``initial_joints`` loads without solving (``coopid grasp --out`` writes one).
         """
-        m = self.model
-        return {j: float(self.q0[m.idx_qs[m.getJointId(j)]]) for arm in self.spec.arms for j in arm.joints}
+        m, out = self.model, {}
+        for arm in self.spec.arms:
+            for j in arm.joints:
+                jid = m.getJointId(j)
+                i = m.idx_qs[jid]
+                # a continuous joint's (cos, sin) as its angle, in (-pi, pi]
+                out[j] = float(math.atan2(self.q0[i + 1], self.q0[i]) if m.nqs[jid] == 2 else self.q0[i])
+        return out
 
     def describe(self) -> dict:
         """A JSON-friendly description stored with results.

@@ -98,7 +98,7 @@ def shape(geom_obj) -> tuple[Any, np.ndarray, float] | None:
             radius = float(np.linalg.norm(np.asarray(g.aabb_local.max_) - np.asarray(g.aabb_local.min_)) / 2)
             radius = radius if math.isfinite(radius) else 1.0
         if path.suffix.lower() == ".dae":  # with its own materials (and textures, embedded)
-            from .spatial_geometry import dae_object
+            from .collada import dae_object
 
             return dae_object(path), np.diag([*scale, 1.0]), radius
         return loaders[path.suffix.lower()].from_file(str(path)), np.diag([*scale, 1.0]), radius

@@ -19,9 +19,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .animation import animate_run
+from .collada import DaeObject
 from .geometry import PlaneGeometry, TextTexture, rgb, translation
 from .layout import CAMERA_ASPECT, CAMERA_FOV, LABEL, SUBLABEL, label_em, sublabel_text, trail_pieces
-from .spatial_geometry import DaeObject, arrow3d, pose_matrix, tube
+from .spatial_geometry import arrow3d, pose_matrix, tube
 
 if TYPE_CHECKING:  # pragma: no cover
     from .frames import Frames

@@ -1,28 +1,16 @@
-"""The pieces of a spatial (3-D) replay: embedded Collada meshes, poses, tubes and 3-D arrows.
+"""The pieces of a spatial (3-D) replay: poses, tubes and 3-D arrows.
 
 A spatial run's poses are (x, y, z, qx, qy, qz, qw) vectors (:func:`pinocchio.SE3ToXYZQUAT`);
 here they become 4 x 4 homogeneous transforms. Paths are drawn as thin tubes (WebGL lines
-are one pixel wide, and a flat ribbon vanishes when seen edge on). Collada (DAE) meshes are
-sent whole, with their own materials and any texture images as ``data:`` URIs, so an offline
-page needs no file of the robot's package.
+are one pixel wide, and a flat ribbon vanishes when seen edge on). Collada meshes are
+:mod:`coopid.viz.replay.collada`'s.
 """
 
 from __future__ import annotations
 
-import base64
-import functools
-import mimetypes
-import re
-import uuid
-import xml.etree.ElementTree as ET
-from pathlib import Path
-from urllib.parse import unquote, urlparse
-
 import numpy as np
 
-from .deps import import_meshcat
-
-__all__ = ["DaeObject", "arrow3d", "dae_object", "pose_matrix", "tube", "y_onto"]
+__all__ = ["arrow3d", "pose_matrix", "tube", "y_onto"]
 
 
 def pose_matrix(pose) -> np.ndarray:
@@ -106,65 +94,3 @@ def tube(points: np.ndarray, radius: float, sides: int = 6, dash: float | None =
     b = (sides * segs[:, None] + (j[None, :] + 1) % sides).ravel()
     faces = np.concatenate([np.column_stack([a, b, a + sides]), np.column_stack([b, b + sides, a + sides])])
     return verts, faces.astype(np.uint32)
-
-
-class DaeObject:
-    """A Collada mesh with its own materials, as meshcat's ``_meshfile_object``.
-
-    The file's text is embedded; its texture images (``<init_from>`` of ``<library_images>``)
-    are embedded as ``data:`` URIs, so the object loads without the robot's files.
-    """
-
-    def __init__(self, path: str | Path) -> None:
-        """Read the Collada file at ``path`` and the images it names."""
-        path = Path(path)
-        self.uuid = str(uuid.uuid4())
-        # runs of white space (indentation, line breaks) are one space to XML: about 10 % less to send
-        self.data = re.sub(r"\s+", " ", path.read_text(encoding="utf-8", errors="replace"))
-        self.resources: dict[str, str] = {}
-        root = ET.fromstring(self.data.encode("utf-8"))
-        for el in root.iter():
-            if el.tag.endswith("init_from") and el.text and _is_image(el.text):
-                ref = el.text.strip()
-                file = _local_file(ref, path.parent)
-                if file is not None and file.is_file():
-                    mime = mimetypes.guess_type(file.name)[0] or "image/png"
-                    self.resources[ref] = f"data:{mime};base64," + base64.b64encode(file.read_bytes()).decode()
-
-    def lower(self) -> dict:
-        """The three.js JSON of the object (meshcat's ``set_object`` payload)."""
-        return {"metadata": {"version": 4.5, "type": "Object"}, "geometries": [], "materials": [],
-                "object": {"uuid": self.uuid, "type": "_meshfile_object", "format": "dae",
-                           "data": self.data, "resources": self.resources,
-                           "matrix": np.eye(4).flatten().tolist()}}
-
-
-def dae_object(path: str | Path) -> DaeObject:
-    """A :class:`DaeObject` that meshcat's ``set_object`` accepts (also a ``meshcat.geometry.Object``)."""
-    return _dae_class()(path)
-
-
-@functools.cache
-def _dae_class() -> type:
-    mg = import_meshcat().geometry
-
-    class MeshcatDaeObject(DaeObject, mg.Object):
-        """A :class:`DaeObject` that is a ``meshcat.geometry.Object``."""
-
-        def __init__(self, p: str | Path) -> None:
-            DaeObject.__init__(self, p)
-
-    return MeshcatDaeObject
-
-
-def _is_image(text: str) -> bool:
-    return Path(unquote(urlparse(text.strip()).path)).suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp", ".tga")
-
-
-def _local_file(ref: str, folder: Path) -> Path | None:
-    url = urlparse(ref)
-    if url.scheme in ("", "file"):
-        p = Path(unquote(url.path))
-        return p if p.is_absolute() else (folder / p).resolve()
-    return None
-
