@@ -46,6 +46,7 @@ from .grasp import base_wrenches, split_wrench
 from .lie import dexp_inv, integrate
 from .plan import RunPlan, SimulationConfig
 from .results import SimulationResult
+from .singularity import singularity_reason
 from .status import Status, reason
 from .system import System
 from .trajectories import ConstantPose
@@ -204,12 +205,16 @@ def simulate(
 
         end = closed_loop(system, controller, config, q, v, record)
     wall = time.perf_counter() - start
+    why = end.reason
+    if end.status in (Status.DIVERGED, Status.SINGULAR):  # name the cause when an arm reached a singularity
+        cause = singularity_reason(system, rec.q[: end.rows], rec.t[: end.rows])
+        why = f"{cause}; then {why}" if cause else why
     return rec.finish(
         end.rows,
         config=asdict(config),
         controller=describe_controller(controller),
         trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
-        diverged=end.status is not Status.OK, reason=end.reason, wall_time=wall, projections=end.projections,
+        diverged=end.status is not Status.OK, reason=why, wall_time=wall, projections=end.projections,
         seed=seed, engine="compiled" if compiled else "python",
     )
 
