@@ -194,3 +194,14 @@ def test_a_planar_system_without_initial_angles_is_solved_in_its_plane():
         assert system.initial_grasp.sigma_min[arm.name] > SIGMA_THRESHOLD
         angles = [system.q0[system.model.idx_qs[system.model.getJointId(j)]] for j in arm.joints]
         assert all(-np.pi <= a <= np.pi for a in angles)  # whole turns taken out
+
+
+def test_a_grasp_out_of_reach_of_every_start_says_what_the_starts_did():
+    far = dataclasses.replace(PANDA_PAIR_GEOMETRY, object_xyz_rpy=(0.0, 3.0, 0.6, 0.0, 0.0, 0.0))
+    with pytest.raises(IKError) as info:
+        build_geometry(far, starts=4, seed=0)
+    text = str(info.value)
+    assert text.startswith("arm 'left': no start reaches the grasp")
+    assert "of 6 starts (the seed, zero and 4 random)" in text
+    assert "6 stopped short of it, 0 put a joint past its limits, 0 were singular" in text
+    assert info.value.residual > 1.0  # the closest any start came: metres away

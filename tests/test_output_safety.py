@@ -88,6 +88,7 @@ WRITERS = {
     "coopid replay --html": ("file", lambda d, f, r: _cli(lambda o: ["replay", str(r), "--html", o])(d, f)),
     "replay(html=...)": ("file", lambda d, f, r: _replay_api(d, f, r)),
     "SystemSpec.to_toml": ("file", lambda d, f, r: PAPER.to_toml(d, force=f)),
+    "coopid grasp --out": ("file", lambda d, f, r: _cli(lambda o: ["grasp", "--out", o])(d, f)),
     "save_figure": ("file", lambda d, f, r: save_figure(
         _figure(), d.with_suffix(""), ("png",), dpi=20, force=f)),
 }
@@ -98,7 +99,7 @@ REPLACED = [name for name in WRITERS if name != "coopid reproduce --out"]
 
 def _dest(tmp_path: Path, name: str, what: str) -> Path:
     stem = "out" if what == "folder" else ("out.png" if name == "save_figure" else "out.toml"
-                                           if name == "SystemSpec.to_toml" else "out.html")
+                                           if name in ("SystemSpec.to_toml", "coopid grasp --out") else "out.html")
     return tmp_path / "place" / stem
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import IKError
+from .exceptions import IKError, SingularConfiguration
 
 __all__ = ["IK_STARTS", "MARGIN_ENOUGH", "ArmChoice", "best_of_starts", "limit_margin", "wrap_into_limits"]
 
@@ -103,21 +103,27 @@ def best_of_starts(model: pin.Model, q: np.ndarray, arm: str, joints: Sequence[s
     Returns:
         The chosen attempt's tuple, and its :class:`ArmChoice`.
     """
-    found, tried = [], 1
+    found, failures, tried = [], [first], 1
     for label, start in _starts(model, q, joints, starts, rng):
         tried += 1
         try:
             found.append((label, *attempt(start)))
-        except IKError:
-            continue
+        except IKError as exc:
+            failures.append(exc)
     iq, distinct = _arm_q(model, joints), []
     for f in found:
         if all(np.abs(f[1][iq] - g[1][iq]).max() > 1e-6 for g in distinct):
             distinct.append(f)
     if not distinct:
-        raise IKError(arm, first.residual, first.iterations,
-                      f"no start reaches the grasp within the limits and away from singularities "
-                      f"(the seed and {tried - 1} others; from the seed: {first})") from None
+        singular = sum(isinstance(e, SingularConfiguration) for e in failures)
+        limits = sum("outside its URDF limits" in str(e) for e in failures)
+        short = len(failures) - singular - limits
+        closest = min(failures, key=lambda e: e.residual)
+        raise IKError(arm, closest.residual, closest.iterations,
+                      f"no start reaches the grasp within the joint limits and away from singularities: of "
+                      f"{tried} starts (the seed, zero and {tried - 2} random), {short} stopped short of it, "
+                      f"{limits} put a joint past its limits, {singular} were singular; move the object within "
+                      f"the arm's reach or give a seed posture; the closest start reached") from None
     label, q1, r, it, s = max(distinct, key=lambda f: (
         round(min(limit_margin(model, f[1], joints), MARGIN_ENOUGH), 6), f[4]))
     return (q1, r, it, s), ArmChoice(label, limit_margin(model, q1, joints), tried, len(distinct))
