@@ -37,6 +37,7 @@ from .exceptions import (
                          UnknownName,
 )
 from .loading import load_system
+from .plant import Plant
 from .presets import PRESETS, SPATIAL_PRESETS
 from .results import SimulationResult
 from .simulator import SimulationConfig, simulate
@@ -74,6 +75,7 @@ __all__ = [
     "ModelError",
     "OutputExists",
     "PRESETS",
+    "Plant",
     "QuinticTrajectory",
     "RankDeficientTask",
     "ReplayError",

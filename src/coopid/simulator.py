@@ -140,6 +140,7 @@ def simulate(
     projection_tolerance: float = 1e-10,
     seed: int | None = None,
     engine: str = "auto",
+    plant: Any = None,
 ) -> SimulationResult:
     """Simulate a cooperative system under a controller.
 
@@ -170,6 +171,9 @@ def simulate(
             ``$COOPID_NATIVE`` is not ``0``), else the Python loop; ``"compiled"``: the
             compiled loop or an error; ``"python"``: the Python loop. Both compute the same
             run (tested to 1e-9); ``meta["engine"]`` says which ran.
+        plant: A :class:`~coopid.plant.Plant` of ``system``: the robot that moves differs from
+            ``system``, which stays the controller's model (a controller built on ``system``
+            computes on it); ``meta["plant"]`` records the differences. None: ``system`` moves.
 
     Returns:
         A :class:`~coopid.results.SimulationResult`. A run that stops early (it diverged, or
@@ -178,6 +182,13 @@ def simulate(
     """
     if not isinstance(system, System):
         raise InvalidArgument("system", system, "a coopid System (from coopid.load_system)")
+    plant_record = None
+    if plant is not None:
+        from .plant import Plant
+
+        if not isinstance(plant, Plant) or plant.nominal is not system:
+            raise InvalidArgument("plant", plant, "a coopid.Plant of the system passed (Plant(system, ...))")
+        plant_record, system = plant.describe(), plant.system
     if not callable(controller):
         raise InvalidArgument("controller", controller, "a callable controller(t, state) -> inputs")
     check_model(system, controller)
@@ -216,6 +227,7 @@ def simulate(
         trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
         diverged=end.status is not Status.OK, reason=why, wall_time=wall, projections=end.projections,
         seed=seed, engine="compiled" if compiled else "python",
+        **({"plant": plant_record} if plant_record is not None else {}),
     )
 
 

@@ -46,6 +46,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                           "hold:pose=0,-1.7,0, or a class of yours, module:Class[:key=value...] or "
                           "file.py:Class[:key=value...] (default: the system's own task; the paper's circle for "
                           "'paper', holding the initial pose for a system file without [trajectory])")
+    sim.add_argument("--payload-mass-scale", type=positive, default=1.0, metavar="FACTOR",
+                     help="the simulated object's mass and rotational inertia times FACTOR, the controller "
+                          "keeping the system's own model (1: as modelled; see coopid.Plant)")
     sim.add_argument("--t-final", type=positive, default=SIM_T_FINAL, help=f"duration [s] ({SIM_T_FINAL:g})")
     sim.add_argument("--dt", type=positive, default=SIM_DT, help=f"RKMK4 step [s] ({SIM_DT:g})")
     sim.add_argument("--control-period", type=control_period, default="step",
@@ -74,8 +77,13 @@ def run(args: argparse.Namespace) -> int:
         system, trajectory, kp=args.kp, kd=args.kd,
         torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
+    plant = None
+    if args.payload_mass_scale != 1.0:
+        from ..plant import Plant
+
+        plant = Plant(system, payload_mass_scale=args.payload_mass_scale)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
-                      control_period=args.control_period, engine=args.engine)
+                      control_period=args.control_period, engine=args.engine, plant=plant)
     result.save(out, force=args.force)
     print(format_summary(result, out))
     return 1 if result.diverged else 0
@@ -88,6 +96,11 @@ def format_summary(result, out) -> str:
     g = result.meta.get("controller", {}).get("gains", {}) if isinstance(result.meta.get("controller"), dict) else {}
     lines = [f"coopid simulate: system {sys_['name']!r}, {sys_['base']} base"
              + (f", kp {g['kp'][0]:g}, kd {g['kd'][0]:g}" if g else "")]
+    plant = result.meta.get("plant")
+    if isinstance(plant, dict):
+        mass = plant.get("object_mass", {})
+        lines.append(f"  plant               the object {mass.get('plant', float('nan')):g} kg where the controller's "
+                     f"model has {mass.get('model', float('nan')):g} kg")
     lines.append(f"  saved to            {out}")
     lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
     if s["final_error"] is not None and len(s["final_error"]) == 6:  # spatial: (p_d - p, log3(R_d R^T))

@@ -1,0 +1,92 @@
+"""A plant that differs from the controller's model (coopid.Plant): the held object's mass.
+
+The steady-state error of holding a pose under gravity with the payload mass wrong is the one
+the model predicts, e = -Lambda^-1 w / kp, and a plant equal to the model changes nothing."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import coopid
+from coopid.cli import main
+
+
+@pytest.fixture(scope="module")
+def vertical():
+    """The paper's system turned into a vertical plane: gravity -9.81 m/s^2 along its y axis."""
+    return coopid.load_system("paper", base="fixed", gravity=(0.0, -9.81, 0.0), visual=False)
+
+
+def test_the_steady_state_error_of_a_wrong_payload_is_the_models_prediction(vertical):
+    """Holding the initial pose with the object 50 % heavier than modelled (kp 16, kd 10, no
+    torque limit, 12 s: the error's slowest mode, e^-2t, is 4e-11 of its start): the object
+    settles where e = x_d - x = -Lambda^-1 w / kp, w the unmodelled weight's wrench on the
+    object (world axes, at its centre of mass) and Lambda = (J_o N)^-T N^T M N (J_o N)^-1 the
+    model's object-space inertia of the closed chain, N a basis of the grasp-consistent
+    velocities (the null space of Jc), all at the final state. Measured: 1.3e-13 relative."""
+    plant = coopid.Plant(vertical, payload_mass_scale=1.5)
+    assert plant.payload_mass_change == pytest.approx(1.0)  # the paper's 2 kg bar, 3 kg in the plant
+    kp = 16.0
+    hold = coopid.ConstantPose(tuple(vertical.object_pose(vertical.q0)))
+    ctrl = coopid.CooperativeController(vertical, hold, kp=kp, kd=10.0, torque_limit=math.inf)
+    result = coopid.simulate(vertical, ctrl, t_final=12.0, plant=plant)
+    assert not result.diverged
+    e = result.object_error[-1]
+    terms = coopid.compute_terms(vertical, result.q[-1], np.zeros(vertical.model.nv))  # the model's terms
+    N = scipy.linalg.null_space(terms.Jc)
+    A_inv = np.linalg.inv(terms.J_object @ N)
+    Lambda = A_inv.T @ N.T @ terms.M @ N @ A_inv
+    w = np.array([0.0, -plant.payload_mass_change * 9.81, 0.0])
+    predicted = -np.linalg.solve(Lambda, w) / kp
+    assert predicted[1] > 0.05  # the object sags 8.9 cm below its pose: a real error, predicted
+    np.testing.assert_allclose(e, predicted, rtol=0, atol=1e-6 * np.abs(predicted).max())
+    record = result.meta["plant"]
+    assert record["object_mass"] == {"model": 2.0, "plant": 3.0} and record["payload_mass_scale"] == 1.5
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_plant_equal_to_the_model_changes_nothing(engine, fixed_system):
+    ctrl = coopid.CooperativeController(fixed_system, kp=16.0, kd=10.0)
+    same = coopid.simulate(fixed_system, ctrl, t_final=0.3, engine=engine, plant=coopid.Plant(fixed_system))
+    ref = coopid.simulate(fixed_system, coopid.CooperativeController(fixed_system, kp=16.0, kd=10.0), t_final=0.3,
+                          engine=engine)
+    for name in ("q", "v", "joint_torque", "object_error"):
+        np.testing.assert_array_equal(getattr(same, name), getattr(ref, name))
+
+
+def test_the_nominal_system_is_not_touched(fixed_system):
+    jid = fixed_system.model.getJointId("object_root_joint")
+    before = fixed_system.model.inertias[jid].mass
+    plant = coopid.Plant(fixed_system, payload_mass=3.5, payload_com_offset=(0.1, 0.0, 0.0))
+    assert fixed_system.model.inertias[jid].mass == before
+    inertia = plant.system.model.inertias[jid]
+    assert inertia.mass == 3.5 and inertia.lever[0] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(("kwargs", "words"), [
+    ({"payload_mass_scale": 0.0}, "`payload_mass_scale` must be a positive finite factor"),
+    ({"payload_mass": -1.0}, "`payload_mass` must be a positive finite mass"),
+    ({"payload_mass": 2.0, "payload_mass_scale": 2.0}, "one or the other"),
+    ({"payload_com_offset": (0.0, 1.0)}, "`payload_com_offset` must be 3 finite numbers"),
+])
+def test_bad_plants_are_refused_by_name(fixed_system, kwargs, words):
+    with pytest.raises(coopid.InvalidArgument, match=words):
+        coopid.Plant(fixed_system, **kwargs)
+
+
+def test_a_plant_of_another_system_is_refused(fixed_system, floating_system):
+    with pytest.raises(coopid.InvalidArgument, match="a coopid.Plant of the system passed"):
+        coopid.simulate(fixed_system, coopid.CooperativeController(fixed_system), t_final=0.01,
+                        plant=coopid.Plant(floating_system))
+
+
+def test_the_command_line_payload_mass_scale(tmp_path, capsys):
+    out = tmp_path / "heavy"
+    assert main(["simulate", "--payload-mass-scale", "1.5", "--t-final", "0.5", "--out", str(out)]) == 0
+    assert "the object 3 kg where the controller's model has 2 kg" in capsys.readouterr().out
+    assert json.loads((out / "run.json").read_text())["plant"]["payload_mass_scale"] == 1.5
