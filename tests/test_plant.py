@@ -90,3 +90,88 @@ def test_the_command_line_payload_mass_scale(tmp_path, capsys):
     assert main(["simulate", "--payload-mass-scale", "1.5", "--t-final", "0.5", "--out", str(out)]) == 0
     assert "the object 3 kg where the controller's model has 2 kg" in capsys.readouterr().out
     assert json.loads((out / "run.json").read_text())["plant"]["payload_mass_scale"] == 1.5
+
+
+@pytest.mark.parametrize("base", ["fixed", "floating"])
+def test_joint_damping_and_friction_dissipate_what_they_should_and_keep_the_momentum(base):
+    """Open loop from a grasp-consistent velocity, damping 2 N m s/rad and friction 0.5 N m on
+    every arm joint: the kinetic energy falls by exactly the work of the passive torques
+    (-sum D v^2 + F v tanh(v / eps), integrated by the trapezoid rule: 2e-6 of the energy at
+    dt = 1 ms), the total momentum of a free-floating base is kept (internal torques, 1e-11),
+    and both loops compute the same run."""
+    from conftest import consistent_velocity
+
+    system = coopid.load_system("paper", base=base, visual=False)
+    plant = coopid.Plant(system, damping=2.0, friction=0.5)
+    v0 = consistent_velocity(system, seed=1, scale=1.0)
+    runs = {e: coopid.simulate(system, lambda t, s: np.zeros(system.nu), t_final=1.0, v0=v0, plant=plant, engine=e)
+            for e in ("compiled", "python")}
+    np.testing.assert_allclose(runs["compiled"].q, runs["python"].q, atol=1e-12)
+    r = runs["python"]
+    damping, friction, eps = plant.system.passive
+    power = -(damping * r.v**2 + friction * r.v * np.tanh(r.v / eps)).sum(axis=1)
+    work = np.concatenate([[0.0], np.cumsum((power[1:] + power[:-1]) / 2 * np.diff(r.t))])
+    E = r.kinetic_energy
+    assert E[-1] < 0.95 * E[0]
+    np.testing.assert_allclose(E - E[0], work, atol=1e-5 * E[0])
+    if base == "floating":
+        assert np.abs(r.momentum - r.momentum[0]).max() < 1e-9 * max(1.0, np.abs(r.momentum[0]).max())
+
+
+def test_urdf_damping_is_the_urdfs_and_none_is_nothing():
+    system = coopid.load_system("panda-pair", visual=False)
+    plant = coopid.Plant(system, damping="urdf")
+    damping, friction, _ = plant.system.passive
+    arm_v = np.concatenate(system.arm_v)
+    np.testing.assert_array_equal(damping[arm_v], system.model.damping[arm_v])
+    assert damping[arm_v].min() > 0 and not friction.any()  # the Panda's 0.003 N m s/rad (fingers locked)
+    assert coopid.Plant(system, damping="none", friction="none").system is system
+    with pytest.raises(coopid.InvalidArgument, match="an arm joint"):
+        coopid.Plant(system, damping={"no_joint": 1.0})
+    with pytest.raises(coopid.InvalidArgument, match="'none', 'urdf', one number"):
+        coopid.Plant(system, friction="lots")
+
+
+def test_the_command_line_damping(tmp_path, capsys):
+    out = tmp_path / "damped"
+    assert main(["simulate", "--damping", "urdf", "--system", "panda-pair", "--t-final", "0.1", "--out", str(out)]) == 0
+    assert "joint damping urdf, friction none" in capsys.readouterr().out
+    record = json.loads((out / "run.json").read_text())["plant"]
+    assert record["damping"] == "urdf" and max(record["damping_values"]) == pytest.approx(0.003)
+
+
+def test_urdf_damping_matches_pinocchios_constraint_dynamics_on_the_panda_pair():
+    """An independent engine built from the same URDF: Pinocchio's constraintDynamics with one 6-D
+    weld per grasp and the generalised force S^T u - model.damping * v (the URDF's 0.003 N m s/rad
+    on every Panda joint, as Pinocchio read it), at states along an open-loop run of the damped
+    plant; coopid's accelerations agree to the proximal solver's accuracy (1e-10)."""
+    import pinocchio as pin
+
+    system = coopid.load_system("panda-pair", base="floating", visual=False)
+    plant = coopid.Plant(system, damping="urdf")
+    from conftest import consistent_velocity
+
+    v0 = consistent_velocity(system, seed=4, scale=2.0)
+    run = coopid.simulate(system, lambda t, s: np.full(system.nu, 0.5), t_final=0.2, v0=v0, plant=plant)
+    model, data = plant.system.model, plant.system.model.createData()
+    models, datas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
+    for grasp in system.grasps:
+        fe, fg = model.frames[grasp.ee_frame], model.frames[grasp.object_frame]
+        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, fe.parentJoint, fe.placement,
+                                      fg.parentJoint, fg.placement, pin.ReferenceFrame.LOCAL)
+        models.append(cm)
+        datas.append(cm.createData())
+    pin.initConstraintDynamics(model, data, models, datas)
+    settings = pin.ProximalSettings(1e-12, 1e-9, 50)
+    arm_v = np.concatenate(system.arm_v)
+    damping = np.zeros(model.nv)
+    damping[arm_v] = model.damping[arm_v]
+    u = np.full(system.nu, 0.5)
+    for k in (0, 100, 200):
+        q, v = run.q[k], run.v[k]
+        tau = system.S.T @ u - damping * v
+        reference = pin.constraintDynamics(model, data, q, v, tau, models, datas, settings)
+        ours, _ = coopid.forward_dynamics(coopid.compute_terms(plant.system, q, v), u)
+        assert np.abs(ours - reference).max() <= 1e-10 * max(1.0, np.abs(reference).max()), k
+        undamped, _ = coopid.forward_dynamics(coopid.compute_terms(system, q, v), u)
+        assert np.abs(undamped - reference).max() > 1e-6  # the damping shows in the accelerations

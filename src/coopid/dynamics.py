@@ -229,13 +229,21 @@ def forward_dynamics(terms: ConstraintTerms, u: np.ndarray,
 
     Returns:
         ``(vdot, lam)``: generalised accelerations (nv,) and constraint multipliers (nc,).
+
+    A plant with joint damping and friction (``system.passive``, set by :class:`coopid.Plant`)
+    adds ``-damping v - friction tanh(v / eps)`` to the generalised force.
     """
     sys_ = terms.system
     kp, kd = baumgarte
     bias = terms.drift
     if kp or kd:
         bias = bias + kd * terms.vrel + kp * terms.perr
-    rhs = np.concatenate((sys_.S.T @ u - terms.h, -bias))
+    tau = sys_.S.T @ u - terms.h
+    passive = sys_.passive  # a plant's joint damping and friction (coopid.plant)
+    if passive is not None:
+        damping, friction, eps = passive
+        tau = tau - damping * terms.v - friction * np.tanh(terms.v / eps)
+    rhs = np.concatenate((tau, -bias))
     sol = kkt_solve(terms, rhs)
     nv = sys_.model.nv
     return sol[:nv], sol[nv:]

@@ -8,17 +8,24 @@ controller, plant=Plant(system, payload_mass_scale=1.5))`` moves the plant while
 computes on its nominal model, on the Python loop and the engine alike, and records both in
 ``run.json`` (``meta["plant"]``).
 
-This first part covers the held object (the payload error above all):
+What a plant can differ in, so far:
 
 - ``payload_mass_scale``: the object's mass **and** its rotational inertia about its centre of
   mass scaled (a uniformly denser object of the same shape);
 - ``payload_mass``: the object's mass set [kg] (its inertia scaled with it);
-- ``payload_com_offset``: its centre of mass moved [m], in the object's root frame.
+- ``payload_com_offset``: its centre of mass moved [m], in the object's root frame;
+- ``damping`` and ``friction``: passive torques on the arm joints, ``-damping v - friction
+  tanh(v / friction_smoothing)`` (viscous, and Coulomb smoothed over ``friction_smoothing``
+  rad/s so that the step stays smooth: near rest it acts as a viscous ``friction /
+  friction_smoothing``), each ``"none"`` (the default, as coopid's model), ``"urdf"`` (the
+  URDF's ``<dynamics damping friction>``, Pinocchio's ``model.damping`` / ``model.friction``),
+  one number for every arm joint, or a mapping of joint names to numbers. They enter the
+  step's generalised force on both loops (``System.passive``).
 
 The object's pose is still that of its frame (``object_frame``); only its inertia changes. A
 plant without differences is the model itself (``plant.system is nominal``), so its runs are
 the nominal runs bit for bit.
-Joint friction, delay, noise and pushes are not built yet (issue 17's later parts).
+Delay, noise, pushes and other bodies' masses are not built yet.
 """
 
 from __future__ import annotations
@@ -47,16 +54,24 @@ class Plant:
         payload_mass: The object's mass [kg] instead (its inertia scaled with it); None: not set.
         payload_com_offset: Displacement of the object's centre of mass [m], root frame axes
             (3 values; planar systems move in x and y).
+        damping: Viscous joint damping of the arm joints [N m s/rad]: ``"none"``, ``"urdf"``,
+            a number for every arm joint, or ``{joint: value}``.
+        friction: Coulomb friction of the arm joints [N m], likewise.
+        friction_smoothing: The velocity over which the Coulomb friction rises [rad/s].
 
     Raises:
         InvalidArgument: A scale or mass that is not positive and finite, both a scale and a
-            mass, or an offset that is not 3 finite numbers.
+            mass, an offset that is not 3 finite numbers, or damping or friction that is not
+            one of the forms above (a negative value, an unknown joint).
     """
 
     nominal: System
     payload_mass_scale: float = 1.0
     payload_mass: float | None = None
     payload_com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    damping: Any = "none"
+    friction: Any = "none"
+    friction_smoothing: float = 0.05
     system: System = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -75,15 +90,53 @@ class Plant:
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise InvalidArgument("payload_com_offset", self.payload_com_offset, "3 finite numbers [m]")
         object.__setattr__(self, "payload_com_offset", tuple(float(x) for x in offset))
+        eps = self.friction_smoothing
+        if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
+            raise InvalidArgument("friction_smoothing", eps, "a positive velocity [rad/s]")
+        self._passive_vector("damping", self.damping, self.nominal.model.damping)  # checked here
+        self._passive_vector("friction", self.friction, self.nominal.model.friction)
         object.__setattr__(self, "system", self._build())
+
+    def _passive_vector(self, name: str, value: Any, urdf: np.ndarray) -> np.ndarray:
+        """The (nv,) coefficients of ``damping`` or ``friction`` on the arm joints (zero elsewhere)."""
+        model = self.nominal.model
+        arm_v = np.concatenate(self.nominal.arm_v)
+        out = np.zeros(model.nv)
+        if isinstance(value, str) and value in ("none", "urdf"):
+            if value == "urdf":
+                out[arm_v] = np.asarray(urdf, float)[arm_v]
+            return out
+        joints = [j for arm in self.nominal.spec.arms for j in arm.joints]
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            values = dict.fromkeys(joints, float(value))
+        elif isinstance(value, dict):
+            unknown = [j for j in value if j not in joints]
+            if unknown:
+                raise InvalidArgument(name, unknown[0], f"an arm joint: {', '.join(joints)}")
+            values = {j: float(v) for j, v in value.items()}
+        else:
+            raise InvalidArgument(name, value, "'none', 'urdf', one number for every arm joint, or {joint: number}")
+        for j, v in values.items():
+            if not (math.isfinite(v) and v >= 0):
+                raise InvalidArgument(f"{name}[{j!r}]", v, "a finite number, 0 or more")
+            jid = model.getJointId(j)
+            out[model.idx_vs[jid]:model.idx_vs[jid] + model.nvs[jid]] = v
+        return out
 
     def _object_joint(self) -> int:
         return self.nominal.model.getJointId("object_root_joint")
 
+    def _passive(self) -> tuple[np.ndarray, np.ndarray, float] | None:
+        model = self.nominal.model
+        damping = self._passive_vector("damping", self.damping, model.damping)
+        friction = self._passive_vector("friction", self.friction, model.friction)
+        return None if not (damping.any() or friction.any()) else (damping, friction, float(self.friction_smoothing))
+
     @property
     def differs(self) -> bool:
         """Whether the plant differs from the model at all."""
-        return self.payload_mass_scale != 1.0 or self.payload_mass is not None or any(self.payload_com_offset)
+        return (self.payload_mass_scale != 1.0 or self.payload_mass is not None or any(self.payload_com_offset)
+                or self._passive() is not None)
 
     def _build(self) -> System:
         nominal = self.nominal
@@ -98,6 +151,7 @@ class Plant:
         plant = System(spec=nominal.spec, base=nominal.base, model=model, visual_model=nominal.visual_model,
                        q0=nominal.q0.copy())
         plant.initial_grasp = nominal.initial_grasp
+        plant.passive = self._passive()
         return plant
 
     @property
@@ -109,10 +163,15 @@ class Plant:
     def describe(self) -> dict[str, Any]:
         """The plant's differences from the model, for ``run.json``."""
         jid = self._object_joint()
+        passive = self._passive()
         return {"payload_mass_scale": self.payload_mass_scale, "payload_mass": self.payload_mass,
                 "payload_com_offset": list(self.payload_com_offset),
                 "object_mass": {"model": float(self.nominal.model.inertias[jid].mass),
-                                "plant": float(self.system.model.inertias[jid].mass)}}
+                                "plant": float(self.system.model.inertias[jid].mass)},
+                "damping": self.damping if isinstance(self.damping, str) else "given",
+                "friction": self.friction if isinstance(self.friction, str) else "given",
+                "friction_smoothing": self.friction_smoothing,
+                **({"damping_values": passive[0].tolist(), "friction_values": passive[1].tolist()} if passive else {})}
 
     def replace(self, **changes: Any) -> Plant:
         """This plant with some differences changed."""

@@ -71,6 +71,9 @@ class System:
         axes: Rows of Pinocchio's 6-D vectors the system uses (:data:`PLANAR_AXES` or all six).
         d: Twist and wrench dimension, ``len(axes)`` (3 or 6).
         pose_size: Size of a pose vector (3 or 7).
+        passive: A plant's passive joint torques, ``(damping, friction, eps)`` (nv, nv, rad/s):
+            ``-damping v - friction tanh(v / eps)`` in the step (set by :class:`coopid.Plant`);
+            None (the model's own dynamics ignore the URDF's damping and friction).
         initial_grasp: How the initial grasp was solved (a :class:`coopid.ik.IKSolution`, its
             ``report()`` says from which start each arm's solution came), or None when the
             initial angles were given.
@@ -96,6 +99,7 @@ class System:
     input_names: tuple[str, ...] = field(init=False)
     input_limit: np.ndarray = field(init=False)
     initial_grasp: Any = field(default=None, init=False, repr=False)
+    passive: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         model, spec = self.model, self.spec

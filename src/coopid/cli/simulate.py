@@ -49,6 +49,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     sim.add_argument("--payload-mass-scale", type=positive, default=1.0, metavar="FACTOR",
                      help="the simulated object's mass and rotational inertia times FACTOR, the controller "
                           "keeping the system's own model (1: as modelled; see coopid.Plant)")
+    sim.add_argument("--damping", choices=("none", "urdf"), default="none",
+                     help="the simulated arm joints' viscous damping: none (the default, as the controller's "
+                          "model) or the URDF's <dynamics damping>")
+    sim.add_argument("--friction", choices=("none", "urdf"), default="none",
+                     help="the simulated arm joints' Coulomb friction (smoothed over 0.05 rad/s): none or the URDF's")
     sim.add_argument("--t-final", type=positive, default=SIM_T_FINAL, help=f"duration [s] ({SIM_T_FINAL:g})")
     sim.add_argument("--dt", type=positive, default=SIM_DT, help=f"RKMK4 step [s] ({SIM_DT:g})")
     sim.add_argument("--control-period", type=control_period, default="step",
@@ -78,10 +83,11 @@ def run(args: argparse.Namespace) -> int:
         torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
     plant = None
-    if args.payload_mass_scale != 1.0:
+    if args.payload_mass_scale != 1.0 or args.damping != "none" or args.friction != "none":
         from ..plant import Plant
 
-        plant = Plant(system, payload_mass_scale=args.payload_mass_scale)
+        plant = Plant(system, payload_mass_scale=args.payload_mass_scale, damping=args.damping,
+                      friction=args.friction)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
                       control_period=args.control_period, engine=args.engine, plant=plant)
     result.save(out, force=args.force)
@@ -100,7 +106,8 @@ def format_summary(result, out) -> str:
     if isinstance(plant, dict):
         mass = plant.get("object_mass", {})
         lines.append(f"  plant               the object {mass.get('plant', float('nan')):g} kg where the controller's "
-                     f"model has {mass.get('model', float('nan')):g} kg")
+                     f"model has {mass.get('model', float('nan')):g} kg; joint damping {plant.get('damping')}, "
+                     f"friction {plant.get('friction')}")
     lines.append(f"  saved to            {out}")
     lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
     if s["final_error"] is not None and len(s["final_error"]) == 6:  # spatial: (p_d - p, log3(R_d R^T))

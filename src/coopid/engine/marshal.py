@@ -75,6 +75,19 @@ class SystemArrays:
             len(lay.planar_q), _ptr(keep["planar"], _PI), len(lay.other), _ptr(keep["other"], _PI))
 
 
+def set_passive(run: RunArrays, system: Any) -> None:
+    """Give ``run`` the plant ``system``'s passive joint torques (``system.passive``), if it has any."""
+    passive = getattr(system, "passive", None)
+    if passive is None:
+        run.struct.damping = run.struct.friction = None
+        return
+    damping, friction, eps = passive
+    run._keep["damping"], run._keep["friction"] = _floats(damping), _floats(friction)
+    run.struct.damping = _ptr(run._keep["damping"], _PD)
+    run.struct.friction = _ptr(run._keep["friction"], _PD)
+    run.struct.friction_eps = float(eps)
+
+
 class RunArrays:
     """One run's settings and trajectory samples as the engine reads them.
 

@@ -105,6 +105,11 @@ struct CoopidEngineRun {
   CoopidControlFn control;  // non-null: this controller instead of the CooperativeController's
   void* control_ctx;        // its first argument
   const CoopidControlBuffers* control_buffers;  // what it reads and writes
+  // the plant's passive joint torques, -damping v - friction tanh(v / friction_eps) (coopid.plant);
+  // null: none
+  const double* damping;   // nv [N m s/rad]
+  const double* friction;  // nv [N m]
+  double friction_eps;     // [rad/s]
 };
 
 // What a run returns (arrays of n_steps + 1 rows, the first `rows` filled).

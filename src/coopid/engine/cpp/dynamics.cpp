@@ -155,7 +155,7 @@ void Dynamics::project_velocity(const Terms& t, VectorXd& v) {
 }
 
 void Dynamics::forward(const Terms& t, const VectorXd& u, double bg_kp, double bg_kd, VectorXd& vdot,
-                       VectorXd& lam) {
+                       VectorXd& lam, const VectorXd* passive) {
   Impl& m = *impl_;
   if (!m.act_v.empty()) {  // S^T u - h
     m.fb.head(nv) = -t.h;
@@ -164,6 +164,7 @@ void Dynamics::forward(const Terms& t, const VectorXd& u, double bg_kp, double b
     m.fb.head(nv).noalias() = m.St * u;
     m.fb.head(nv) -= t.h;
   }
+  if (passive != nullptr) m.fb.head(nv) += *passive;
   m.fb.tail(nc) = -t.drift;
   if (bg_kp != 0.0 || bg_kd != 0.0) m.fb.tail(nc) -= bg_kd * t.vrel + bg_kp * t.perr;
   vdot.resize(nv);

@@ -85,8 +85,10 @@ class Dynamics {
   void kkt_solve(const VectorXd& b, VectorXd& out);
   // The projection's velocity step v - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc v, on the factored terms
   void project_velocity(const Terms& t, VectorXd& v);
-  // forward_dynamics on the factored matrix
-  void forward(const Terms& t, const VectorXd& u, double bg_kp, double bg_kd, VectorXd& vdot, VectorXd& lam);
+  // forward_dynamics on the factored matrix; `passive`: generalised forces added (the plant's
+  // joint damping and friction), or null
+  void forward(const Terms& t, const VectorXd& u, double bg_kp, double bg_kd, VectorXd& vdot, VectorXd& lam,
+               const VectorXd* passive = nullptr);
 
   // coopid.lie
   void integrate(const VectorXd& q, const VectorXd& theta, VectorXd& out);

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <cstring>
 #include <exception>
@@ -93,6 +94,13 @@ class Loop {
     u = Eigen::Map<const VectorXd>(b.u, nu_);
     return true;
   }
+  // coopid.plant.passive_torque: -damping v - friction tanh(v / eps), or null without them
+  const VectorXd* passive_torque(const VectorXd& v) {
+    if (r_->damping == nullptr) return nullptr;
+    for (int i = 0; i < nv_; ++i)
+      passive_[i] = -r_->damping[i] * v[i] - r_->friction[i] * std::tanh(v[i] / r_->friction_eps);
+    return &passive_;
+  }
   void loop(CoopidEngineOut& o);
   bool project(VectorXd& q, VectorXd& v, Terms& t);
   void record(int k, const VectorXd& q, const VectorXd& v, const Terms& t, const VectorXd& u, const VectorXd& u_cmd,
@@ -104,6 +112,7 @@ class Loop {
   Controller ctrl_;
   const int nv_, nu_, nc_, d_;
   bool failed_ = false;  // the Python controller raised
+  VectorXd passive_ = VectorXd::Zero(nv_);  // the plant's passive joint torques
   Terms tm_;  // the controller model's terms
   VectorXd q0_, v0_, kth_[4], kv_[4], theta_, qi_, vi_, ui_, uc_, lami_;  // the RKMK4 stages
   VectorXd dq_, q_old_;  // the projection's steps
@@ -218,8 +227,9 @@ void Loop::loop(CoopidEngineOut& o) {
     // the forward dynamics at the controller's sample: its affine map [v'; lam] = A u + b holds them
     // (the same KKT solve of the same terms) unless Baumgarte correction changes the right-hand side
     // or the controller's model is not the plant
-    if (sample && !model_ && !bg && !r.control) ctrl_.affine(u, vdot, lam);
-    else plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam);
+    const bool passive = r.damping != nullptr;
+    if (sample && !model_ && !bg && !r.control && !passive) ctrl_.affine(u, vdot, lam);
+    else plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam, passive_torque(v));
     if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
     if (k == n - 1) break;
     // coopid.simulator.rkmk4_step
@@ -237,12 +247,12 @@ void Loop::loop(CoopidEngineOut& o) {
       if (r.hold != 0) {  // the held input needs only the dynamics, not the controller's tasks
         plant_.constraint_terms(qi_, vi_, ti, bg);
         singular = !plant_.factor(ti);
-        if (!singular) plant_.forward(ti, u, r.bg_kp, r.bg_kd, kv_[st + 1], lami_);
+        if (!singular) plant_.forward(ti, u, r.bg_kp, r.bg_kd, kv_[st + 1], lami_, passive_torque(vi_));
       } else {
         if (model_) plant_.constraint_terms(qi_, vi_, ti);
         else plant_.full_terms(qi_, vi_, ti);
         singular = !plant_.factor(ti) || !control(k * stride + (st == 2 ? 2 : 1), qi_, vi_, ti, uc_, ui_, nullptr);
-        if (!singular) plant_.forward(ti, ui_, r.bg_kp, r.bg_kd, kv_[st + 1], lami_);
+        if (!singular) plant_.forward(ti, ui_, r.bg_kp, r.bg_kd, kv_[st + 1], lami_, passive_torque(vi_));
       }
       plant_.dexp_inv(q0_, theta_, vi_, kth_[st + 1]);
     }
