@@ -186,6 +186,7 @@ class SimulationResult:
             "max_input": arms,
             "saturated_fraction": float(sat.any(axis=1).mean()) if len(self.t) else 0.0,
             "max_constraint_residual": float(self.constraint_residual.max()) if len(self.t) else 0.0,
+            "joint_limit_samples": int(self.meta.get("joint_limits", {}).get("samples", 0)),
             "diverged": self.diverged,
             "reason": self.reason,
             "wall_time": float(self.meta.get("wall_time", math.nan)),

@@ -41,8 +41,9 @@ from .control import State, controller_inputs, describe_controller
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
 from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
 from .engine import use_compiled
-from .exceptions import InvalidArgument
+from .exceptions import InvalidArgument, UnknownName
 from .grasp import base_wrenches, split_wrench
+from .joint_limits import JOINT_LIMIT_MODES, first_violation, limit_report
 from .lie import dexp_inv, integrate
 from .plan import RunPlan, SimulationConfig
 from .results import SimulationResult
@@ -141,6 +142,7 @@ def simulate(
     seed: int | None = None,
     engine: str = "auto",
     plant: Any = None,
+    joint_limits: str = "report",
 ) -> SimulationResult:
     """Simulate a cooperative system under a controller.
 
@@ -174,6 +176,10 @@ def simulate(
         plant: A :class:`~coopid.plant.Plant` of ``system``: the robot that moves differs from
             ``system``, which stays the controller's model (a controller built on ``system``
             computes on it); ``meta["plant"]`` records the differences. None: ``system`` moves.
+        joint_limits: ``"report"`` (default): ``meta["joint_limits"]`` (and the summary) count
+            the samples and name the arm joints outside their URDF position and velocity limits
+            (:mod:`coopid.joint_limits`; the dynamics do not enforce them); ``"stop"``: the run
+            also ends at the first such sample, with the reason.
 
     Returns:
         A :class:`~coopid.results.SimulationResult`. A run that stops early (it diverged, or
@@ -191,6 +197,8 @@ def simulate(
         plant_record, system = plant.describe(), plant.system
     if not callable(controller):
         raise InvalidArgument("controller", controller, "a callable controller(t, state) -> inputs")
+    if joint_limits not in JOINT_LIMIT_MODES:
+        raise UnknownName("joint_limits mode", str(joint_limits), JOINT_LIMIT_MODES)
     check_model(system, controller)
     cp = dt if isinstance(control_period, str) and control_period == STEP else control_period
     if isinstance(cp, str):
@@ -216,16 +224,21 @@ def simulate(
 
         end = closed_loop(system, controller, config, q, v, record)
     wall = time.perf_counter() - start
-    why = end.reason
+    why, rows, stopped = end.reason, end.rows, end.status is not Status.OK
     if end.status in (Status.DIVERGED, Status.SINGULAR):  # name the cause when an arm reached a singularity
-        cause = singularity_reason(system, rec.q[: end.rows], rec.t[: end.rows])
+        cause = singularity_reason(system, rec.q[:rows], rec.t[:rows])
         why = f"{cause}; then {why}" if cause else why
+    if joint_limits == "stop":
+        violation = first_violation(system, rec.q[:rows], rec.v[:rows], rec.t[:rows])
+        if violation is not None:
+            rows, why, stopped = violation[0] + 1, violation[1], True
+    limits = limit_report(system, rec.q[:rows], rec.v[:rows], rec.t[:rows])
     return rec.finish(
-        end.rows,
+        rows,
         config=asdict(config),
         controller=describe_controller(controller),
         trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
-        diverged=end.status is not Status.OK, reason=why, wall_time=wall, projections=end.projections,
+        diverged=stopped, reason=why, joint_limits=limits, wall_time=wall, projections=end.projections,
         seed=seed, engine="compiled" if compiled else "python",
         **({"plant": plant_record} if plant_record is not None else {}),
     )

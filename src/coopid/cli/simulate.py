@@ -54,6 +54,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                           "model) or the URDF's <dynamics damping>")
     sim.add_argument("--friction", choices=("none", "urdf"), default="none",
                      help="the simulated arm joints' Coulomb friction (smoothed over 0.05 rad/s): none or the URDF's")
+    sim.add_argument("--joint-limits", choices=("report", "stop"), default="report",
+                     help="arm joints outside their URDF position or velocity limits: report them in the "
+                          "summary (default) or also stop the run there")
     sim.add_argument("--t-final", type=positive, default=SIM_T_FINAL, help=f"duration [s] ({SIM_T_FINAL:g})")
     sim.add_argument("--dt", type=positive, default=SIM_DT, help=f"RKMK4 step [s] ({SIM_DT:g})")
     sim.add_argument("--control-period", type=control_period, default="step",
@@ -89,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
         plant = Plant(system, payload_mass_scale=args.payload_mass_scale, damping=args.damping,
                       friction=args.friction)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
-                      control_period=args.control_period, engine=args.engine, plant=plant)
+                      control_period=args.control_period, engine=args.engine, plant=plant,
+                      joint_limits=args.joint_limits)
     result.save(out, force=args.force)
     print(format_summary(result, out))
     return 1 if result.diverged else 0
@@ -129,6 +133,12 @@ def format_summary(result, out) -> str:
                  + (" (the inputs at their limits most of the run: is the target within reach?)"
                     if s["saturated_fraction"] > 0.5 else ""))
     lines.append(f"  max grasp residual  {s['max_constraint_residual']:.3e}")
+    limits = result.meta.get("joint_limits") or {}
+    if limits.get("samples"):
+        worst = ", ".join(f"{j} ({', '.join(kinds)})" for j, kinds in list(limits["joints"].items())[:4])
+        more = len(limits["joints"]) - 4
+        lines.append(f"  joint limits        {limits['samples']} samples outside the URDF limits: {worst}"
+                     + (f" and {more} more" if more > 0 else ""))
     engine = result.meta.get("engine")
     lines.append(f"  wall time           {s['wall_time']:.2f} s" + (f" ({engine} loop)" if engine else ""))
     if s["diverged"]:
