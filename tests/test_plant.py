@@ -175,3 +175,27 @@ def test_urdf_damping_matches_pinocchios_constraint_dynamics_on_the_panda_pair()
         assert np.abs(ours - reference).max() <= 1e-10 * max(1.0, np.abs(reference).max()), k
         undamped, _ = coopid.forward_dynamics(coopid.compute_terms(system, q, v), u)
         assert np.abs(undamped - reference).max() > 1e-6  # the damping shows in the accelerations
+
+
+@pytest.mark.parametrize("delay", [1, 3])
+def test_an_actuation_delay_applies_the_command_of_delay_periods_before(delay):
+    """On both loops alike: zero input for the first `delay` samples, then exactly the (saturated)
+    command computed `delay` samples earlier; a free-floating base keeps its momentum."""
+    system = coopid.load_system("paper", base="floating", visual=False)
+    plant = coopid.Plant(system, delay=delay)
+    runs = {e: coopid.simulate(system, coopid.CooperativeController(system, kp=16, kd=10), t_final=1.0, plant=plant,
+                               engine=e) for e in ("compiled", "python")}
+    np.testing.assert_allclose(runs["compiled"].q, runs["python"].q, atol=1e-12)
+    r = runs["compiled"]
+    assert not r.joint_torque[:delay].any()
+    np.testing.assert_array_equal(r.joint_torque[delay:], np.clip(r.commanded_torque[:-delay], -50.0, 50.0))
+    assert np.abs(r.momentum - r.momentum[0]).max() < 1e-9
+    assert r.meta["plant"]["delay"] == delay
+
+
+def test_a_delay_needs_a_control_period(fixed_system):
+    with pytest.raises(coopid.InvalidArgument, match="`control_period`.*actuation delay"):
+        coopid.simulate(fixed_system, coopid.CooperativeController(fixed_system), t_final=0.01, control_period=None,
+                        plant=coopid.Plant(fixed_system, delay=1))
+    with pytest.raises(coopid.InvalidArgument, match="`delay` must be a whole number"):
+        coopid.Plant(fixed_system, delay=0.5)

@@ -20,12 +20,14 @@ What a plant can differ in, so far:
   friction_smoothing``), each ``"none"`` (the default, as coopid's model), ``"urdf"`` (the
   URDF's ``<dynamics damping friction>``, Pinocchio's ``model.damping`` / ``model.friction``),
   one number for every arm joint, or a mapping of joint names to numbers. They enter the
-  step's generalised force on both loops (``System.passive``).
+  step's generalised force on both loops (``System.passive``);
+- ``delay``: actuation delay of whole control periods (``System.actuation_delay``), in both
+  loops' delay line.
 
 The object's pose is still that of its frame (``object_frame``); only its inertia changes. A
 plant without differences is the model itself (``plant.system is nominal``), so its runs are
 the nominal runs bit for bit.
-Delay, noise, pushes and other bodies' masses are not built yet.
+Noise, quantisation, pushes and other bodies' masses are not built yet.
 """
 
 from __future__ import annotations
@@ -58,6 +60,9 @@ class Plant:
             a number for every arm joint, or ``{joint: value}``.
         friction: Coulomb friction of the arm joints [N m], likewise.
         friction_smoothing: The velocity over which the Coulomb friction rises [rad/s].
+        delay: Actuation delay [whole control periods]: the input the plant receives at a
+            control sample is the one the controller computed that many samples before (zero
+            before the first); needs a control period (not continuous control).
 
     Raises:
         InvalidArgument: A scale or mass that is not positive and finite, both a scale and a
@@ -72,6 +77,7 @@ class Plant:
     damping: Any = "none"
     friction: Any = "none"
     friction_smoothing: float = 0.05
+    delay: int = 0
     system: System = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -90,6 +96,8 @@ class Plant:
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise InvalidArgument("payload_com_offset", self.payload_com_offset, "3 finite numbers [m]")
         object.__setattr__(self, "payload_com_offset", tuple(float(x) for x in offset))
+        if not (isinstance(self.delay, int) and not isinstance(self.delay, bool) and self.delay >= 0):
+            raise InvalidArgument("delay", self.delay, "a whole number of control periods, 0 or more")
         eps = self.friction_smoothing
         if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
             raise InvalidArgument("friction_smoothing", eps, "a positive velocity [rad/s]")
@@ -136,7 +144,7 @@ class Plant:
     def differs(self) -> bool:
         """Whether the plant differs from the model at all."""
         return (self.payload_mass_scale != 1.0 or self.payload_mass is not None or any(self.payload_com_offset)
-                or self._passive() is not None)
+                or self._passive() is not None or self.delay > 0)
 
     def _build(self) -> System:
         nominal = self.nominal
@@ -152,6 +160,7 @@ class Plant:
                        q0=nominal.q0.copy())
         plant.initial_grasp = nominal.initial_grasp
         plant.passive = self._passive()
+        plant.actuation_delay = self.delay
         return plant
 
     @property
@@ -170,7 +179,7 @@ class Plant:
                                 "plant": float(self.system.model.inertias[jid].mass)},
                 "damping": self.damping if isinstance(self.damping, str) else "given",
                 "friction": self.friction if isinstance(self.friction, str) else "given",
-                "friction_smoothing": self.friction_smoothing,
+                "friction_smoothing": self.friction_smoothing, "delay": self.delay,
                 **({"damping_values": passive[0].tolist(), "friction_values": passive[1].tolist()} if passive else {})}
 
     def replace(self, **changes: Any) -> Plant:

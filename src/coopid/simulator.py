@@ -205,6 +205,8 @@ def simulate(
         raise InvalidArgument("control_period", control_period, "'step', None or a multiple of dt")
     config = SimulationConfig(t_final=t_final, dt=dt, control_period=cp, baumgarte=baumgarte,
                               projection_tolerance=projection_tolerance)
+    if system.actuation_delay and config.hold_steps is None:
+        raise InvalidArgument("control_period", None, "a period: the plant's actuation delay counts control periods")
     trajectory = trajectory if trajectory is not None else getattr(controller, "trajectory", None)
     model = system.model
     q = system.q0.copy() if q0 is None else np.array(q0, dtype=float)
@@ -273,6 +275,9 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
     projection_tolerance = config.projection_tolerance
     projections, status, residual = 0, Status.OK, 0.0
     u = u_cmd = np.zeros(system.nu)
+    delay, line = system.actuation_delay, []
+    if delay and hold is None:
+        raise InvalidArgument("control_period", None, "a period: the plant's actuation delay counts control periods")
     k = 0
     try:
         for k in range(n):
@@ -292,6 +297,9 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
                 if not np.all(np.isfinite(u)):
                     status = Status.NONFINITE_INPUT
                     break
+                if delay:  # the plant's actuation delay: the input computed `delay` samples ago
+                    line.append(u)
+                    u = line.pop(0) if len(line) > delay else np.zeros(system.nu)
             vdot, lam = forward_dynamics(terms, u, bg)
             record(k, terms, u, u_cmd, vdot, lam)
             if k == n - 1:

@@ -74,6 +74,8 @@ class System:
         passive: A plant's passive joint torques, ``(damping, friction, eps)`` (nv, nv, rad/s):
             ``-damping v - friction tanh(v / eps)`` in the step (set by :class:`coopid.Plant`);
             None (the model's own dynamics ignore the URDF's damping and friction).
+        actuation_delay: A plant's actuation delay [control periods]: the input applied at a
+            control sample is the one computed that many samples before (zero before the first).
         initial_grasp: How the initial grasp was solved (a :class:`coopid.ik.IKSolution`, its
             ``report()`` says from which start each arm's solution came), or None when the
             initial angles were given.
@@ -100,6 +102,7 @@ class System:
     input_limit: np.ndarray = field(init=False)
     initial_grasp: Any = field(default=None, init=False, repr=False)
     passive: Any = field(default=None, init=False, repr=False)
+    actuation_delay: int = field(default=0, init=False, repr=False)
 
     def __post_init__(self) -> None:
         model, spec = self.model, self.spec

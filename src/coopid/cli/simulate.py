@@ -10,7 +10,7 @@ from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, 
 from ..engine import ENGINES
 from ..outputs import check_replaceable
 from ..trajectories import TRAJECTORY_KINDS
-from .options import add_system_options, control_period, finite, nonnegative, positive
+from .options import add_system_options, control_period, finite, int_at_least, nonnegative, positive
 
 __all__ = ["TRAJECTORIES", "add_parser", "format_summary", "run"]
 
@@ -54,6 +54,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                           "model) or the URDF's <dynamics damping>")
     sim.add_argument("--friction", choices=("none", "urdf"), default="none",
                      help="the simulated arm joints' Coulomb friction (smoothed over 0.05 rad/s): none or the URDF's")
+    sim.add_argument("--delay", type=int_at_least(0), default=0, metavar="PERIODS",
+                     help="the simulated actuators' delay in whole control periods (0)")
     sim.add_argument("--joint-limits", choices=("report", "stop"), default="report",
                      help="arm joints outside their URDF position or velocity limits: report them in the "
                           "summary (default) or also stop the run there")
@@ -86,11 +88,11 @@ def run(args: argparse.Namespace) -> int:
         torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
     plant = None
-    if args.payload_mass_scale != 1.0 or args.damping != "none" or args.friction != "none":
+    if args.payload_mass_scale != 1.0 or args.damping != "none" or args.friction != "none" or args.delay:
         from ..plant import Plant
 
         plant = Plant(system, payload_mass_scale=args.payload_mass_scale, damping=args.damping,
-                      friction=args.friction)
+                      friction=args.friction, delay=args.delay)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
                       control_period=args.control_period, engine=args.engine, plant=plant,
                       joint_limits=args.joint_limits)
@@ -111,7 +113,7 @@ def format_summary(result, out) -> str:
         mass = plant.get("object_mass", {})
         lines.append(f"  plant               the object {mass.get('plant', float('nan')):g} kg where the controller's "
                      f"model has {mass.get('model', float('nan')):g} kg; joint damping {plant.get('damping')}, "
-                     f"friction {plant.get('friction')}")
+                     f"friction {plant.get('friction')}, actuation delay {plant.get('delay', 0)} periods")
     lines.append(f"  saved to            {out}")
     lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
     if s["final_error"] is not None and len(s["final_error"]) == 6:  # spatial: (p_d - p, log3(R_d R^T))

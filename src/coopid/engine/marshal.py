@@ -75,8 +75,9 @@ class SystemArrays:
             len(lay.planar_q), _ptr(keep["planar"], _PI), len(lay.other), _ptr(keep["other"], _PI))
 
 
-def set_passive(run: RunArrays, system: Any) -> None:
-    """Give ``run`` the plant ``system``'s passive joint torques (``system.passive``), if it has any."""
+def set_plant(run: RunArrays, system: Any) -> None:
+    """Give ``run`` the plant ``system``'s actuation delay and passive joint torques (coopid.plant)."""
+    run.struct.delay = int(getattr(system, "actuation_delay", 0) or 0)
     passive = getattr(system, "passive", None)
     if passive is None:
         run.struct.damping = run.struct.friction = None

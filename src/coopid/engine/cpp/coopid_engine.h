@@ -110,6 +110,8 @@ struct CoopidEngineRun {
   const double* damping;   // nv [N m s/rad]
   const double* friction;  // nv [N m]
   double friction_eps;     // [rad/s]
+  int delay;               // the plant's actuation delay [control periods]: the input applied at a sample
+                           // is the one computed `delay` samples before (zero before the first)
 };
 
 // What a run returns (arrays of n_steps + 1 rows, the first `rows` filled).

@@ -37,6 +37,8 @@ class Loop {
   void run(const CoopidEngineRun& run, CoopidEngineOut& o) {
     r_ = &run;
     failed_ = false;
+    line_.clear();
+    written_ = 0;
     ctrl_.reset(run);
     loop(o);
   }
@@ -101,6 +103,15 @@ class Loop {
       passive_[i] = -r_->damping[i] * v[i] - r_->friction[i] * std::tanh(v[i] / r_->friction_eps);
     return &passive_;
   }
+  // coopid.simulator's delay line: the input computed now enters, the one computed `delay` samples
+  // ago (zero before the first) comes out into u
+  void delay_input(VectorXd& u) {
+    const int n = r_->delay + 1;
+    if (static_cast<int>(line_.size()) != n) line_.assign(static_cast<size_t>(n), VectorXd::Zero(nu_));
+    line_[static_cast<size_t>(written_ % n)] = u;
+    ++written_;
+    u = line_[static_cast<size_t>(written_ % n)];
+  }
   void loop(CoopidEngineOut& o);
   bool project(VectorXd& q, VectorXd& v, Terms& t);
   void record(int k, const VectorXd& q, const VectorXd& v, const Terms& t, const VectorXd& u, const VectorXd& u_cmd,
@@ -113,6 +124,8 @@ class Loop {
   const int nv_, nu_, nc_, d_;
   bool failed_ = false;  // the Python controller raised
   VectorXd passive_ = VectorXd::Zero(nv_);  // the plant's passive joint torques
+  std::vector<VectorXd> line_;  // the actuation delay line (delay + 1 inputs)
+  long written_ = 0;            // inputs written into it in this run
   Terms tm_;  // the controller model's terms
   VectorXd q0_, v0_, kth_[4], kv_[4], theta_, qi_, vi_, ui_, uc_, lami_;  // the RKMK4 stages
   VectorXd dq_, q_old_;  // the projection's steps
@@ -214,6 +227,7 @@ void Loop::loop(CoopidEngineOut& o) {
         o.status = COOPID_NONFINITE_INPUT;
         break;
       }
+      if (r.delay > 0) delay_input(u);
     }
     if (!r.record) {  // the fitness errors: the plant's object error at every sample
       if (!sample || model_) e = ctrl_.pose_error(r.traj_pose + static_cast<long>(k) * stride * ps, t.opose);
