@@ -199,3 +199,40 @@ def test_a_delay_needs_a_control_period(fixed_system):
                         plant=coopid.Plant(fixed_system, delay=1))
     with pytest.raises(coopid.InvalidArgument, match="`delay` must be a whole number"):
         coopid.Plant(fixed_system, delay=0.5)
+
+
+@pytest.mark.parametrize("name", ["paper", "panda-pair"])
+def test_a_push_changes_the_momentum_by_exactly_its_impulse(name):
+    """Free-floating base, open loop, zero gravity: a 20 N push along x for 0.05 s (and 1 N m
+    about z on the Panda pair) changes the linear momentum by exactly 1 N s (it acts over whole
+    steps), the angular momentum by the push's moment impulse (its arm moving with the object),
+    and both loops agree; before the push nothing moves."""
+    system = coopid.load_system(name, base="floating", visual=False)
+    w = (20.0, 0.0, 0.0) if not system.spatial else (20.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+    plant = coopid.Plant(system, push=(w, 0.1, 0.05))
+    runs = {e: coopid.simulate(system, lambda t, s: np.zeros(system.nu), t_final=0.3, plant=plant, engine=e)
+            for e in ("compiled", "python")}
+    np.testing.assert_allclose(runs["compiled"].q, runs["python"].q, atol=1e-12)
+    r = runs["compiled"]
+    d = system.d
+    linear = slice(0, 2) if d == 3 else slice(0, 3)
+    dp = r.momentum[-1] - r.momentum[0]
+    np.testing.assert_allclose(dp[linear], np.asarray(w)[linear] * 0.05, atol=1e-12)
+    assert np.abs(r.momentum[:101] - r.momentum[0]).max() < 1e-12  # nothing before t = 0.1 s
+    pushed = (r.t >= 0.1 - 1e-9) & (r.t < 0.15 - 1e-9)
+    p = r.object_pose[pushed, :3] if system.spatial else np.column_stack([r.object_pose[pushed, :2],
+                                                                          np.zeros(pushed.sum())])
+    f = np.zeros(3)
+    f[: 3 if system.spatial else 2] = np.asarray(w)[: 3 if system.spatial else 2]
+    moment = np.cross(p, f).mean(axis=0) * 0.05 + (np.asarray(w)[3:] if system.spatial else 0.0) * 0.05
+    expected = moment if system.spatial else moment[2]
+    np.testing.assert_allclose(dp[3:] if system.spatial else dp[2], expected, atol=1e-4)
+    assert r.meta["plant"]["push"] == {"wrench": list(w), "start": 0.1, "duration": 0.05}
+
+
+def test_a_bad_push_is_refused(fixed_system, tmp_path, capsys):
+    with pytest.raises(coopid.InvalidArgument, match=r"`push` must be \(wrench of 3 numbers"):
+        coopid.Plant(fixed_system, push=((1.0, 2.0), 0.0, 0.1))
+    assert main(["simulate", "--push", "0.5:20,0:0.05", "--out", str(tmp_path / "r")]) == 2
+    assert "`push` must be (wrench of 3 numbers" in capsys.readouterr().err
+    assert main(["simulate", "--push", "0.1:20,0,0:0.05", "--t-final", "0.3", "--out", str(tmp_path / "ok")]) == 0

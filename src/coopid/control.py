@@ -40,14 +40,14 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from .exceptions import ControllerError
+from .exceptions import ControllerError, InvalidArgument
+from .system import System
 
 if TYPE_CHECKING:
     from .dynamics import Terms
-    from .system import System
 
-__all__ = ["Controller", "State", "checked_inputs", "controller_inputs", "controller_name", "describe_controller",
-           "ee_jacobian"]
+__all__ = ["Controller", "State", "check_model", "checked_inputs", "controller_inputs", "controller_name",
+           "describe_controller", "ee_jacobian"]
 
 
 class State(NamedTuple):
@@ -141,6 +141,27 @@ def describe_controller(controller: Any, default: bool = False) -> dict:
 def _is_protocol_default(controller: Any) -> bool:
     """Whether ``controller.describe`` is :class:`Controller`'s own (not overridden)."""
     return getattr(type(controller), "describe", None) is Controller.describe
+
+
+def check_model(system: System, controller: Any) -> None:
+    """Refuse a controller whose nominal model cannot drive the plant ``system``.
+
+    A controller with a ``system`` of its own (a :class:`~coopid.CooperativeController`) computes
+    its terms on that model at the plant's state (q, v); the model may differ from the plant in
+    its inertias, gravity or geometry, but not in its joints, inputs or grasps.
+
+    Raises:
+        InvalidArgument: A model with other configuration or velocity sizes, inputs, grasps or
+            base mode than the plant.
+    """
+    model = getattr(controller, "system", None)
+    if not isinstance(model, System) or model is system:
+        return
+    ours = (model.model.nq, model.model.nv, model.nu, model.d, len(model.grasps), model.base)
+    theirs = (system.model.nq, system.model.nv, system.nu, system.d, len(system.grasps), system.base)
+    if ours != theirs:
+        raise InvalidArgument("controller", f"a controller of a model with (nq, nv, nu, d, grasps, base) {ours}",
+                              f"one whose model has the plant's {theirs}")
 
 
 def checked_inputs(controller: Any, t: float, out: Any, system: System) -> np.ndarray:

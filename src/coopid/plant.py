@@ -27,7 +27,10 @@ What a plant can differ in, so far:
 The object's pose is still that of its frame (``object_frame``); only its inertia changes. A
 plant without differences is the model itself (``plant.system is nominal``), so its runs are
 the nominal runs bit for bit.
-Noise, quantisation, pushes and other bodies' masses are not built yet.
+- ``push``: a wrench on the object over a time window (``System.push``): its generalised
+  force ``J_o^T w`` in both loops, over whole integration steps, so its impulse is exact.
+
+Noise, quantisation, pushes on the base and other bodies' masses are not built yet.
 """
 
 from __future__ import annotations
@@ -63,6 +66,9 @@ class Plant:
         delay: Actuation delay [whole control periods]: the input the plant receives at a
             control sample is the one the controller computed that many samples before (zero
             before the first); needs a control period (not continuous control).
+        push: A push on the object, ``(wrench, start, duration)``: the wrench in world axes at
+            the object frame's origin ((fx, fy, mz) planar [N, N m], 6 values spatial), acting
+            over the integration steps that start in [start, start + duration) [s]; None.
 
     Raises:
         InvalidArgument: A scale or mass that is not positive and finite, both a scale and a
@@ -78,6 +84,7 @@ class Plant:
     friction: Any = "none"
     friction_smoothing: float = 0.05
     delay: int = 0
+    push: Any = None
     system: System = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -98,12 +105,27 @@ class Plant:
         object.__setattr__(self, "payload_com_offset", tuple(float(x) for x in offset))
         if not (isinstance(self.delay, int) and not isinstance(self.delay, bool) and self.delay >= 0):
             raise InvalidArgument("delay", self.delay, "a whole number of control periods, 0 or more")
+        object.__setattr__(self, "push", self._checked_push(self.push))
         eps = self.friction_smoothing
         if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
             raise InvalidArgument("friction_smoothing", eps, "a positive velocity [rad/s]")
         self._passive_vector("damping", self.damping, self.nominal.model.damping)  # checked here
         self._passive_vector("friction", self.friction, self.nominal.model.friction)
         object.__setattr__(self, "system", self._build())
+
+    def _checked_push(self, push: Any) -> tuple[tuple[float, ...], float, float] | None:
+        if push is None:
+            return None
+        d = self.nominal.d
+        try:
+            wrench, start, duration = push
+            w = tuple(float(x) for x in np.asarray(wrench, float).ravel())
+            start, duration = float(start), float(duration)
+        except (TypeError, ValueError):
+            w, start, duration = (), math.nan, math.nan
+        if len(w) != d or not all(map(math.isfinite, (*w, start, duration))) or start < 0 or duration <= 0:
+            raise InvalidArgument("push", push, f"(wrench of {d} numbers, start >= 0 [s], duration > 0 [s])")
+        return w, start, duration
 
     def _passive_vector(self, name: str, value: Any, urdf: np.ndarray) -> np.ndarray:
         """The (nv,) coefficients of ``damping`` or ``friction`` on the arm joints (zero elsewhere)."""
@@ -144,7 +166,7 @@ class Plant:
     def differs(self) -> bool:
         """Whether the plant differs from the model at all."""
         return (self.payload_mass_scale != 1.0 or self.payload_mass is not None or any(self.payload_com_offset)
-                or self._passive() is not None or self.delay > 0)
+                or self._passive() is not None or self.delay > 0 or self.push is not None)
 
     def _build(self) -> System:
         nominal = self.nominal
@@ -161,6 +183,9 @@ class Plant:
         plant.initial_grasp = nominal.initial_grasp
         plant.passive = self._passive()
         plant.actuation_delay = self.delay
+        if self.push is not None:
+            w, start, duration = self.push
+            plant.push = (np.array(w), start, start + duration)
         return plant
 
     @property
@@ -180,6 +205,8 @@ class Plant:
                 "damping": self.damping if isinstance(self.damping, str) else "given",
                 "friction": self.friction if isinstance(self.friction, str) else "given",
                 "friction_smoothing": self.friction_smoothing, "delay": self.delay,
+                "push": None if self.push is None else {"wrench": list(self.push[0]), "start": self.push[1],
+                                                       "duration": self.push[2]},
                 **({"damping_values": passive[0].tolist(), "friction_values": passive[1].tolist()} if passive else {})}
 
     def replace(self, **changes: Any) -> Plant:

@@ -37,9 +37,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .control import State, controller_inputs, describe_controller
+from .control import State, check_model, controller_inputs, describe_controller
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
-from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
+from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, pushing, total_momentum
 from .engine import use_compiled
 from .exceptions import InvalidArgument, UnknownName
 from .grasp import base_wrenches, split_wrench
@@ -53,7 +53,7 @@ from .system import System
 from .trajectories import ConstantPose
 from .trajectory_base import sample_points
 
-__all__ = ["STEP", "LoopEnd", "SimulationConfig", "check_model", "closed_loop", "project", "rkmk4_step",
+__all__ = ["STEP", "LoopEnd", "SimulationConfig", "closed_loop", "project", "rkmk4_step",
            "simulate"]
 
 #: ``control_period`` default: sample the controller once per integration step.
@@ -104,27 +104,6 @@ def project(system: System, q: np.ndarray, v: np.ndarray, tol: float) -> tuple[n
     Minv_Jt = np.linalg.solve(terms.M, terms.Jc.T)
     v = v - Minv_Jt @ np.linalg.solve(terms.Jc @ Minv_Jt, terms.Jc @ v)
     return q, v
-
-
-def check_model(system: System, controller: Any) -> None:
-    """Refuse a controller whose nominal model cannot drive the plant ``system``.
-
-    A controller with a ``system`` of its own (a :class:`~coopid.CooperativeController`) computes
-    its terms on that model at the plant's state (q, v); the model may differ from the plant in
-    its inertias, gravity or geometry, but not in its joints, inputs or grasps.
-
-    Raises:
-        InvalidArgument: A model with other configuration or velocity sizes, inputs, grasps or
-            base mode than the plant.
-    """
-    model = getattr(controller, "system", None)
-    if not isinstance(model, System) or model is system:
-        return
-    ours = (model.model.nq, model.model.nv, model.nu, model.d, len(model.grasps), model.base)
-    theirs = (system.model.nq, system.model.nv, system.nu, system.d, len(system.grasps), system.base)
-    if ours != theirs:
-        raise InvalidArgument("controller", f"a controller of a model with (nq, nv, nu, d, grasps, base) {ours}",
-                              f"one whose model has the plant's {theirs}")
 
 
 def simulate(
@@ -300,11 +279,12 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
                 if delay:  # the plant's actuation delay: the input computed `delay` samples ago
                     line.append(u)
                     u = line.pop(0) if len(line) > delay else np.zeros(system.nu)
-            vdot, lam = forward_dynamics(terms, u, bg)
+            push = pushing(system, t)
+            vdot, lam = forward_dynamics(terms, u, bg, push)
             record(k, terms, u, u_cmd, vdot, lam)
             if k == n - 1:
                 break
-            q, v = rkmk4_step(system, state, vdot, dt, u, None if hold is not None else control, bg)
+            q, v = rkmk4_step(system, state, vdot, dt, u, None if hold is not None else control, bg, push)
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > config.max_state:
                 status = Status.DIVERGED
                 k += 1
@@ -348,7 +328,7 @@ def _run_compiled(system: System, controller: Any, config: SimulationConfig, tra
 
 def rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float,
                u: np.ndarray, control: Callable | None = None,
-               bg: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+               bg: tuple[float, float] = (0.0, 0.0), push: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """One RKMK4 step from stage 1 (state ``s1``, acceleration ``a1``): the step of :func:`simulate`.
 
     Each stage is ``q ⊕ theta`` (:func:`coopid.lie.integrate`) with ``theta' = dexp^{-1}(v)``,
@@ -363,6 +343,7 @@ def rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float,
         control: ``control(t, state) -> (commanded, applied)`` evaluated at every stage (a
             continuous-time input); None holds ``u``.
         bg: Baumgarte gains (kp, kd).
+        push: A plant's push acts over this step (:func:`coopid.dynamics.pushing`).
 
     Returns:
         (q, v) at the end of the step.
@@ -380,7 +361,7 @@ def rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float,
         else:
             terms = compute_terms(system, qi, vi)
             ui = control(s1.t + c * dt, State(s1.t + c * dt, qi, vi, terms))[1]
-        ai, _ = forward_dynamics(terms, ui, bg)
+        ai, _ = forward_dynamics(terms, ui, bg, push)
         kth.append(dexp_inv(layout, theta, vi))
         kv.append(ai)
     w = (dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0)

@@ -76,6 +76,8 @@ class System:
             None (the model's own dynamics ignore the URDF's damping and friction).
         actuation_delay: A plant's actuation delay [control periods]: the input applied at a
             control sample is the one computed that many samples before (zero before the first).
+        push: A plant's push on the object, ``(wrench, start, end)``: the wrench (d,) in world
+            axes at the object frame's origin, over the steps starting in [start, end) [s].
         initial_grasp: How the initial grasp was solved (a :class:`coopid.ik.IKSolution`, its
             ``report()`` says from which start each arm's solution came), or None when the
             initial angles were given.
@@ -103,6 +105,7 @@ class System:
     initial_grasp: Any = field(default=None, init=False, repr=False)
     passive: Any = field(default=None, init=False, repr=False)
     actuation_delay: int = field(default=0, init=False, repr=False)
+    push: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         model, spec = self.model, self.spec

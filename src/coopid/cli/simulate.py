@@ -56,6 +56,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help="the simulated arm joints' Coulomb friction (smoothed over 0.05 rad/s): none or the URDF's")
     sim.add_argument("--delay", type=int_at_least(0), default=0, metavar="PERIODS",
                      help="the simulated actuators' delay in whole control periods (0)")
+    sim.add_argument("--push", type=_push, default=None, metavar="START:WRENCH:DURATION",
+                     help="push the simulated object: the wrench (fx,fy,mz planar; 6 values spatial) in world "
+                          "axes at its centre, from START for DURATION [s], e.g. 0.5:20,0,0:0.05")
     sim.add_argument("--joint-limits", choices=("report", "stop"), default="report",
                      help="arm joints outside their URDF position or velocity limits: report them in the "
                           "summary (default) or also stop the run there")
@@ -69,6 +72,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     sim.add_argument("--force", action="store_true", help="replace --out if it exists")
     sim.set_defaults(func=run)
     return sim
+
+
+def _push(text: str) -> tuple[float, tuple[float, ...], float]:
+    """``START:WRENCH:DURATION``, the wrench's numbers separated by commas."""
+    try:
+        start, wrench, duration = text.split(":")
+        return float(start), tuple(float(x) for x in wrench.split(",")), float(duration)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected START:WRENCH:DURATION such as 0.5:20,0,0:0.05, got {text!r}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -88,11 +101,13 @@ def run(args: argparse.Namespace) -> int:
         torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
     plant = None
-    if args.payload_mass_scale != 1.0 or args.damping != "none" or args.friction != "none" or args.delay:
+    if (args.payload_mass_scale != 1.0 or args.damping != "none" or args.friction != "none" or args.delay
+            or args.push is not None):
         from ..plant import Plant
 
+        push = None if args.push is None else (args.push[1], args.push[0], args.push[2])
         plant = Plant(system, payload_mass_scale=args.payload_mass_scale, damping=args.damping,
-                      friction=args.friction, delay=args.delay)
+                      friction=args.friction, delay=args.delay, push=push)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
                       control_period=args.control_period, engine=args.engine, plant=plant,
                       joint_limits=args.joint_limits)

@@ -78,6 +78,13 @@ class SystemArrays:
 def set_plant(run: RunArrays, system: Any) -> None:
     """Give ``run`` the plant ``system``'s actuation delay and passive joint torques (coopid.plant)."""
     run.struct.delay = int(getattr(system, "actuation_delay", 0) or 0)
+    push = getattr(system, "push", None)
+    if push is None:
+        run.struct.push = None
+    else:
+        run._keep["push"] = _floats(push[0])
+        run.struct.push = _ptr(run._keep["push"], _PD)
+        run.struct.push_start, run.struct.push_end = float(push[1]), float(push[2])
     passive = getattr(system, "passive", None)
     if passive is None:
         run.struct.damping = run.struct.friction = None

@@ -112,6 +112,9 @@ struct CoopidEngineRun {
   double friction_eps;     // [rad/s]
   int delay;               // the plant's actuation delay [control periods]: the input applied at a sample
                            // is the one computed `delay` samples before (zero before the first)
+  const double* push;      // d: a push on the object (world axes, at the object frame's origin), or null,
+  double push_start;       // over the integration steps starting in [push_start, push_end) [s]
+  double push_end;
 };
 
 // What a run returns (arrays of n_steps + 1 rows, the first `rows` filled).

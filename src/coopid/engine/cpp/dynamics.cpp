@@ -178,6 +178,23 @@ void Dynamics::forward(const Terms& t, const VectorXd& u, double bg_kp, double b
   m.kkt->solve(m.fb.data(), m.fb.data() + nv, vdot.data(), lam.data());
 }
 
+void Dynamics::add_object_wrench(const double* w, VectorXd& tau) {
+  Impl& m = *impl_;
+  const auto& frame = m.model.frames[static_cast<pinocchio::FrameIndex>(s.object_frame)];
+  const pinocchio::SE3 oMo = m.data.oMi[frame.parentJoint] * frame.placement;
+  Eigen::Vector3d f = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
+  for (int i = 0; i < d; ++i) {  // the system's axes of (fx fy fz mx my mz)
+    const int a = s.axes[i];
+    (a < 3 ? f[a] : n[a - 3]) = w[i];
+  }
+  Eigen::Matrix<double, 6, 1> f0;  // the wrench at the world origin, world axes (the WORLD Jacobian's dual)
+  f0.head<3>() = f;
+  f0.tail<3>() = n + oMo.translation().cross(f);
+  const auto& joint = m.model.joints[frame.parentJoint];
+  tau.segment(joint.idx_v(), joint.nv()).noalias() +=
+      m.data.J.middleCols(joint.idx_v(), joint.nv()).transpose() * f0;
+}
+
 // coopid.grasp.base_wrenches
 void Dynamics::base_wrenches(const VectorXd& q, const VectorXd& v, const VectorXd& vdot, const VectorXd& lam,
                              double* out) {

@@ -96,11 +96,18 @@ class Loop {
     u = Eigen::Map<const VectorXd>(b.u, nu_);
     return true;
   }
-  // coopid.plant.passive_torque: -damping v - friction tanh(v / eps), or null without them
+  // The plant's generalised forces beyond S^T u at velocity v (and the q of the last terms): its
+  // passive joint torques -damping v - friction tanh(v / eps), and a push on the object when the
+  // step is one it acts over (coopid.dynamics.forward_dynamics); null when there are none
   const VectorXd* passive_torque(const VectorXd& v) {
-    if (r_->damping == nullptr) return nullptr;
-    for (int i = 0; i < nv_; ++i)
-      passive_[i] = -r_->damping[i] * v[i] - r_->friction[i] * std::tanh(v[i] / r_->friction_eps);
+    if (r_->damping == nullptr && !push_now_) return nullptr;
+    if (r_->damping != nullptr) {
+      for (int i = 0; i < nv_; ++i)
+        passive_[i] = -r_->damping[i] * v[i] - r_->friction[i] * std::tanh(v[i] / r_->friction_eps);
+    } else {
+      passive_.setZero();
+    }
+    if (push_now_) plant_.add_object_wrench(r_->push, passive_);
     return &passive_;
   }
   // coopid.simulator's delay line: the input computed now enters, the one computed `delay` samples
@@ -123,6 +130,7 @@ class Loop {
   Controller ctrl_;
   const int nv_, nu_, nc_, d_;
   bool failed_ = false;  // the Python controller raised
+  bool push_now_ = false;  // the plant's push acts over this step (coopid.dynamics.pushing)
   VectorXd passive_ = VectorXd::Zero(nv_);  // the plant's passive joint torques
   std::vector<VectorXd> line_;  // the actuation delay line (delay + 1 inputs)
   long written_ = 0;            // inputs written into it in this run
@@ -241,7 +249,9 @@ void Loop::loop(CoopidEngineOut& o) {
     // the forward dynamics at the controller's sample: its affine map [v'; lam] = A u + b holds them
     // (the same KKT solve of the same terms) unless Baumgarte correction changes the right-hand side
     // or the controller's model is not the plant
-    const bool passive = r.damping != nullptr;
+    const double tk = k * dt;
+    push_now_ = r.push != nullptr && r.push_start - 1e-9 <= tk && tk < r.push_end - 1e-9;
+    const bool passive = r.damping != nullptr || push_now_;
     if (sample && !model_ && !bg && !r.control && !passive) ctrl_.affine(u, vdot, lam);
     else plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam, passive_torque(v));
     if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
