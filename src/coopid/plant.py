@@ -1,4 +1,4 @@
-"""A plant that differs from the controller's model: the held object heavier, lighter or off-centre.
+"""A plant that differs from the controller's model: its payload, joint friction, delay, a push.
 
 An inverse-dynamics controller with an exact model is perfect by construction; what users of
 coopid study is what happens when the model is wrong. :class:`Plant` describes the simulated
@@ -22,15 +22,14 @@ What a plant can differ in, so far:
   one number for every arm joint, or a mapping of joint names to numbers. They enter the
   step's generalised force on both loops (``System.passive``);
 - ``delay``: actuation delay of whole control periods (``System.actuation_delay``), in both
-  loops' delay line.
-
-The object's pose is still that of its frame (``object_frame``); only its inertia changes. A
-plant without differences is the model itself (``plant.system is nominal``), so its runs are
-the nominal runs bit for bit.
+  loops' delay line;
 - ``push``: a wrench on the object over a time window (``System.push``): its generalised
   force ``J_o^T w`` in both loops, over whole integration steps, so its impulse is exact.
 
-Noise, quantisation, pushes on the base and other bodies' masses are not built yet.
+The object's pose is still that of its frame (``object_frame``); only its inertia changes. A
+plant without differences is the model itself (``plant.system is nominal``), so its runs are
+the nominal runs bit for bit. Noise, quantisation, pushes on the base and other bodies' masses
+are not built yet (docs/plant.md).
 """
 
 from __future__ import annotations
