@@ -236,3 +236,38 @@ def test_a_bad_push_is_refused(fixed_system, tmp_path, capsys):
     assert main(["simulate", "--push", "0.5:20,0:0.05", "--out", str(tmp_path / "r")]) == 2
     assert "`push` must be (wrench of 3 numbers" in capsys.readouterr().err
     assert main(["simulate", "--push", "0.1:20,0,0:0.05", "--t-final", "0.3", "--out", str(tmp_path / "ok")]) == 0
+
+
+def test_gains_tuned_on_a_plant_use_its_dynamics_on_every_backend(tmp_path):
+    """A tuning whose rollouts move a plant (the bar 50 % heavier, damping 1 N m s/rad on every
+    arm joint, one period of delay): the engine and the Python loop compute the same fitness,
+    which differs from the nominal one; the record names the plant; the validation run moves
+    the plant too."""
+    from coopid.tuning.fitness import fitness_config
+    from coopid.tuning.tune import TuningResult, tune_gains
+
+    system = coopid.load_system("paper", base="floating", visual=False)
+    plant = coopid.Plant(system, payload_mass_scale=1.5, damping=1.0, delay=1)
+    kp, kd = np.array([16.0, 60.0, 30.0]), np.array([10.0, 12.0, 25.0])
+    values = {backend: fitness_config({"plant": plant}).rollout(system, backend=backend).run(kp, kd).fitness
+              for backend in ("engine", "python")}
+    np.testing.assert_allclose(values["engine"], values["python"], rtol=1e-9)
+    nominal = fitness_config({}).rollout(system).run(kp, kd).fitness
+    assert np.all(np.abs(values["engine"] - nominal) > 1e-3)
+    result = tune_gains(system, popsize=4, generations=1, plant=plant, validation_t_final=0.2)
+    assert result.meta["config"]["plant"]["payload_mass_scale"] == 1.5
+    assert result.validation.meta["plant"]["delay"] == 1
+    result.save(tmp_path / "t")
+    assert TuningResult.load(tmp_path / "t").meta["config"]["plant"]["damping"] == "given"
+
+
+def test_a_plant_pickles_to_the_same_plant(fixed_system):
+    import pickle
+
+    plant = coopid.Plant(fixed_system, payload_mass_scale=1.5, damping={"arm1_joint1": 0.5}, delay=2,
+                         push=((1.0, 0.0, 0.0), 0.1, 0.2))
+    again = pickle.loads(pickle.dumps(plant))
+    assert again.describe() == plant.describe()
+    jid = fixed_system.model.getJointId("object_root_joint")
+    assert again.system.model.inertias[jid] == plant.system.model.inertias[jid]
+    np.testing.assert_array_equal(again.system.passive[0], plant.system.passive[0])

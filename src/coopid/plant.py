@@ -208,6 +208,21 @@ class Plant:
                                                        "duration": self.push[2]},
                 **({"damping_values": passive[0].tolist(), "friction_values": passive[1].tolist()} if passive else {})}
 
+    # pickling (a tuning's worker processes): the nominal system's spec and base mode and the
+    # differences; the nominal system is loaded again on the other side (without meshes)
+    def __getstate__(self) -> dict[str, Any]:
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init and f.name != "nominal"}
+        return {"spec": self.nominal.spec, "base": self.nominal.base, **fields}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        from .loading import load_system
+
+        state = dict(state)
+        nominal = load_system(state.pop("spec"), base=state.pop("base"), visual=False)
+        if state.get("push") is not None:  # the checked form (wrench, start, duration)
+            state["push"] = tuple(state["push"])
+        self.__init__(nominal, **state)
+
     def replace(self, **changes: Any) -> Plant:
         """This plant with some differences changed."""
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}

@@ -10,7 +10,15 @@ from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, 
 from ..engine import ENGINES
 from ..outputs import check_replaceable
 from ..trajectories import TRAJECTORY_KINDS
-from .options import add_system_options, control_period, finite, int_at_least, nonnegative, positive
+from .options import (
+    add_plant_options,
+    add_system_options,
+    control_period,
+    finite,
+    nonnegative,
+    plant_from_args,
+    positive,
+)
 
 __all__ = ["TRAJECTORIES", "add_parser", "format_summary", "run"]
 
@@ -29,6 +37,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Simulate the cooperative system under the computed-torque "
                     "controller, save the result folder and print a summary.")
     add_system_options(sim)
+    add_plant_options(sim)
     sim.add_argument("--kp", type=nonnegative, default=HAND_KP, help=f"proportional gain [1/s^2] ({HAND_KP:g})")
     sim.add_argument("--kd", type=nonnegative, default=HAND_KD, help=f"derivative gain [1/s] ({HAND_KD:g})")
     sim.add_argument("--base-kp", type=nonnegative, default=BASE_KP, help="station-keeping kp, flying base")
@@ -46,19 +55,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                           "hold:pose=0,-1.7,0, or a class of yours, module:Class[:key=value...] or "
                           "file.py:Class[:key=value...] (default: the system's own task; the paper's circle for "
                           "'paper', holding the initial pose for a system file without [trajectory])")
-    sim.add_argument("--payload-mass-scale", type=positive, default=1.0, metavar="FACTOR",
-                     help="the simulated object's mass and rotational inertia times FACTOR, the controller "
-                          "keeping the system's own model (1: as modelled; see coopid.Plant)")
-    sim.add_argument("--damping", choices=("none", "urdf"), default="none",
-                     help="the simulated arm joints' viscous damping: none (the default, as the controller's "
-                          "model) or the URDF's <dynamics damping>")
-    sim.add_argument("--friction", choices=("none", "urdf"), default="none",
-                     help="the simulated arm joints' Coulomb friction (smoothed over 0.05 rad/s): none or the URDF's")
-    sim.add_argument("--delay", type=int_at_least(0), default=0, metavar="PERIODS",
-                     help="the simulated actuators' delay in whole control periods (0)")
-    sim.add_argument("--push", type=_push, default=None, metavar="START:WRENCH:DURATION",
-                     help="push the simulated object: the wrench (fx,fy,mz planar; 6 values spatial) in world "
-                          "axes at its centre, from START for DURATION [s], e.g. 0.5:20,0,0:0.05")
     sim.add_argument("--joint-limits", choices=("report", "stop"), default="report",
                      help="arm joints outside their URDF position or velocity limits: report them in the "
                           "summary (default) or also stop the run there")
@@ -72,16 +68,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     sim.add_argument("--force", action="store_true", help="replace --out if it exists")
     sim.set_defaults(func=run)
     return sim
-
-
-def _push(text: str) -> tuple[float, tuple[float, ...], float]:
-    """``START:WRENCH:DURATION``, the wrench's numbers separated by commas."""
-    try:
-        start, wrench, duration = text.split(":")
-        return float(start), tuple(float(x) for x in wrench.split(",")), float(duration)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected START:WRENCH:DURATION such as 0.5:20,0,0:0.05, got {text!r}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -100,14 +86,7 @@ def run(args: argparse.Namespace) -> int:
         system, trajectory, kp=args.kp, kd=args.kd,
         torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
-    plant = None
-    if (args.payload_mass_scale != 1.0 or args.damping != "none" or args.friction != "none" or args.delay
-            or args.push is not None):
-        from ..plant import Plant
-
-        push = None if args.push is None else (args.push[1], args.push[0], args.push[2])
-        plant = Plant(system, payload_mass_scale=args.payload_mass_scale, damping=args.damping,
-                      friction=args.friction, delay=args.delay, push=push)
+    plant = plant_from_args(system, args)
     result = simulate(system, controller, t_final=args.t_final, dt=args.dt,
                       control_period=args.control_period, engine=args.engine, plant=plant,
                       joint_limits=args.joint_limits)

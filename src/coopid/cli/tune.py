@@ -18,7 +18,7 @@ from ..outputs import check_replaceable, coopid_output_kind
 from ..trajectories import TRAJECTORY_KINDS
 from ..tuning.fitness import GAIN_SPACES, FitnessConfig
 from ..tuning.optimizers import OPTIMIZERS
-from .options import add_system_options, int_at_least, positive
+from .options import add_plant_options, add_system_options, int_at_least, plant_from_args, positive
 
 __all__ = ["add_parser", "format_tuning", "partial_folder", "run"]
 
@@ -37,6 +37,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "errors in rad (x, y, gamma in the plane; x, y, z and the rotation error "
                     "about the world x, y, z axes for a spatial system such as panda-pair).")
     add_system_options(tune)
+    add_plant_options(tune)
     tune.add_argument("--optimizer", default="hea", choices=tuple(OPTIMIZERS))
     tune.add_argument("--space", default="paper", choices=tuple(GAIN_SPACES),
                       help="gain parametrisation: paper (shared: one kp, one kd), per-variable (per axis: "
@@ -141,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
     steps = args.t_max / FitnessConfig.dt
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
         raise InvalidArgument("--t-max", args.t_max, f"a multiple of the rollouts' step {FitnessConfig.dt:g} s")
-    options = {"torque_limit": limit, "t_max": args.t_max}
+    options = {"torque_limit": limit, "t_max": args.t_max, "plant": plant_from_args(system, args)}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", TuningWarning)

@@ -91,7 +91,7 @@ class EngineBackend:
         arrays = self._arrays.get(plan)
         if arrays is None:
             arrays = self._arrays[plan] = engine.RunArrays(ctrl, plan, record=False)
-        out = engine.run_many(rollout.system, ctrl, arrays, kp, kd, base_kp, base_kd, rollout.n_vars, self.threads)
+        out = engine.run_many(rollout.moving, ctrl, arrays, kp, kd, base_kp, base_kd, rollout.n_vars, self.threads)
         out.errors[np.arange(plan.n_steps + 1)[None, :] >= out.rows[:, None]] = np.nan  # only the samples reached
         return RolloutBatch(out.errors, out.status, out.fail_step * plan.dt, out.residual, out.projections)
 
@@ -129,7 +129,7 @@ def _python_rollout(rollout: BatchRollout, ctrl: Any, err: np.ndarray) -> tuple[
         if plan.station_keeping:
             err[k, d:] = np.abs(pose_error(base_hold, terms.base_pose))
 
-    end = closed_loop(rollout.system, ctrl, plan.config, plan.q0.copy(), plan.v0.copy(), record)
+    end = closed_loop(rollout.moving, ctrl, plan.config, plan.q0.copy(), plan.v0.copy(), record)
     err[end.rows:] = np.nan  # a stop in the step after the last sample recorded drops that sample, as the engine does
     return int(end.status), end.stop_time, end.residual, end.projections
 

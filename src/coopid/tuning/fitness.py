@@ -90,6 +90,8 @@ class FitnessConfig:
         q0: Initial configuration of the rollouts (nq,), the system's by default; checked
             against the grasps when the rollout is built.
         v0: Initial velocity (nv,), at rest by default; it must keep the grasps.
+        plant: A :class:`coopid.Plant` of the system: the rollouts move it while the controller
+            computes on the system (its nominal model); None: the system moves.
     """
 
     t_max: float = 0.5  # [s]
@@ -103,8 +105,13 @@ class FitnessConfig:
     trajectory: Any = field(default=None, hash=False)
     q0: Any = field(default=None, hash=False)
     v0: Any = field(default=None, hash=False)
+    plant: Any = field(default=None, hash=False)
 
     def __post_init__(self) -> None:
+        from ..plant import Plant
+
+        if self.plant is not None and not isinstance(self.plant, Plant):
+            raise InvalidArgument("plant", self.plant, "None or a coopid.Plant of the system")
         t = self.trajectory
         if isinstance(t, Mapping):
             object.__setattr__(self, "trajectory", dict(t))
@@ -171,7 +178,7 @@ class FitnessConfig:
         return BatchRollout(system, trajectory=self.trajectory_for(system), t_final=self.t_max, dt=self.dt,
                             torque_limit=self.rollout_torque_limit, internal_force=self.internal_force,
                             station_keeping=self.station_keeping, error_sample=self.error_sample,
-                            wrench_split=self.wrench_split, **state, **options)
+                            wrench_split=self.wrench_split, plant=self.plant, **state, **options)
 
 
 def _numeric(value: Any) -> bool:
@@ -257,7 +264,8 @@ class FitnessProblem:
                 "torque_limit": c.torque_limit_record(self.system), "internal_force": c.internal_force,
                 "station_keeping": self.rollout.station_keeping,
                 **c.ablations(), "trajectory": describe_trajectory(self.rollout.trajectory),
-                **{k: list(getattr(c, k)) for k in ("q0", "v0") if getattr(c, k) is not None}}
+                **{k: list(getattr(c, k)) for k in ("q0", "v0") if getattr(c, k) is not None},
+                **({"plant": c.plant.describe()} if c.plant is not None else {})}
 
     # pickling: ship the spec and base mode, rebuild the Pinocchio model on the other side
     def __getstate__(self) -> dict:

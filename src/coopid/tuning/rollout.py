@@ -117,8 +117,11 @@ class BatchRollout:
         q0: Initial configuration of every rollout (the system's by default); it must
             satisfy the grasps.
         v0: Initial velocity (at rest by default); it must keep the grasps.
+        plant: A :class:`coopid.Plant` of ``system`` (the same spec and base mode): the rollouts
+            move it, the controller computing on ``system``; None: ``system`` moves.
 
     Attributes:
+        moving: The system the rollouts move: the plant's, or ``system``.
         plan: The frozen :class:`~coopid.plan.RunPlan` every backend reads.
         controller: The controller every individual shares but its gains.
         input_limit: Saturation of every input [N m, N], the controller's own array: changing
@@ -149,6 +152,7 @@ class BatchRollout:
     wrench_split: str = "min-norm"
     q0: np.ndarray | None = None
     v0: np.ndarray | None = None
+    plant: Any = None
 
     def __post_init__(self) -> None:
         from ..controller import CooperativeController
@@ -163,6 +167,12 @@ class BatchRollout:
             raise InvalidArgument("torque_limit", self.torque_limit, "None (the system's limits) or positive "
                                   "(math.inf for none)")
         s = self.system
+        self.moving = s
+        if self.plant is not None:
+            nominal = getattr(self.plant, "nominal", None)
+            if not isinstance(nominal, System) or (nominal.spec, nominal.base) != (s.spec, s.base):
+                raise InvalidArgument("plant", self.plant, "a coopid.Plant of the rollouts' system (its spec and base)")
+            self.moving = self.plant.system
         if self.trajectory is None:
             self.trajectory = default_trajectory(s)
         if not callable(getattr(self.trajectory, "sample", None)):
@@ -218,10 +228,10 @@ class BatchRollout:
             if self.backend == "python":
                 self._backend = BACKENDS["python"]()
             elif self.backend == "engine":
-                engine.use_compiled("compiled", self._controller, self.system)
+                engine.use_compiled("compiled", self._controller, self.moving)
                 self._backend = BACKENDS["engine"]()
             else:
-                use = engine.use_compiled("auto", self._controller, self.system)
+                use = engine.use_compiled("auto", self._controller, self.moving)
                 self._backend = BACKENDS["engine" if use else "python"]()
         return self._backend
 

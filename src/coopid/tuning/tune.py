@@ -165,6 +165,7 @@ def tune_gains(
     trajectory: Any = None,
     q0: Any = None,
     v0: Any = None,
+    plant: Any = None,
     domain: SearchDomain | None = None,
     checkpoint_dir: str | os.PathLike | None = None,
     resume: bool = False,
@@ -202,6 +203,9 @@ def tune_gains(
         q0: Initial configuration of the rollouts and of the validation run (the system's
             by default); it must satisfy the grasps.
         v0: Initial velocity (at rest by default); it must keep the grasps.
+        plant: A :class:`coopid.Plant` of ``system``: the rollouts and the validation run move
+            it while the controller computes on ``system`` (its nominal model): gains tuned on
+            a plant that differs from the model (recorded in ``tuning.json``'s ``config.plant``).
         domain: Search domain of the optimisers.
         checkpoint_dir: Folder for the per-generation checkpoint (none if not given).
         resume: Continue from the checkpoint in ``checkpoint_dir``.
@@ -226,7 +230,7 @@ def tune_gains(
     if not isinstance(seed, (int, np.integer)):
         raise InvalidArgument("seed", seed, "an integer")
     gs = gain_space(space, system)
-    fconf = fitness_config(fitness_options, trajectory=trajectory, q0=q0, v0=v0)
+    fconf = fitness_config(fitness_options, trajectory=trajectory, q0=q0, v0=v0, plant=plant)
     problem = FitnessProblem(system, gs, fconf)
     dom = domain or SearchDomain()
     config = {"optimizer": optimizer, "popsize": int(popsize), "generations": int(generations),
@@ -273,7 +277,7 @@ def tune_gains(
                                      **({"base_kp": gains["base_kp"][0], "base_kd": gains["base_kd"][0]}
                                         if gs.base else {}))
         validation = simulate(system, ctrl, t_final=validation_t_final, dt=validation_dt, seed=int(seed),
-                              q0=ro.q0, v0=ro.v0)
+                              q0=ro.q0, v0=ro.v0, plant=fconf.plant)
     meta = {"format": TUNING_FORMAT, "format_version": 1, "config": config, "versions": versions(),
             "seed": int(seed), "wall_time": wall, "rollouts": rec.rollouts, "replayed": len(memo),
             "evaluations": int(len(hist.evaluated_f)), "rollout_time": rec.rollout_time,
