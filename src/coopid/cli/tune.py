@@ -65,6 +65,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     tune.add_argument("--t-max", type=positive, default=FitnessConfig.t_max,
                       help=f"fitness horizon: the rollouts' duration [s], a multiple of their {FitnessConfig.dt:g} s "
                            f"step ({FitnessConfig.t_max:g}, the paper's)")
+    tune.add_argument("--scenarios", type=int_at_least(1), default=None, metavar="N",
+                      help="robust tuning: score every individual on N seeded plants drawn from the "
+                           "--scenario-* ranges, aggregated by --aggregate (coopid.tuning.robust)")
+    tune.add_argument("--scenario-payload", type=_pair(float), default=(1.0, 1.0), metavar="LO:HI",
+                      help="range of the scenarios' payload mass factor (1:1)")
+    tune.add_argument("--scenario-delay", type=_pair(int), default=(0, 0), metavar="LO:HI",
+                      help="range of the scenarios' actuation delay [control periods] (0:0)")
+    tune.add_argument("--aggregate", default="mean", metavar="mean|worst|qNN",
+                      help="how the scenarios' fitness values are combined (mean; q90: 90th percentile)")
     tune.add_argument("--no-validation", action="store_true", help="skip the run with the tuned gains")
     tune.add_argument("--validation-t-final", type=positive, default=SIM_T_FINAL,
                       help=f"duration of the validation run at {SIM_DT:g} s steps [s] ({SIM_T_FINAL:g})")
@@ -76,6 +85,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     tune.add_argument("--force", action="store_true", help="replace --out if it exists")
     tune.set_defaults(func=run)
     return tune
+
+
+def _pair(kind):
+    def parse(text: str):
+        try:
+            lo, hi = text.split(":")
+            return kind(lo), kind(hi)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected LO:HI such as 0.5:1.5, got {text!r}") from None
+    return parse
 
 
 def partial_folder(out: str | Path) -> Path:
@@ -143,6 +162,17 @@ def run(args: argparse.Namespace) -> int:
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
         raise InvalidArgument("--t-max", args.t_max, f"a multiple of the rollouts' step {FitnessConfig.dt:g} s")
     options = {"torque_limit": limit, "t_max": args.t_max, "plant": plant_from_args(system, args)}
+    scenarios = None
+    if args.scenarios is not None:
+        from ..tuning.robust import Scenarios, aggregate_values
+
+        try:
+            aggregate_values(np.zeros((1, 1)), args.aggregate)
+        except InvalidArgument:
+            raise InvalidArgument("--aggregate", args.aggregate, "mean, worst or a quantile q1 .. q100 (q90: the "
+                                  "90th percentile)") from None
+        scenarios = Scenarios(count=args.scenarios, seed=args.seed, payload_mass_scale=args.scenario_payload,
+                              delay=args.scenario_delay)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", TuningWarning)
@@ -151,7 +181,8 @@ def run(args: argparse.Namespace) -> int:
                                 seed=args.seed, workers=args.workers, space=args.space, scheduler=args.scheduler,
                                 fitness_options=options, trajectory=trajectory, checkpoint_dir=partial,
                                 resume=args.resume, progress=not args.no_progress,
-                                validate=not args.no_validation, validation_t_final=args.validation_t_final)
+                                validate=not args.no_validation, validation_t_final=args.validation_t_final,
+                                scenarios=scenarios, aggregate=args.aggregate)
     except CoopidError:
         if wrote_checkpoint:  # e.g. other settings than the tuning's: leave no checkpoint behind
             shutil.rmtree(partial, ignore_errors=True)
@@ -216,6 +247,9 @@ def format_tuning(result, out) -> str:
              + (f"  (hand-tuned {_gains(m['hand_tuned']['gains'])}: {m['hand_tuned']['fitness']:.6f})"
                 if isinstance(m.get("hand_tuned"), dict) else ""),
              f"  fitness horizon     {m['config'].get('t_max', 0.5):g} s",
+             *([f"  held-out scenarios  {len(m['held_out']['tuned_per_scenario'])}, {m['held_out']['aggregate']}: "
+                f"tuned {m['held_out']['tuned']:.6f}, hand-tuned {m['held_out']['hand_tuned']:.6f}"]
+               if isinstance(m.get("held_out"), dict) else []),
              f"  evaluations         {m['evaluations']} ({m['rollouts']} rollouts run, {m['replayed']} replayed)",
              f"  wall time           {m['wall_time']:.2f} s "
              f"({m['rollouts'] / max(m['wall_time'], 1e-9):.0f} rollouts/s)"]

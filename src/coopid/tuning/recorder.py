@@ -118,7 +118,7 @@ class _Recorder:
             if out.values.shape != (len(todo),):
                 raise CoopidError(f"the evaluator returned {out.values.shape} values for {len(todo)} individuals")
             f[todo] = out.values
-            self.rollouts += len(todo)
+            self.rollouts += len(todo) * getattr(self.problem, "rollouts_per_individual", 1)
             self.rollout_time += out.rollout_time
             for r in out.reasons:
                 if r:

@@ -166,6 +166,8 @@ def tune_gains(
     q0: Any = None,
     v0: Any = None,
     plant: Any = None,
+    scenarios: Any = None,
+    aggregate: str = "mean",
     domain: SearchDomain | None = None,
     checkpoint_dir: str | os.PathLike | None = None,
     resume: bool = False,
@@ -206,6 +208,10 @@ def tune_gains(
         plant: A :class:`coopid.Plant` of ``system``: the rollouts and the validation run move
             it while the controller computes on ``system`` (its nominal model): gains tuned on
             a plant that differs from the model (recorded in ``tuning.json``'s ``config.plant``).
+        scenarios: A :class:`coopid.tuning.robust.Scenarios`: robust tuning, every individual
+            scored on its plants and the values aggregated by ``aggregate``; the tuned and the
+            hand-tuned gains are then scored on as many held-out plants (``meta["held_out"]``).
+        aggregate: ``"mean"``, ``"worst"`` or a quantile ``"qNN"`` of the scenarios' fitness.
         domain: Search domain of the optimisers.
         checkpoint_dir: Folder for the per-generation checkpoint (none if not given).
         resume: Continue from the checkpoint in ``checkpoint_dir``.
@@ -231,10 +237,20 @@ def tune_gains(
         raise InvalidArgument("seed", seed, "an integer")
     gs = gain_space(space, system)
     fconf = fitness_config(fitness_options, trajectory=trajectory, q0=q0, v0=v0, plant=plant)
-    problem = FitnessProblem(system, gs, fconf)
+    if scenarios is not None:
+        from .robust import RobustProblem, Scenarios
+
+        if not isinstance(scenarios, Scenarios):
+            raise InvalidArgument("scenarios", scenarios, "None or a coopid.tuning.robust.Scenarios")
+        if fconf.plant is not None:
+            raise InvalidArgument("plant", fconf.plant, "None with scenarios (they are the plants)")
+        problem = RobustProblem(system, gs, fconf, scenarios.plants(system), aggregate)
+    else:
+        problem = FitnessProblem(system, gs, fconf)
     dom = domain or SearchDomain()
     config = {"optimizer": optimizer, "popsize": int(popsize), "generations": int(generations),
-              "seed": int(seed), "domain": asdict(dom), **problem.describe()}
+              "seed": int(seed), "domain": asdict(dom), **problem.describe(),
+              **({"scenarios": scenarios.describe()} if scenarios is not None else {})}
     memo: dict[bytes, float] = {}
     ckpt = None
     if checkpoint_dir is not None:
@@ -278,9 +294,19 @@ def tune_gains(
                                         if gs.base else {}))
         validation = simulate(system, ctrl, t_final=validation_t_final, dt=validation_dt, seed=int(seed),
                               q0=ro.q0, v0=ro.v0, plant=fconf.plant)
+    held_out = None
+    if scenarios is not None:
+        from .robust import RobustProblem, aggregate_values
+
+        held = RobustProblem(system, gs, fconf, scenarios.plants(system, held_out=True), aggregate)
+        values, _ = held.per_scenario(np.stack([best_x, np.array(list(hand_tuned["gains"].values()))]))
+        scores = aggregate_values(values, aggregate)
+        held_out = {"aggregate": aggregate, "tuned": float(scores[0]), "hand_tuned": float(scores[1]),
+                    "tuned_per_scenario": values[:, 0].tolist(), "hand_tuned_per_scenario": values[:, 1].tolist()}
     meta = {"format": TUNING_FORMAT, "format_version": 1, "config": config, "versions": versions(),
             "seed": int(seed), "wall_time": wall, "rollouts": rec.rollouts, "replayed": len(memo),
             "evaluations": int(len(hist.evaluated_f)), "rollout_time": rec.rollout_time,
             "workers": getattr(evaluator, "workers", workers), "diverged": rec.reasons,
-            "rollout_path": rollout_path, "hand_tuned": hand_tuned}
+            "rollout_path": rollout_path, "hand_tuned": hand_tuned,
+            **({"held_out": held_out} if held_out is not None else {})}
     return TuningResult(best, best_f, hist, validation, meta)
