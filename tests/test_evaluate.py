@@ -91,3 +91,17 @@ def test_unreachable_scheduler_fails_fast():
     with pytest.raises(coopid.CoopidError, match="cannot reach the Dask scheduler"):
         connect_dask("tcp://127.0.0.1:9", timeout=2.0)
     assert time.monotonic() - start < 10
+
+
+def test_a_robust_tuning_on_dask_gives_the_serial_result(dask_cluster):
+    """Robust tuning's scenarios (plants that pickle by their nominal spec) on a scheduler with two
+    worker processes: the same history as in this process."""
+    from coopid.tuning.robust import Scenarios
+
+    cluster, _ = dask_cluster
+    scenarios = Scenarios(count=3, seed=1, payload_mass_scale=(0.5, 2.0), delay=(0, 2))
+    settings = {"popsize": 4, "generations": 1, "validate": False, "scenarios": scenarios, "aggregate": "worst"}
+    serial = tune_gains(coopid.load_system("paper"), **settings)
+    remote = tune_gains(coopid.load_system("paper"), scheduler=cluster.scheduler_address, **settings)
+    same_history(serial, remote)
+    assert remote.meta["held_out"] == serial.meta["held_out"]

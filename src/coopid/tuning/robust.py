@@ -123,6 +123,16 @@ class RobustProblem:
         self.space, self.config = self.problems[0].space, config
         self.rollouts_per_individual = len(self.problems)  # for the tuning's count of rollouts
 
+    # pickling (worker processes, Dask): the problems, each of which ships its spec and plant
+    def __getstate__(self) -> dict[str, Any]:
+        return {"problems": self.problems, "aggregate": self.aggregate, "config": self.config}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.problems, self.aggregate, self.config = state["problems"], state["aggregate"], state["config"]
+        self.system, self.space = self.problems[0].system, self.problems[0].space
+        self.plants = [p.config.plant for p in self.problems]
+        self.rollouts_per_individual = len(self.problems)
+
     @property
     def rollout(self) -> Any:
         """The first scenario's rollout (its trajectory, initial state and path are every scenario's)."""
