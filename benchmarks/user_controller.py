@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -22,17 +21,10 @@ import numpy as np
 import coopid
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ellipse import Ellipse  # noqa: E402
 from jacobian_transpose import JacobianTransposePD  # noqa: E402
-
-
-def best(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+from spatial_step import best  # noqa: E402  (benchmarks/, beside this file)
 
 
 def main() -> None:

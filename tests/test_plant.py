@@ -153,16 +153,10 @@ def test_urdf_damping_matches_pinocchios_constraint_dynamics_on_the_panda_pair()
 
     v0 = consistent_velocity(system, seed=4, scale=2.0)
     run = coopid.simulate(system, lambda t, s: np.full(system.nu, 0.5), t_final=0.2, v0=v0, plant=plant)
-    model, data = plant.system.model, plant.system.model.createData()
-    models, datas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
-    for grasp in system.grasps:
-        fe, fg = model.frames[grasp.ee_frame], model.frames[grasp.object_frame]
-        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, fe.parentJoint, fe.placement,
-                                      fg.parentJoint, fg.placement, pin.ReferenceFrame.LOCAL)
-        models.append(cm)
-        datas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, models, datas)
-    settings = pin.ProximalSettings(1e-12, 1e-9, 50)
+    from test_reference_dynamics import PinocchioReference  # the suite's independent closed-chain dynamics
+
+    ref = PinocchioReference(plant.system)
+    model = ref.model
     arm_v = np.concatenate(system.arm_v)
     damping = np.zeros(model.nv)
     damping[arm_v] = model.damping[arm_v]
@@ -170,7 +164,7 @@ def test_urdf_damping_matches_pinocchios_constraint_dynamics_on_the_panda_pair()
     for k in (0, 100, 200):
         q, v = run.q[k], run.v[k]
         tau = system.S.T @ u - damping * v
-        reference = pin.constraintDynamics(model, data, q, v, tau, models, datas, settings)
+        reference = pin.constraintDynamics(model, ref.data, q, v, tau, ref.models, ref.datas, ref.settings)
         ours, _ = coopid.forward_dynamics(coopid.compute_terms(plant.system, q, v), u)
         assert np.abs(ours - reference).max() <= 1e-10 * max(1.0, np.abs(reference).max()), k
         undamped, _ = coopid.forward_dynamics(coopid.compute_terms(system, q, v), u)
