@@ -88,7 +88,7 @@ def test_a_plant_of_another_system_is_refused(fixed_system, floating_system):
 def test_the_command_line_payload_mass_scale(tmp_path, capsys):
     out = tmp_path / "heavy"
     assert main(["simulate", "--payload-mass-scale", "1.5", "--t-final", "0.5", "--out", str(out)]) == 0
-    assert "the object 3 kg where the controller's model has 2 kg" in capsys.readouterr().out
+    assert "plant               object 3 kg (model 2 kg)\n" in capsys.readouterr().out
     assert json.loads((out / "run.json").read_text())["plant"]["payload_mass_scale"] == 1.5
 
 
@@ -135,7 +135,7 @@ def test_urdf_damping_is_the_urdfs_and_none_is_nothing():
 def test_the_command_line_damping(tmp_path, capsys):
     out = tmp_path / "damped"
     assert main(["simulate", "--damping", "urdf", "--system", "panda-pair", "--t-final", "0.1", "--out", str(out)]) == 0
-    assert "joint damping urdf, friction none" in capsys.readouterr().out
+    assert "plant               joint damping urdf\n" in capsys.readouterr().out
     record = json.loads((out / "run.json").read_text())["plant"]
     assert record["damping"] == "urdf" and max(record["damping_values"]) == pytest.approx(0.003)
 
@@ -221,7 +221,7 @@ def test_a_push_changes_the_momentum_by_exactly_its_impulse(name):
     moment = np.cross(p, f).mean(axis=0) * 0.05 + (np.asarray(w)[3:] if system.spatial else 0.0) * 0.05
     expected = moment if system.spatial else moment[2]
     np.testing.assert_allclose(dp[3:] if system.spatial else dp[2], expected, atol=1e-4)
-    assert r.meta["plant"]["push"] == {"wrench": list(w), "start": 0.1, "duration": 0.05}
+    assert r.meta["plant"]["push"] == [{"wrench": list(w), "start": 0.1, "duration": 0.05}]
 
 
 def test_a_bad_push_is_refused(fixed_system, tmp_path, capsys):

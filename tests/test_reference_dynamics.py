@@ -370,10 +370,10 @@ def test_simulation_check_detects_wrong_dynamics(system, reference_runs, monkeyp
     the object pose leaves the reference by far more than TOL_POSE_RICHARDSON."""
     true_fd = coopid.simulator.forward_dynamics
 
-    def wrong_fd(terms, u, baumgarte=(0.0, 0.0), push=False):
+    def wrong_fd(terms, u, baumgarte=(0.0, 0.0), pushes=()):
         if mutant == "no drift":
-            return true_fd(dataclasses.replace(terms, drift=0.0 * terms.drift), u, baumgarte, push)
-        return true_fd(terms, np.asarray(u) * (1.0 + 1e-6), baumgarte, push)
+            return true_fd(dataclasses.replace(terms, drift=0.0 * terms.drift), u, baumgarte, pushes)
+        return true_fd(terms, np.asarray(u) * (1.0 + 1e-6), baumgarte, pushes)
 
     monkeypatch.setattr(coopid.simulator, "forward_dynamics", wrong_fd)
     result = coopid.simulate(system, lambda t, state: open_loop_torque(t),  # the Python loop, mutated

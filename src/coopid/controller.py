@@ -337,7 +337,7 @@ class CooperativeController:
         """Inputs before and after saturation, with the desired pose and error."""
         sys_ = self.system
         terms = getattr(state, "terms", None)
-        if not isinstance(terms, Terms) or terms.system is not sys_:
+        if not isinstance(terms, Terms) or (terms.system is not sys_ and terms.system.model is not sys_.model):
             terms = compute_terms(sys_, np.asarray(state.q), np.asarray(state.v))  # type: ignore[attr-defined]
         T, r, Av, bv, ref, e = self._task(t, terms)
         secondary = None

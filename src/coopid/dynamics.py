@@ -26,12 +26,12 @@ constrained forward dynamics.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from .disturbances import push_force
 from .system import System
 
 __all__ = ["ConstraintTerms", "Terms", "compute_terms", "constraint_terms", "forward_dynamics", "kinetic_energy",
@@ -218,36 +218,8 @@ def kkt_solve(terms: ConstraintTerms, rhs: np.ndarray) -> np.ndarray:
     return np.linalg.solve(kkt_matrix(terms), rhs)
 
 
-def push_force(system: System, q: np.ndarray) -> np.ndarray:
-    """The generalised force (nv,) of a plant's push on the object at ``q``: ``J_o^T w``.
-
-    ``w`` (``system.push[0]``) is the wrench in world axes at the object frame's origin
-    ((fx, fy, mz) planar, 6 values spatial); ``J_o`` that frame's ``LOCAL_WORLD_ALIGNED``
-    Jacobian over the system's axes.
-    """
-    data = _push_data.get(system)
-    if data is None:
-        data = _push_data[system] = system.model.createData()
-    J = pin.computeFrameJacobian(system.model, data, q, system.object_frame, _LWA)[list(system.axes)]
-    return J.T @ np.asarray(system.push[0], float)
-
-
-# A Pinocchio data of each system for push_force (the system's own is the dynamics'), dropped with it.
-_push_data: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def pushing(system: System, t: float) -> bool:
-    """Whether a plant's push acts over the integration step that starts at ``t``.
-
-    A push acts over whole steps: those starting within [start, start + duration) (1e-9 s
-    tolerance), so its impulse is exactly ``w`` times the steps' total duration.
-    """
-    push = system.push
-    return push is not None and push[1] - 1e-9 <= t < push[2] - 1e-9
-
-
 def forward_dynamics(terms: ConstraintTerms, u: np.ndarray, baumgarte: tuple[float, float] = (0.0, 0.0),
-                     push: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                     pushes: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
     """Accelerations and grasp multipliers for inputs ``u``.
 
     Args:
@@ -255,14 +227,14 @@ def forward_dynamics(terms: ConstraintTerms, u: np.ndarray, baumgarte: tuple[flo
         u: Inputs (nu,), in the order of ``system.input_names``.
         baumgarte: Gains (kp, kd) of the Baumgarte drift correction: the constraint
             acceleration is driven to ``-kd * vrel - kp * perr`` instead of zero.
-        push: Add a plant's push on the object (``system.push``, :func:`push_force`).
+        pushes: The plant's pushes acting over this step (:func:`coopid.disturbances.active_pushes`).
 
     Returns:
         ``(vdot, lam)``: generalised accelerations (nv,) and constraint multipliers (nc,).
 
     A plant with joint damping and friction (``system.passive``, set by :class:`coopid.Plant`)
-    adds ``-damping v - friction tanh(v / eps)`` to the generalised force; with ``push`` (the
-    step is one a plant's push acts over, :func:`pushing`) also :func:`push_force`.
+    adds ``-damping v - friction tanh(v / eps)`` to the generalised force, and ``pushes`` their
+    :func:`coopid.disturbances.push_force`.
     """
     sys_ = terms.system
     kp, kd = baumgarte
@@ -274,8 +246,8 @@ def forward_dynamics(terms: ConstraintTerms, u: np.ndarray, baumgarte: tuple[flo
     if passive is not None:
         damping, friction, eps = passive
         tau = tau - damping * terms.v - friction * np.tanh(terms.v / eps)
-    if push:
-        tau = tau + push_force(sys_, terms.q)
+    if pushes:
+        tau = tau + push_force(sys_, terms.q, pushes)
     rhs = np.concatenate((tau, -bias))
     sol = kkt_solve(terms, rhs)
     nv = sys_.model.nv

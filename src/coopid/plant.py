@@ -1,4 +1,4 @@
-"""A plant that differs from the controller's model: its payload, joint friction, delay, a push.
+"""A plant that differs from the controller's model: its bodies, joint friction, delay, noise, pushes.
 
 An inverse-dynamics controller with an exact model is perfect by construction; what users of
 coopid study is what happens when the model is wrong. :class:`Plant` describes the simulated
@@ -8,12 +8,14 @@ controller, plant=Plant(system, payload_mass_scale=1.5))`` moves the plant while
 computes on its nominal model, on the Python loop and the engine alike, and records both in
 ``run.json`` (``meta["plant"]``).
 
-What a plant can differ in, so far:
+What a plant can differ in:
 
 - ``payload_mass_scale``: the object's mass **and** its rotational inertia about its centre of
   mass scaled (a uniformly denser object of the same shape);
 - ``payload_mass``: the object's mass set [kg] (its inertia scaled with it);
 - ``payload_com_offset``: its centre of mass moved [m], in the object's root frame;
+- ``bodies``: any moving link's mass, centre of mass and inertia, by its URDF name
+  (:mod:`coopid.body_inertias`: ``{"arm1_link2": {"mass_scale": 1.2}}``);
 - ``damping`` and ``friction``: passive torques on the arm joints, ``-damping v - friction
   tanh(v / friction_smoothing)`` (viscous, and Coulomb smoothed over ``friction_smoothing``
   rad/s so that the step stays smooth: near rest it acts as a viscous ``friction /
@@ -21,15 +23,15 @@ What a plant can differ in, so far:
   URDF's ``<dynamics damping friction>``, Pinocchio's ``model.damping`` / ``model.friction``),
   one number for every arm joint, or a mapping of joint names to numbers. They enter the
   step's generalised force on both loops (``System.passive``);
-- ``delay``: actuation delay of whole control periods (``System.actuation_delay``), in both
-  loops' delay line;
-- ``push``: a wrench on the object over a time window (``System.push``): its generalised
-  force ``J_o^T w`` in both loops, over whole integration steps, so its impulse is exact.
+- ``delay``: actuation delay of whole control periods (``System.actuation_delay``);
+- ``quantisation``: the applied inputs rounded to steps (``System.quantum``);
+- ``noise``: seeded Gaussian noise on the q and v the controller reads (``System.noise``);
+- ``push`` and ``base_push``: wrenches on the object and on a moving base over time windows
+  (``System.pushes``), over whole integration steps, so their impulses are exact.
 
-The object's pose is still that of its frame (``object_frame``); only its inertia changes. A
-plant without differences is the model itself (``plant.system is nominal``), so its runs are
-the nominal runs bit for bit. Noise, quantisation, pushes on the base and other bodies' masses
-are not built yet (docs/plant.md).
+How the step applies the last four: :mod:`coopid.disturbances`. The object's pose is still that
+of its frame (``object_frame``); only its inertia changes. A plant without differences is the
+model itself (``plant.system is nominal``), so its runs are the nominal runs bit for bit.
 """
 
 from __future__ import annotations
@@ -42,15 +44,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from .body_inertias import checked_bodies, edit_bodies
+from .disturbances import Push
 from .exceptions import InvalidArgument
 from .system import System
 
-__all__ = ["Plant"]
+__all__ = ["Plant", "differences_text"]
+
+_Window = tuple[tuple[float, ...], float, float]  # (wrench, start, duration)
 
 
 @dataclass(frozen=True, eq=False)
 class Plant:
-    """The simulated robot: ``nominal`` with its held object changed.
+    """The simulated robot: ``nominal`` with its bodies, joints, actuators and sensors changed.
 
     Args:
         nominal: The controller's model (from :func:`coopid.load_system`).
@@ -58,6 +64,9 @@ class Plant:
         payload_mass: The object's mass [kg] instead (its inertia scaled with it); None: not set.
         payload_com_offset: Displacement of the object's centre of mass [m], root frame axes
             (3 values; planar systems move in x and y).
+        bodies: Other links changed, ``{link name: {key: value}}`` with the keys of
+            :data:`coopid.body_inertias.BODY_KEYS` (``mass_scale``, ``mass``, ``com_offset``,
+            ``inertia_scale``, ``inertia``); None.
         damping: Viscous joint damping of the arm joints [N m s/rad]: ``"none"``, ``"urdf"``,
             a number for every arm joint, or ``{joint: value}``.
         friction: Coulomb friction of the arm joints [N m], likewise.
@@ -65,25 +74,39 @@ class Plant:
         delay: Actuation delay [whole control periods]: the input the plant receives at a
             control sample is the one the controller computed that many samples before (zero
             before the first); needs a control period (not continuous control).
-        push: A push on the object, ``(wrench, start, duration)``: the wrench in world axes at
-            the object frame's origin ((fx, fy, mz) planar [N, N m], 6 values spatial), acting
-            over the integration steps that start in [start, start + duration) [s]; None.
+        quantisation: Step of the applied inputs [N m; N for a flying base's forces]: one number
+            for every input, or ``{input name: step}`` (``system.input_names``); None.
+        noise: Standard deviation of the Gaussian noise on the measured state: one number for
+            q and v alike, or ``(sigma_q, sigma_v)`` [rad or m, and rad/s or m/s]; None. Needs a
+            control period.
+        noise_seed: Seed of the noise; the same seed gives the same draws.
+        push: A push on the object, ``(wrench, start, duration)``, or a list of them: the
+            wrench in world axes at the object frame's origin ((fx, fy, mz) planar [N, N m], 6
+            values spatial), acting over the integration steps that start in [start, start +
+            duration) [s]; None.
+        base_push: Pushes on a floating or flying base (at its frame, likewise); None.
 
     Raises:
-        InvalidArgument: A scale or mass that is not positive and finite, both a scale and a
-            mass, an offset that is not 3 finite numbers, or damping or friction that is not
-            one of the forms above (a negative value, an unknown joint).
+        InvalidArgument: Each argument outside the forms above, in one line naming it and what
+            is valid (a mass or factor that is not positive and finite, an inertia that is not
+            positive definite, an unknown link, joint or input, non-finite noise, a negative
+            delay, a push of the wrong size or a base push on a fixed base).
     """
 
     nominal: System
     payload_mass_scale: float = 1.0
     payload_mass: float | None = None
     payload_com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bodies: Any = None
     damping: Any = "none"
     friction: Any = "none"
     friction_smoothing: float = 0.05
     delay: int = 0
+    quantisation: Any = None
+    noise: Any = None
+    noise_seed: int = 0
     push: Any = None
+    base_push: Any = None
     system: System = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -102,9 +125,24 @@ class Plant:
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise InvalidArgument("payload_com_offset", self.payload_com_offset, "3 finite numbers [m]")
         object.__setattr__(self, "payload_com_offset", tuple(float(x) for x in offset))
+        bodies = checked_bodies(self.nominal.model, self.bodies)
+        mine = bodies.get(self.object_link, {})
+        mass_twice = ("mass" in mine or "mass_scale" in mine) and (scale != 1.0 or self.payload_mass is not None)
+        if mass_twice or ("com_offset" in mine and any(self.payload_com_offset)):
+            raise InvalidArgument("bodies", self.object_link, "the object's mass or centre of mass given once: by "
+                                                              "the payload_* arguments or by bodies, not both")
+        object.__setattr__(self, "bodies", bodies or None)
         if not (isinstance(self.delay, int) and not isinstance(self.delay, bool) and self.delay >= 0):
             raise InvalidArgument("delay", self.delay, "a whole number of control periods, 0 or more")
-        object.__setattr__(self, "push", self._checked_push(self.push))
+        object.__setattr__(self, "push", self._checked_pushes("push", self.push))
+        object.__setattr__(self, "base_push", self._checked_pushes("base_push", self.base_push))
+        if self.base_push and self.nominal.base == "fixed":
+            raise InvalidArgument("base_push", self.base_push, "None on a fixed base (a push on the base needs "
+                                                               "a floating or flying base)")
+        object.__setattr__(self, "noise", self._checked_noise(self.noise))
+        if not (isinstance(self.noise_seed, int) and not isinstance(self.noise_seed, bool) and self.noise_seed >= 0):
+            raise InvalidArgument("noise_seed", self.noise_seed, "a whole number, 0 or more")
+        self._quantum()  # checked here
         eps = self.friction_smoothing
         if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
             raise InvalidArgument("friction_smoothing", eps, "a positive velocity [rad/s]")
@@ -112,19 +150,67 @@ class Plant:
         self._passive_vector("friction", self.friction, self.nominal.model.friction)
         object.__setattr__(self, "system", self._build())
 
-    def _checked_push(self, push: Any) -> tuple[tuple[float, ...], float, float] | None:
+    @property
+    def object_link(self) -> str:
+        """The URDF name of the held object's link (the payload)."""
+        model = self.nominal.model
+        jid = model.getJointId("object_root_joint")
+        return next(f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == jid
+                    and model.frames[f.parentFrame].type == pin.FrameType.JOINT)
+
+    def _payload_changed(self) -> bool:
+        return self.payload_mass_scale != 1.0 or self.payload_mass is not None or any(self.payload_com_offset)
+
+    def _checked_pushes(self, name: str, push: Any) -> tuple[_Window, ...] | None:
+        """None, or the pushes as a tuple of (wrench, start, duration)."""
         if push is None:
             return None
         d = self.nominal.d
+        what = f"(wrench of {d} numbers, start >= 0 [s], duration > 0 [s]), or a list of them"
+        single = isinstance(push, (list, tuple)) and len(push) == 3 and isinstance(push[1], (int, float))
+        items = [push] if single or not isinstance(push, (list, tuple)) else list(push)
+        out = []
+        for item in items:
+            try:
+                wrench, start, duration = item
+                w = tuple(float(x) for x in np.asarray(wrench, float).ravel())
+                start, duration = float(start), float(duration)
+            except (TypeError, ValueError):
+                w, start, duration = (), math.nan, math.nan
+            if len(w) != d or not all(map(math.isfinite, (*w, start, duration))) or start < 0 or duration <= 0:
+                raise InvalidArgument(name, item, what)
+            out.append((w, start, duration))
+        return tuple(out)
+
+    def _checked_noise(self, noise: Any) -> tuple[float, float] | None:
+        if noise is None:
+            return None
         try:
-            wrench, start, duration = push
-            w = tuple(float(x) for x in np.asarray(wrench, float).ravel())
-            start, duration = float(start), float(duration)
+            values = [float(noise)] * 2 if np.ndim(noise) == 0 else [float(x) for x in noise]
         except (TypeError, ValueError):
-            w, start, duration = (), math.nan, math.nan
-        if len(w) != d or not all(map(math.isfinite, (*w, start, duration))) or start < 0 or duration <= 0:
-            raise InvalidArgument("push", push, f"(wrench of {d} numbers, start >= 0 [s], duration > 0 [s])")
-        return w, start, duration
+            values = []
+        if len(values) != 2 or not all(math.isfinite(x) and x >= 0 for x in values):
+            raise InvalidArgument("noise", noise, "a finite standard deviation >= 0, or (sigma_q, sigma_v)")
+        return None if not any(values) else (values[0], values[1])
+
+    def _quantum(self) -> np.ndarray | None:
+        """The (nu,) input steps (0: not quantised), or None."""
+        value, names = self.quantisation, self.nominal.input_names
+        if value is None:
+            return None
+        if isinstance(value, dict):
+            unknown = [n for n in value if n not in names]
+            if unknown:
+                raise InvalidArgument("quantisation", unknown[0], f"an input: {', '.join(names)}")
+            steps = [value.get(n, 0.0) for n in names]
+        else:
+            steps = [value] * len(names)
+        for n, q in zip(names, steps, strict=True):
+            if not (isinstance(q, (int, float)) and not isinstance(q, bool) and math.isfinite(q) and q >= 0):
+                raise InvalidArgument("quantisation" if not isinstance(value, dict) else f"quantisation[{n!r}]", q,
+                                      "a finite step >= 0 [N m] (0: not quantised), or {input name: step}")
+        out = np.asarray(steps, dtype=float)
+        return out if out.any() else None
 
     def _passive_vector(self, name: str, value: Any, urdf: np.ndarray) -> np.ndarray:
         """The (nv,) coefficients of ``damping`` or ``friction`` on the arm joints (zero elsewhere)."""
@@ -161,30 +247,44 @@ class Plant:
         friction = self._passive_vector("friction", self.friction, model.friction)
         return None if not (damping.any() or friction.any()) else (damping, friction, float(self.friction_smoothing))
 
+    def _body_changes(self) -> dict[str, dict[str, Any]]:
+        """Every link change, the payload's as the object link's."""
+        changes = dict(self.bodies or {})
+        if self._payload_changed():
+            payload = dict(changes.get(self.object_link, {}))
+            if any(self.payload_com_offset):
+                payload["com_offset"] = self.payload_com_offset
+            if self.payload_mass is not None:
+                payload["mass"] = self.payload_mass
+            elif self.payload_mass_scale != 1.0:
+                payload["mass_scale"] = self.payload_mass_scale
+            changes[self.object_link] = payload
+        return changes
+
     @property
     def differs(self) -> bool:
         """Whether the plant differs from the model at all."""
-        return (self.payload_mass_scale != 1.0 or self.payload_mass is not None or any(self.payload_com_offset)
-                or self._passive() is not None or self.delay > 0 or self.push is not None)
+        return bool(self._body_changes() or self._passive() is not None or self.delay > 0 or self.push
+                    or self.base_push or self.noise is not None or self._quantum() is not None)
 
     def _build(self) -> System:
         nominal = self.nominal
         if not self.differs:  # the model itself: its runs are the nominal runs, bit for bit
             return nominal
         model = pin.Model(nominal.model)  # a copy: the nominal model is the controller's
-        jid = self._object_joint()
-        inertia = model.inertias[jid]
-        factor = self.payload_mass / inertia.mass if self.payload_mass is not None else self.payload_mass_scale
-        lever = np.asarray(inertia.lever) + np.asarray(self.payload_com_offset)
-        model.inertias[jid] = pin.Inertia(inertia.mass * factor, lever, np.asarray(inertia.inertia) * factor)
+        edit_bodies(model, self._body_changes())
         plant = System(spec=nominal.spec, base=nominal.base, model=model, visual_model=nominal.visual_model,
                        q0=nominal.q0.copy())
         plant.initial_grasp = nominal.initial_grasp
         plant.passive = self._passive()
         plant.actuation_delay = self.delay
-        if self.push is not None:
-            w, start, duration = self.push
-            plant.push = (np.array(w), start, start + duration)
+        plant.pushes = tuple(Push(frame, w, start, start + duration, on)
+                             for frame, on, pushes in ((plant.object_frame, "object", self.push),
+                                                       (plant.base_frame, "base", self.base_push))
+                             for w, start, duration in pushes or ())
+        if self.noise is not None:
+            plant.noise = (*self.noise, self.noise_seed)
+        plant.quantum = self._quantum()
         return plant
 
     @property
@@ -197,15 +297,20 @@ class Plant:
         """The plant's differences from the model, for ``run.json``."""
         jid = self._object_joint()
         passive = self._passive()
+
+        def windows(pushes: Any) -> list[dict[str, Any]]:
+            return [{"wrench": list(w), "start": start, "duration": duration} for w, start, duration in pushes or ()]
+
         return {"payload_mass_scale": self.payload_mass_scale, "payload_mass": self.payload_mass,
                 "payload_com_offset": list(self.payload_com_offset),
                 "object_mass": {"model": float(self.nominal.model.inertias[jid].mass),
                                 "plant": float(self.system.model.inertias[jid].mass)},
+                "bodies": self.bodies,
                 "damping": self.damping if isinstance(self.damping, str) else "given",
                 "friction": self.friction if isinstance(self.friction, str) else "given",
                 "friction_smoothing": self.friction_smoothing, "delay": self.delay,
-                "push": None if self.push is None else {"wrench": list(self.push[0]), "start": self.push[1],
-                                                       "duration": self.push[2]},
+                "quantisation": self.quantisation, "noise": None if self.noise is None else list(self.noise),
+                "noise_seed": self.noise_seed, "push": windows(self.push), "base_push": windows(self.base_push),
                 **({"damping_values": passive[0].tolist(), "friction_values": passive[1].tolist()} if passive else {})}
 
     # pickling (a tuning's worker processes): the nominal system's spec and base mode and the
@@ -219,11 +324,41 @@ class Plant:
 
         state = dict(state)
         nominal = load_system(state.pop("spec"), base=state.pop("base"), visual=False)
-        if state.get("push") is not None:  # the checked form (wrench, start, duration)
-            state["push"] = tuple(state["push"])
         self.__init__(nominal, **state)
 
     def replace(self, **changes: Any) -> Plant:
         """This plant with some differences changed."""
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
         return Plant(**{**fields, **changes})
+
+
+def differences_text(record: dict[str, Any]) -> str:
+    """One line saying how a plant differs from the model, from its record (:meth:`Plant.describe`).
+
+    It reads a ``run.json``'s ``plant`` as well, so the summaries, the plots and the replay say
+    the same; "as modelled" when nothing differs.
+    """
+    parts = []
+    mass = record.get("object_mass") or {}
+    if mass and mass.get("plant") != mass.get("model"):
+        parts.append(f"object {mass['plant']:g} kg (model {mass['model']:g} kg)")
+    if any(record.get("payload_com_offset") or ()):
+        parts.append("object centre of mass moved by " + ", ".join(f"{x:g}" for x in record["payload_com_offset"])
+                     + " m")
+    for link, change in (record.get("bodies") or {}).items():
+        parts.append(f"{link} " + ", ".join(f"{k} {v}" for k, v in change.items()))
+    for name in ("damping", "friction"):
+        if record.get(name, "none") != "none":
+            parts.append(f"joint {name} {record[name]}")
+    if record.get("delay"):
+        parts.append(f"delay {record['delay']} control period{'s' if record['delay'] != 1 else ''}")
+    if record.get("quantisation"):
+        parts.append(f"inputs quantised to {record['quantisation']}")
+    if record.get("noise"):
+        q, v = record["noise"]
+        parts.append(f"noise {q:g} on q, {v:g} on v (seed {record.get('noise_seed', 0)})")
+    for key, on in (("push", "object"), ("base_push", "base")):
+        for p in record.get(key) or ():
+            wrench = ", ".join(f"{x:g}" for x in p["wrench"])
+            parts.append(f"push on the {on} ({wrench}) at {p['start']:g} s for {p['duration']:g} s")
+    return "; ".join(parts) if parts else "as modelled"

@@ -156,8 +156,12 @@ class SimulationResult:
         return np.asarray(self.meta["system"]["input_limit"], float)
 
     def saturated(self) -> np.ndarray:
-        """Boolean (n, nu): inputs that the saturation changed."""
-        return ~np.isclose(self.joint_torque, self.commanded_torque, rtol=1e-12, atol=1e-12)
+        """Boolean (n, nu): inputs commanded beyond their limits (:attr:`input_limit`), so saturated.
+
+        The command, not the applied input, is compared: a plant's delay or quantisation makes
+        the two differ without any saturation (coopid.plant).
+        """
+        return np.abs(self.commanded_torque) > self.input_limit * (1.0 + 1e-12)
 
     def settling_time(self, tolerance: float = SETTLING_TOLERANCE) -> float | None:
         """First time from which every object error stays under ``tolerance``; None if never."""

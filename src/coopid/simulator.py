@@ -39,7 +39,8 @@ import numpy as np
 
 from .control import State, check_model, controller_inputs, describe_controller
 from .defaults import CONTROL_PERIOD, SIM_DT, SIM_T_FINAL
-from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, pushing, total_momentum
+from .disturbances import active_pushes, check_timing, measured, measuring_twin, noise_draws, quantised
+from .dynamics import Terms, compute_terms, constraint_terms, forward_dynamics, kinetic_energy, total_momentum
 from .engine import use_compiled
 from .exceptions import InvalidArgument, UnknownName
 from .grasp import base_wrenches, split_wrench
@@ -184,8 +185,7 @@ def simulate(
         raise InvalidArgument("control_period", control_period, "'step', None or a multiple of dt")
     config = SimulationConfig(t_final=t_final, dt=dt, control_period=cp, baumgarte=baumgarte,
                               projection_tolerance=projection_tolerance)
-    if system.actuation_delay and config.hold_steps is None:
-        raise InvalidArgument("control_period", None, "a period: the plant's actuation delay counts control periods")
+    check_timing(system, config.t_final, None if config.hold_steps is None else config.control_period)
     trajectory = trajectory if trajectory is not None else getattr(controller, "trajectory", None)
     model = system.model
     q = system.q0.copy() if q0 is None else np.array(q0, dtype=float)
@@ -255,8 +255,9 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
     projections, status, residual = 0, Status.OK, 0.0
     u = u_cmd = np.zeros(system.nu)
     delay, line = system.actuation_delay, []
-    if delay and hold is None:
-        raise InvalidArgument("control_period", None, "a period: the plant's actuation delay counts control periods")
+    check_timing(system, config.t_final, None if hold is None else config.control_period)
+    noise = noise_draws(system, 0 if hold is None else (n - 1) // hold + 1)
+    sensed = measuring_twin(system) if noise is not None else None
     k = 0
     try:
         for k in range(n):
@@ -272,14 +273,19 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
                     break
             state = State(t, q, v, terms)
             if hold is None or k % hold == 0:
-                u_cmd, u = control(t, state)
+                if noise is not None:  # the controller reads the measured state (coopid.disturbances)
+                    qm, vm = measured(system, q, v, noise[k // hold])
+                    u_cmd, u = control(t, State(t, qm, vm, compute_terms(sensed, qm, vm)))
+                else:
+                    u_cmd, u = control(t, state)
                 if not np.all(np.isfinite(u)):
                     status = Status.NONFINITE_INPUT
                     break
                 if delay:  # the plant's actuation delay: the input computed `delay` samples ago
                     line.append(u)
                     u = line.pop(0) if len(line) > delay else np.zeros(system.nu)
-            push = pushing(system, t)
+                u = quantised(system, u)
+            push = active_pushes(system, t)
             vdot, lam = forward_dynamics(terms, u, bg, push)
             record(k, terms, u, u_cmd, vdot, lam)
             if k == n - 1:
@@ -328,7 +334,7 @@ def _run_compiled(system: System, controller: Any, config: SimulationConfig, tra
 
 def rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float,
                u: np.ndarray, control: Callable | None = None,
-               bg: tuple[float, float] = (0.0, 0.0), push: bool = False) -> tuple[np.ndarray, np.ndarray]:
+               bg: tuple[float, float] = (0.0, 0.0), push: tuple = ()) -> tuple[np.ndarray, np.ndarray]:
     """One RKMK4 step from stage 1 (state ``s1``, acceleration ``a1``): the step of :func:`simulate`.
 
     Each stage is ``q ⊕ theta`` (:func:`coopid.lie.integrate`) with ``theta' = dexp^{-1}(v)``,
@@ -343,7 +349,7 @@ def rkmk4_step(system: System, s1: State, a1: np.ndarray, dt: float,
         control: ``control(t, state) -> (commanded, applied)`` evaluated at every stage (a
             continuous-time input); None holds ``u``.
         bg: Baumgarte gains (kp, kd).
-        push: A plant's push acts over this step (:func:`coopid.dynamics.pushing`).
+        push: The plant's pushes acting over this step (:func:`coopid.disturbances.active_pushes`).
 
     Returns:
         (q, v) at the end of the step.

@@ -76,8 +76,11 @@ class System:
             None (the model's own dynamics ignore the URDF's damping and friction).
         actuation_delay: A plant's actuation delay [control periods]: the input applied at a
             control sample is the one computed that many samples before (zero before the first).
-        push: A plant's push on the object, ``(wrench, start, end)``: the wrench (d,) in world
-            axes at the object frame's origin, over the steps starting in [start, end) [s].
+        pushes: A plant's pushes (:class:`coopid.disturbances.Push`): wrenches on the object or
+            the base over time windows; empty for the model.
+        noise: A plant's measurement noise ``(sigma_q, sigma_v, seed)`` on the q and v the
+            controller reads (:func:`coopid.disturbances.noise_draws`), or None.
+        quantum: A plant's input quantisation, (nu,) steps (0: none), or None.
         initial_grasp: How the initial grasp was solved (a :class:`coopid.ik.IKSolution`, its
             ``report()`` says from which start each arm's solution came), or None when the
             initial angles were given.
@@ -105,7 +108,9 @@ class System:
     initial_grasp: Any = field(default=None, init=False, repr=False)
     passive: Any = field(default=None, init=False, repr=False)
     actuation_delay: int = field(default=0, init=False, repr=False)
-    push: Any = field(default=None, init=False, repr=False)
+    pushes: tuple = field(default=(), init=False, repr=False)
+    noise: Any = field(default=None, init=False, repr=False)
+    quantum: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         model, spec = self.model, self.spec

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..disturbances import noise_draws
 from ..plan import RunPlan
 from ..system import System
 from .structs import EngineRun, EngineSystem
@@ -76,24 +77,37 @@ class SystemArrays:
 
 
 def set_plant(run: RunArrays, system: Any) -> None:
-    """Give ``run`` the plant ``system``'s actuation delay and passive joint torques (coopid.plant)."""
-    run.struct.delay = int(getattr(system, "actuation_delay", 0) or 0)
-    push = getattr(system, "push", None)
-    if push is None:
-        run.struct.push = None
-    else:
-        run._keep["push"] = _floats(push[0])
-        run.struct.push = _ptr(run._keep["push"], _PD)
-        run.struct.push_start, run.struct.push_end = float(push[1]), float(push[2])
+    """Give ``run`` the plant ``system``'s differences (coopid.plant): delay, passive torques, pushes, noise."""
+    s, keep = run.struct, run._keep
+    s.delay = int(getattr(system, "actuation_delay", 0) or 0)
+    pushes = getattr(system, "pushes", ())
+    s.n_push = len(pushes)
+    if pushes:
+        keep["push_frame"] = _ints([p.frame for p in pushes])
+        keep["push_wrench"] = _floats([p.wrench for p in pushes])
+        keep["push_start"], keep["push_end"] = _floats([p.start for p in pushes]), _floats([p.end for p in pushes])
+        s.push_frame = _ptr(keep["push_frame"], _PI)
+        s.push_wrench, s.push_start, s.push_end = (_ptr(keep[k], _PD) for k in ("push_wrench", "push_start",
+                                                                                 "push_end"))
+    noise = noise_draws(system, s.n_steps // s.hold + 1 if s.hold else 0) if getattr(system, "noise", None) else None
+    s.noise, s.noise_rows = None, 0
+    if noise is not None:
+        keep["noise"] = _floats(noise)
+        s.noise, s.noise_rows = _ptr(keep["noise"], _PD), len(noise)
+    quantum = getattr(system, "quantum", None)
+    s.quantum = None
+    if quantum is not None:
+        keep["quantum"] = _floats(quantum)
+        s.quantum = _ptr(keep["quantum"], _PD)
     passive = getattr(system, "passive", None)
     if passive is None:
-        run.struct.damping = run.struct.friction = None
+        s.damping = s.friction = None
         return
     damping, friction, eps = passive
-    run._keep["damping"], run._keep["friction"] = _floats(damping), _floats(friction)
-    run.struct.damping = _ptr(run._keep["damping"], _PD)
-    run.struct.friction = _ptr(run._keep["friction"], _PD)
-    run.struct.friction_eps = float(eps)
+    keep["damping"], keep["friction"] = _floats(damping), _floats(friction)
+    s.damping = _ptr(keep["damping"], _PD)
+    s.friction = _ptr(keep["friction"], _PD)
+    s.friction_eps = float(eps)
 
 
 class RunArrays:

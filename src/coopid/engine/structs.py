@@ -62,8 +62,9 @@ class EngineRun(ctypes.Structure):
         ("kp_posture", _D), ("kd_posture", _D), ("posture_q", _PD), ("traj_stride", _I),
         ("traj_pose", _PD), ("traj_vel", _PD), ("traj_acc", _PD), ("control", CONTROL_FN),
         ("control_ctx", ctypes.c_void_p), ("control_buffers", ctypes.POINTER(ControlBuffers)),
-        ("damping", _PD), ("friction", _PD), ("friction_eps", _D), ("delay", _I), ("push", _PD),
-        ("push_start", _D), ("push_end", _D)]
+        ("damping", _PD), ("friction", _PD), ("friction_eps", _D), ("delay", _I), ("n_push", _I),
+        ("push_frame", _PI), ("push_wrench", _PD), ("push_start", _PD), ("push_end", _PD), ("noise", _PD),
+        ("noise_rows", _I), ("quantum", _PD)]
 
 
 #: The recorded arrays of ``CoopidEngineOut``, in order (SimulationResult's names).

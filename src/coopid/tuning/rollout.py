@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from ..defaults import BASE_KD, BASE_KP
+from ..disturbances import check_timing
 from ..exceptions import InvalidArgument, UnknownName
 from ..grasp import WRENCH_SPLITS
 from ..plan import RunPlan, SimulationConfig
@@ -173,6 +174,7 @@ class BatchRollout:
             if not isinstance(nominal, System) or (nominal.spec, nominal.base) != (s.spec, s.base):
                 raise InvalidArgument("plant", self.plant, "a coopid.Plant of the rollouts' system (its spec and base)")
             self.moving = self.plant.system
+            check_timing(self.moving, self.t_final, self.dt)  # the rollouts control every step
         if self.trajectory is None:
             self.trajectory = default_trajectory(s)
         if not callable(getattr(self.trajectory, "sample", None)):

@@ -112,9 +112,19 @@ struct CoopidEngineRun {
   double friction_eps;     // [rad/s]
   int delay;               // the plant's actuation delay [control periods]: the input applied at a sample
                            // is the one computed `delay` samples before (zero before the first)
-  const double* push;      // d: a push on the object (world axes, at the object frame's origin), or null,
-  double push_start;       // over the integration steps starting in [push_start, push_end) [s]
-  double push_end;
+  // the plant's pushes (coopid.disturbances.Push): push_frame[i] is pushed by push_wrench[i*d..]
+  // (world axes, at the frame's origin) over the integration steps starting in
+  // [push_start[i], push_end[i]) [s]
+  int n_push;
+  const int* push_frame;
+  const double* push_wrench;
+  const double* push_start;
+  const double* push_end;
+  // the plant's measurement noise: row j (2 nv: the tangent of q, then v) is added to the state
+  // the controller reads at control sample j; null: none (coopid.disturbances.noise_draws)
+  const double* noise;
+  int noise_rows;
+  const double* quantum;  // nu: the applied input is quantum * round(u / quantum) where > 0; null: none
 };
 
 // What a run returns (arrays of n_steps + 1 rows, the first `rows` filled).

@@ -178,9 +178,9 @@ void Dynamics::forward(const Terms& t, const VectorXd& u, double bg_kp, double b
   m.kkt->solve(m.fb.data(), m.fb.data() + nv, vdot.data(), lam.data());
 }
 
-void Dynamics::add_object_wrench(const double* w, VectorXd& tau) {
+void Dynamics::add_frame_wrench(int frame_id, const double* w, VectorXd& tau) {
   Impl& m = *impl_;
-  const auto& frame = m.model.frames[static_cast<pinocchio::FrameIndex>(s.object_frame)];
+  const auto& frame = m.model.frames[static_cast<pinocchio::FrameIndex>(frame_id)];
   const pinocchio::SE3 oMo = m.data.oMi[frame.parentJoint] * frame.placement;
   Eigen::Vector3d f = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
   for (int i = 0; i < d; ++i) {  // the system's axes of (fx fy fz mx my mz)

@@ -85,9 +85,9 @@ class Dynamics {
   void kkt_solve(const VectorXd& b, VectorXd& out);
   // The projection's velocity step v - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc v, on the factored terms
   void project_velocity(const Terms& t, VectorXd& v);
-  // coopid.dynamics.push_force: adds J_o^T w to tau for a wrench w (d: world axes at the object frame's
-  // origin), at the q of the last constraint_terms / full_terms (whose crba left oMi and J there)
-  void add_object_wrench(const double* w, VectorXd& tau);
+  // coopid.disturbances.push_force: adds J^T w to tau for a wrench w (d: world axes at the origin of
+  // frame `frame`), at the q of the last constraint_terms / full_terms (whose crba left oMi and J there)
+  void add_frame_wrench(int frame, const double* w, VectorXd& tau);
   // forward_dynamics on the factored matrix; `passive`: generalised forces added (the plant's
   // joint damping and friction), or null
   void forward(const Terms& t, const VectorXd& u, double bg_kp, double bg_kd, VectorXd& vdot, VectorXd& lam,

@@ -30,7 +30,11 @@ class Loop {
   // `run`: the settings the runs share (record, station keeping)
   Loop(const CoopidEngineSystem& plant, const CoopidEngineSystem* model, const CoopidEngineRun& run)
       : plant_(plant, run.record || run.station_keeping || (model == nullptr && plant.flying)),
-        model_(model ? std::make_unique<Dynamics>(*model, model->flying) : nullptr),
+        // the controller's model; with measurement noise and no model of its own, the plant's twin
+        // (its terms at the measured state, the plant's Pinocchio data left at the true state)
+        model_(model ? std::make_unique<Dynamics>(*model, model->flying)
+                     : run.noise ? std::make_unique<Dynamics>(plant, run.record || run.station_keeping || plant.flying)
+                                 : nullptr),
         ctrl_(model ? *model : plant),
         nv_(plant.nv), nu_(plant.nu), nc_(plant.d * plant.ng), d_(plant.d) {}
 
@@ -47,18 +51,20 @@ class Loop {
   // The controller at sample `idx` and state (q, v), whose plant terms `t` are factored
   bool control(int idx, const VectorXd& q, const VectorXd& v, Terms& t, VectorXd& u_cmd, VectorXd& u,
                VectorXd* err) {
-    if (r_->control) return call_back(idx, q, v, t, u_cmd, u);
     if (!model_) {
+      if (r_->control) return call_back(idx, q, v, t, plant_, u_cmd, u);
       ctrl_.command(idx, q, v, t, plant_, u_cmd, u, err);
       return true;
     }
     model_->full_terms(q, v, tm_);
+    if (r_->control) return call_back(idx, q, v, tm_, *model_, u_cmd, u);
     if (!model_->factor(tm_)) return false;
     ctrl_.command(idx, q, v, tm_, *model_, u_cmd, u, err);
     return true;
   }
   // A controller in Python (CoopidEngineRun::control) at sample `idx`; false when it raised
-  bool call_back(int idx, const VectorXd& q, const VectorXd& v, Terms& t, VectorXd& u_cmd, VectorXd& u) {
+  bool call_back(int idx, const VectorXd& q, const VectorXd& v, Terms& t, Dynamics& dyn, VectorXd& u_cmd,
+                 VectorXd& u) {
     const int stride = r_->traj_stride;
     const double time = (idx / stride + 0.5 * (idx % stride)) * r_->dt;  // t_k, t_k + dt/2, t_k + dt
     const CoopidControlBuffers& b = *r_->control_buffers;
@@ -66,7 +72,7 @@ class Loop {
     const auto put = [](double* dst, const auto& src) {
       Eigen::Map<RowMat>(dst, src.rows(), src.cols()) = src;
     };
-    plant_.fill_mass(t);  // M (in Pinocchio's data since crba) is the controller's to read
+    dyn.fill_mass(t);  // M (in Pinocchio's data since crba) is the controller's to read
     put(b.q, q);
     put(b.v, v);
     put(b.M, t.M);
@@ -97,18 +103,36 @@ class Loop {
     return true;
   }
   // The plant's generalised forces beyond S^T u at velocity v (and the q of the last terms): its
-  // passive joint torques -damping v - friction tanh(v / eps), and a push on the object when the
-  // step is one it acts over (coopid.dynamics.forward_dynamics); null when there are none
+  // passive joint torques -damping v - friction tanh(v / eps), and the pushes that act over the
+  // step (coopid.dynamics.forward_dynamics); null when there are none
   const VectorXd* passive_torque(const VectorXd& v) {
-    if (r_->damping == nullptr && !push_now_) return nullptr;
+    if (r_->damping == nullptr && pushing_.empty()) return nullptr;
     if (r_->damping != nullptr) {
       for (int i = 0; i < nv_; ++i)
         passive_[i] = -r_->damping[i] * v[i] - r_->friction[i] * std::tanh(v[i] / r_->friction_eps);
     } else {
       passive_.setZero();
     }
-    if (push_now_) plant_.add_object_wrench(r_->push, passive_);
+    for (const int i : pushing_) plant_.add_frame_wrench(r_->push_frame[i], r_->push_wrench + i * d_, passive_);
     return &passive_;
+  }
+  // coopid.disturbances.active_pushes: the pushes acting over the step that starts at tk
+  void find_pushes(double tk) {
+    pushing_.clear();
+    for (int i = 0; i < r_->n_push; ++i)
+      if (r_->push_start[i] - 1e-9 <= tk && tk < r_->push_end[i] - 1e-9) pushing_.push_back(i);
+  }
+  // coopid.disturbances.measured: the state the controller reads at control sample j
+  void measure(int j, const VectorXd& q, const VectorXd& v) {
+    const Eigen::Map<const VectorXd> row(r_->noise + static_cast<long>(j) * 2 * nv_, 2 * nv_);
+    dqm_ = row.head(nv_);
+    plant_.integrate(q, dqm_, qm_);
+    vm_ = v + row.tail(nv_);
+  }
+  // coopid.disturbances.quantised
+  void quantise(VectorXd& u) const {
+    for (int i = 0; i < nu_; ++i)
+      if (r_->quantum[i] > 0) u[i] = r_->quantum[i] * std::nearbyint(u[i] / r_->quantum[i]);
   }
   // coopid.simulator's delay line: the input computed now enters, the one computed `delay` samples
   // ago (zero before the first) comes out into u
@@ -130,7 +154,8 @@ class Loop {
   Controller ctrl_;
   const int nv_, nu_, nc_, d_;
   bool failed_ = false;  // the Python controller raised
-  bool push_now_ = false;  // the plant's push acts over this step (coopid.dynamics.pushing)
+  std::vector<int> pushing_;  // the plant's pushes acting over this step
+  VectorXd dqm_, qm_, vm_;    // the measured state (measurement noise)
   VectorXd passive_ = VectorXd::Zero(nv_);  // the plant's passive joint torques
   std::vector<VectorXd> line_;  // the actuation delay line (delay + 1 inputs)
   long written_ = 0;            // inputs written into it in this run
@@ -227,7 +252,9 @@ void Loop::loop(CoopidEngineOut& o) {
     }
     const bool sample = r.hold == 0 || k % r.hold == 0;
     if (sample) {
-      if (!control(k * stride, q, v, t, u_cmd, u, r.record ? nullptr : &e)) {
+      const bool noisy = r.noise != nullptr;
+      if (noisy) measure(k / r.hold, q, v);
+      if (!control(k * stride, noisy ? qm_ : q, noisy ? vm_ : v, t, u_cmd, u, r.record ? nullptr : &e)) {
         o.status = failed_ ? COOPID_CONTROLLER_ERROR : COOPID_SINGULAR;
         break;
       }
@@ -236,6 +263,7 @@ void Loop::loop(CoopidEngineOut& o) {
         break;
       }
       if (r.delay > 0) delay_input(u);
+      if (r.quantum != nullptr) quantise(u);
     }
     if (!r.record) {  // the fitness errors: the plant's object error at every sample
       if (!sample || model_) e = ctrl_.pose_error(r.traj_pose + static_cast<long>(k) * stride * ps, t.opose);
@@ -250,8 +278,8 @@ void Loop::loop(CoopidEngineOut& o) {
     // (the same KKT solve of the same terms) unless Baumgarte correction changes the right-hand side
     // or the controller's model is not the plant
     const double tk = k * dt;
-    push_now_ = r.push != nullptr && r.push_start - 1e-9 <= tk && tk < r.push_end - 1e-9;
-    const bool passive = r.damping != nullptr || push_now_;
+    find_pushes(tk);
+    const bool passive = r.damping != nullptr || !pushing_.empty();
     if (sample && !model_ && !bg && !r.control && !passive) ctrl_.affine(u, vdot, lam);
     else plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam, passive_torque(v));
     if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
