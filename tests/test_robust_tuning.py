@@ -78,3 +78,35 @@ def test_the_command_line_robust_tuning(tmp_path, capsys):
     record = json.loads((out / "tuning.json").read_text())
     assert record["config"]["scenarios"]["payload_mass_scale"] == [0.5, 2.0]
     assert record["held_out"]["aggregate"] == "q90"
+
+
+def test_friction_noise_and_push_scenarios_are_drawn_from_streams_of_their_own(paper):
+    """Adding friction, noise and push ranges leaves the payload and delay draws as they were;
+    each plant's friction, noise and push lie in their ranges, the pushes within the fitness
+    horizon, and a tuning scores them all (a push and noise change the fitness)."""
+    wide = Scenarios(count=4, seed=3, payload_mass_scale=(0.5, 2.0), delay=(0, 2), friction=(0.1, 0.3),
+                     noise=(1e-5, 1e-4), push=(5.0, 20.0))
+    plain, plants = SCENARIOS.plants(paper), wide.plants(paper)
+    assert [(p.payload_mass_scale, p.delay) for p in plain] == [(p.payload_mass_scale, p.delay) for p in plants]
+    for p in plants:
+        assert 0.1 <= p.friction <= 0.3 and 1e-5 <= p.noise[0] == p.noise[1] <= 1e-4
+        (w, start, duration), = p.push
+        assert 5.0 <= np.hypot(w[0], w[1]) <= 20.0 and w[2] == 0.0 and 0.1 <= start <= 0.3 and duration == 0.05
+    assert len({p.noise_seed for p in plants}) == 4
+    space, config = gain_space("paper", paper), fitness_config({})
+    X = np.array([[16.0, 10.0], [80.0, 12.0]])
+    assert np.all(np.abs(RobustProblem(paper, space, config, plants)(X).values
+                         - RobustProblem(paper, space, config, plain)(X).values) > 1e-6)
+    with pytest.raises(coopid.InvalidArgument, match="`push_start` must be a range"):
+        Scenarios(push=(1.0, 2.0), push_start=(0.3, 0.1))
+    with pytest.raises(coopid.InvalidArgument, match="`count` must be a whole number"):
+        Scenarios(count=0)
+
+
+def test_the_command_line_robust_flag_tunes_on_the_default_set(tmp_path, capsys):
+    out = tmp_path / "robust"
+    assert main(["tune", "--robust", "--scenarios", "2", "--scenario-noise", "0:1e-4", "--scenario-push", "0:10",
+                 "--popsize", "3", "--generations", "1", "--no-progress", "--no-validation", "--out", str(out)]) == 0
+    scenarios = json.loads((out / "tuning.json").read_text())["config"]["scenarios"]
+    assert scenarios["payload_mass_scale"] == [0.5, 2.0] and scenarios["delay"] == [0, 2]
+    assert scenarios["noise"] == [0.0, 1e-4] and scenarios["push"] == [0.0, 10.0]

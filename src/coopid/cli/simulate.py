@@ -104,10 +104,9 @@ def format_summary(result, out) -> str:
              + (f", kp {g['kp'][0]:g}, kd {g['kd'][0]:g}" if g else "")]
     plant = result.meta.get("plant")
     if isinstance(plant, dict):
-        mass = plant.get("object_mass", {})
-        lines.append(f"  plant               the object {mass.get('plant', float('nan')):g} kg where the controller's "
-                     f"model has {mass.get('model', float('nan')):g} kg; joint damping {plant.get('damping')}, "
-                     f"friction {plant.get('friction')}, actuation delay {plant.get('delay', 0)} periods")
+        from ..plant import differences_text
+
+        lines.append(f"  plant               {differences_text(plant)}")
     lines.append(f"  saved to            {out}")
     lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
     if s["final_error"] is not None and len(s["final_error"]) == 6:  # spatial: (p_d - p, log3(R_d R^T))

@@ -65,14 +65,28 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     tune.add_argument("--t-max", type=positive, default=FitnessConfig.t_max,
                       help=f"fitness horizon: the rollouts' duration [s], a multiple of their {FitnessConfig.dt:g} s "
                            f"step ({FitnessConfig.t_max:g}, the paper's)")
-    tune.add_argument("--scenarios", type=int_at_least(1), default=None, metavar="N",
-                      help="robust tuning: score every individual on N seeded plants drawn from the "
-                           "--scenario-* ranges, aggregated by --aggregate (coopid.tuning.robust)")
-    tune.add_argument("--scenario-payload", type=_pair(float), default=(1.0, 1.0), metavar="LO:HI",
-                      help="range of the scenarios' payload mass factor (1:1)")
-    tune.add_argument("--scenario-delay", type=_pair(int), default=(0, 0), metavar="LO:HI",
-                      help="range of the scenarios' actuation delay [control periods] (0:0)")
-    tune.add_argument("--aggregate", default="mean", metavar="mean|worst|qNN",
+    robust = tune.add_argument_group("robust tuning", "score every individual on seeded plants that differ from "
+                                                      "the model (coopid.tuning.robust; docs/plant.md)")
+    robust.add_argument("--robust", action="store_true",
+                        help=f"robust tuning on the default set: {ROBUST_DEFAULTS['scenarios']} plants, payload "
+                             f"factor {_text(ROBUST_DEFAULTS['scenario_payload'])}, delay "
+                             f"{_text(ROBUST_DEFAULTS['scenario_delay'])} periods (each overridden by its option)")
+    robust.add_argument("--scenarios", type=int_at_least(1), default=None, metavar="N",
+                        help="robust tuning: score every individual on N seeded plants drawn from the "
+                             "--scenario-* ranges, aggregated by --aggregate")
+    robust.add_argument("--scenario-payload", type=_pair(float), default=None, metavar="LO:HI",
+                        help="range of the scenarios' payload mass factor (1:1)")
+    robust.add_argument("--scenario-delay", type=_pair(int), default=None, metavar="LO:HI",
+                        help="range of the scenarios' actuation delay [control periods] (0:0)")
+    robust.add_argument("--scenario-friction", type=_pair(float), default=(0.0, 0.0), metavar="LO:HI",
+                        help="range of the scenarios' Coulomb friction on every arm joint [N m] (0:0)")
+    robust.add_argument("--scenario-noise", type=_pair(float), default=(0.0, 0.0), metavar="LO:HI",
+                        help="range of the scenarios' measurement noise on q and v (0:0)")
+    robust.add_argument("--scenario-push", type=_pair(float), default=(0.0, 0.0), metavar="LO:HI",
+                        help="range of a push on the object [N], in a random direction (0:0: none)")
+    robust.add_argument("--scenario-push-start", type=_pair(float), default=(0.1, 0.3), metavar="LO:HI",
+                        help="range of the push's start [s], within the fitness horizon (0.1:0.3); it lasts 0.05 s")
+    robust.add_argument("--aggregate", default="mean", metavar="mean|worst|qNN",
                       help="how the scenarios' fitness values are combined (mean; q90: 90th percentile)")
     tune.add_argument("--no-validation", action="store_true", help="skip the run with the tuned gains")
     tune.add_argument("--validation-t-final", type=positive, default=SIM_T_FINAL,
@@ -85,6 +99,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     tune.add_argument("--force", action="store_true", help="replace --out if it exists")
     tune.set_defaults(func=run)
     return tune
+
+
+#: What ``--robust`` tunes on when no --scenario* option says otherwise.
+ROBUST_DEFAULTS: dict[str, Any] = {"scenarios": 16, "scenario_payload": (0.5, 2.0), "scenario_delay": (0, 2)}
+
+
+def _text(pair: tuple) -> str:
+    return f"{pair[0]:g}:{pair[1]:g}"
 
 
 def _pair(kind):
@@ -163,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidArgument("--t-max", args.t_max, f"a multiple of the rollouts' step {FitnessConfig.dt:g} s")
     options = {"torque_limit": limit, "t_max": args.t_max, "plant": plant_from_args(system, args)}
     scenarios = None
-    if args.scenarios is not None:
+    if args.robust or args.scenarios is not None:
         from ..tuning.robust import Scenarios, aggregate_values
 
         try:
@@ -171,8 +193,16 @@ def run(args: argparse.Namespace) -> int:
         except InvalidArgument:
             raise InvalidArgument("--aggregate", args.aggregate, "mean, worst or a quantile q1 .. q100 (q90: the "
                                   "90th percentile)") from None
-        scenarios = Scenarios(count=args.scenarios, seed=args.seed, payload_mass_scale=args.scenario_payload,
-                              delay=args.scenario_delay)
+        defaults = ROBUST_DEFAULTS if args.robust else {"scenario_payload": (1.0, 1.0), "scenario_delay": (0, 0)}
+
+        def given(name: str):
+            value = getattr(args, name)
+            return value if value is not None else defaults[name]
+
+        scenarios = Scenarios(count=args.scenarios or ROBUST_DEFAULTS["scenarios"], seed=args.seed,
+                              payload_mass_scale=given("scenario_payload"), delay=given("scenario_delay"),
+                              friction=args.scenario_friction, noise=args.scenario_noise, push=args.scenario_push,
+                              push_start=args.scenario_push_start)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", TuningWarning)

@@ -2,7 +2,8 @@
 
 Gains tuned on the nominal model are tuned for a robot that does not exist. :class:`Scenarios`
 draws a seeded set of plants around the nominal system (:class:`coopid.Plant`: the payload's
-mass, the actuation delay, the joints' damping, each uniformly within a range), and
+mass, the actuation delay, the joints' damping and friction, the measurement noise, a push on
+the object, each uniformly within a range), and
 :class:`RobustProblem` scores every individual on all of them, the controller computing on the
 nominal model each time, and aggregates the fitness values: their ``"mean"``, their
 ``"worst"`` (largest), or a quantile (``"q90"``: the 90th percentile). An individual that
@@ -55,6 +56,14 @@ class Scenarios:
         payload_mass_scale: Range of the payload's mass (and rotational inertia) factor.
         delay: Range of the actuation delay [whole control periods], both ends included.
         damping: Range of the viscous damping of every arm joint [N m s/rad].
+        friction: Range of the Coulomb friction of every arm joint [N m].
+        noise: Range of the measurement noise's standard deviation on q and v (each plant's
+            noise with a seed of its own).
+        push: Range of a push's force on the object [N], in a random direction (in the plane of
+            a planar system; spatial: any), (0, 0): none.
+        push_start: Range of its start [s] (the default lies within the paper's 0.5 s fitness
+            horizon; a push must start within the rollouts).
+        push_duration: Its duration [s].
     """
 
     count: int = 8
@@ -62,28 +71,66 @@ class Scenarios:
     payload_mass_scale: tuple[float, float] = (1.0, 1.0)
     delay: tuple[int, int] = (0, 0)
     damping: tuple[float, float] = (0.0, 0.0)
+    friction: tuple[float, float] = (0.0, 0.0)
+    noise: tuple[float, float] = (0.0, 0.0)
+    push: tuple[float, float] = (0.0, 0.0)
+    push_start: tuple[float, float] = (0.1, 0.3)
+    push_duration: float = 0.05
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.count, int) and self.count >= 1):
+        if not (isinstance(self.count, int) and not isinstance(self.count, bool) and self.count >= 1):
             raise InvalidArgument("count", self.count, "a whole number of scenarios, 1 or more")
         if not isinstance(self.seed, int):
             raise InvalidArgument("seed", self.seed, "an integer")
         object.__setattr__(self, "payload_mass_scale", _range("payload_mass_scale", self.payload_mass_scale))
         object.__setattr__(self, "delay", _range("delay", self.delay, integer=True))
-        object.__setattr__(self, "damping", _range("damping", self.damping))
+        for name in ("damping", "friction", "noise", "push", "push_start"):
+            object.__setattr__(self, name, _range(name, getattr(self, name)))
         if self.payload_mass_scale[0] <= 0:
             raise InvalidArgument("payload_mass_scale", self.payload_mass_scale, "a range of positive factors")
+        d = self.push_duration
+        if not (isinstance(d, (int, float)) and math.isfinite(d) and d > 0):
+            raise InvalidArgument("push_duration", d, "a positive duration [s]")
 
     def plants(self, system: System, held_out: bool = False) -> list[Plant]:
-        """The plants of ``system`` (``held_out``: another, independent draw of as many)."""
-        rng = np.random.default_rng([self.seed, 1 if held_out else 0])
+        """The plants of ``system`` (``held_out``: another, independent draw of as many).
+
+        The payload, delay and damping come from one stream of the seed, and friction, noise
+        and the push each from a stream of its own, so a range added to a set leaves the
+        other draws as they were.
+        """
+        stream = 1 if held_out else 0
+        rng = np.random.default_rng([self.seed, stream])
+        extra = {name: np.random.default_rng([self.seed, stream, i + 1])
+                 for i, name in enumerate(("friction", "noise", "push"))}
         out = []
         for _ in range(self.count):
             scale = float(rng.uniform(*self.payload_mass_scale))
             delay = int(rng.integers(self.delay[0], self.delay[1] + 1))
             damping = float(rng.uniform(*self.damping))
-            out.append(Plant(system, payload_mass_scale=scale, delay=delay, damping=damping if damping else "none"))
+            kwargs: dict[str, Any] = {}
+            if self.friction[1] > 0:
+                kwargs["friction"] = float(extra["friction"].uniform(*self.friction)) or "none"
+            if self.noise[1] > 0:
+                sigma = float(extra["noise"].uniform(*self.noise))
+                kwargs.update(noise=sigma or None, noise_seed=int(extra["noise"].integers(2**31)))
+            if self.push[1] > 0:
+                kwargs["push"] = self._push(system, extra["push"])
+            out.append(Plant(system, payload_mass_scale=scale, delay=delay, damping=damping if damping else "none",
+                             **kwargs))
         return out
+
+    def _push(self, system: System, rng: np.random.Generator) -> tuple[tuple[float, ...], float, float]:
+        force = float(rng.uniform(*self.push))
+        start = float(rng.uniform(*self.push_start))
+        if system.spatial:
+            direction = rng.standard_normal(3)
+            direction /= np.linalg.norm(direction)
+            wrench = (*(force * direction), 0.0, 0.0, 0.0)
+        else:
+            angle = rng.uniform(0.0, 2 * math.pi)
+            wrench = (force * math.cos(angle), force * math.sin(angle), 0.0)
+        return tuple(float(x) for x in wrench), start, float(self.push_duration)
 
     def describe(self) -> dict[str, Any]:
         """The set's settings, for the tuning record."""

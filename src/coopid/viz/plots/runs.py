@@ -63,7 +63,8 @@ def run_label(result: SimulationResult) -> str:
 
     Returns:
         For example "system 'paper', free-floating base, kp 16, kd 10"; a free-flying base
-        adds its station-keeping gains, a diverged run "- diverged at ... s".
+        adds its station-keeping gains, a plant that differs from the model its first
+        difference ("; plant: object 3 kg (model 2 kg)"), a diverged run "- diverged at ... s".
     """
     sys_ = result.meta.get("system", {})
     base = sys_.get("base", "?")
@@ -71,6 +72,12 @@ def run_label(result: SimulationResult) -> str:
     gains = _gains_text(result.meta)
     if gains:
         text += ", " + gains
+    plant = result.meta.get("plant")
+    if isinstance(plant, dict):  # a plant that differs from the controller's model (coopid.Plant)
+        from ...plant import differences_text
+
+        parts = differences_text(plant).split("; ")
+        text += f"; plant: {parts[0]}" + (f" (+{len(parts) - 1} more)" if len(parts) > 1 else "")
     if result.diverged:
         text += f" - diverged at {result.t[-1]:.3f} s"
     return text

@@ -22,7 +22,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "ARROW_LENGTH", "CAMERA_ASPECT", "CAMERA_FOV", "DEFAULT_FPS", "DEFAULT_SPACING", "LABEL",
     "MAX_TRAIL_PIECES", "SUBLABEL", "Z_ARROW", "Z_GHOST", "Z_PATH", "Z_TRAIL", "Z_TRIAD",
-    "arrow_pose", "label_em", "label_height", "sublabel_text", "trail_pieces",
+    "arrow_pose", "label_em", "label_height", "label_lines", "plant_lines", "sublabel_text", "trail_pieces",
 ]
 
 #: Animation frames per second of simulated time.
@@ -47,6 +47,34 @@ def sublabel_text(run: LoadedRun) -> str:
     return f"{run.system.spec.name} system, {run.system.base} base"
 
 
+#: The most lines a run's plant takes under its labels (the rest in the last, as "...").
+PLANT_LINES = 3
+
+
+def plant_lines(run: LoadedRun) -> list[str]:
+    """The lines under a run's sublabel saying how its plant differed from the model (none: no plant).
+
+    One difference per line (:func:`coopid.plant.differences_text`), at most :data:`PLANT_LINES`.
+    """
+    from ...plant import differences_text
+
+    record = run.result.meta.get("plant") if isinstance(run.result.meta, dict) else None
+    if not isinstance(record, dict):
+        return []
+    parts = differences_text(record).split("; ")
+    if parts == ["as modelled"]:
+        return ["plant as modelled"]
+    if len(parts) > PLANT_LINES:
+        parts = parts[:PLANT_LINES - 1] + [f"and {len(parts) - PLANT_LINES + 1} more differences"]
+    return [f"plant: {parts[0]}", *parts[1:]]
+
+
+def label_lines(run: LoadedRun) -> list[tuple[str, str, tuple[float, int]]]:
+    """The text lines above a run, bottom first: (node name, text, (width, font))."""
+    plant = [(f"plant{i}", text, SUBLABEL) for i, text in enumerate(reversed(plant_lines(run)))]
+    return [*plant, ("sublabel", sublabel_text(run), SUBLABEL), ("label", run.label, LABEL)]
+
+
 def label_em(text: str, width: float, font: int) -> float:
     """Approximate font size [m] of a label once the viewer has shrunk it to fit."""
     px = min(float(font), 256.0 / max(0.56 * len(text), 1e-9))  # ~0.56 em per character
@@ -55,8 +83,8 @@ def label_em(text: str, width: float, font: int) -> float:
 
 def label_height(runs: Sequence[LoadedRun]) -> float:
     """Height [m] the two labels of the tallest run take above it."""
-    return max(0.12 + 1.02 * (label_em(r.label, *LABEL) + label_em(sublabel_text(r), *SUBLABEL))
-               + 0.1 for r in runs)
+    return max(0.12 + sum(1.02 * label_em(text, *size) + 0.05 for _, text, size in label_lines(r)) + 0.05
+               for r in runs)
 
 
 def trail_pieces(n: int) -> list[tuple[int, int]]:

@@ -28,8 +28,6 @@ from .layout import (
     CAMERA_FOV,
     DEFAULT_FPS,
     DEFAULT_SPACING,
-    LABEL,
-    SUBLABEL,
     Z_GHOST,
     Z_PATH,
     Z_TRAIL,
@@ -37,7 +35,7 @@ from .layout import (
     arrow_pose,
     label_em,
     label_height,
-    sublabel_text,
+    label_lines,
     trail_pieces,
 )
 from .runs import LoadedRun, RunInfo, load_runs
@@ -327,7 +325,7 @@ def _draw_run(node, fr: Frames, run: LoadedRun, lo, hi, opts: Options,
     # label above the run: its name, and system and base underneath. meshcat draws text
     # on a 256 px square canvas, centred, baseline at the middle, shrunk to fit its width.
     cx, y = float(lo[0] + hi[0]) / 2, float(hi[1]) + 0.12
-    for key, text, (width, font) in (("sublabel", sublabel_text(run), SUBLABEL), ("label", run.label, LABEL)):
+    for key, text, (width, font) in label_lines(run):
         em = label_em(text, width, font)
         y += 0.22 * em  # room for descenders below the baseline
         node[key].set_object(PlaneGeometry(width, width),

@@ -21,7 +21,7 @@ import numpy as np
 from .animation import animate_run
 from .collada import DaeObject
 from .geometry import PlaneGeometry, TextTexture, rgb, translation
-from .layout import CAMERA_ASPECT, CAMERA_FOV, LABEL, SUBLABEL, label_em, sublabel_text, trail_pieces
+from .layout import CAMERA_ASPECT, CAMERA_FOV, label_em, label_lines, trail_pieces
 from .spatial_geometry import arrow3d, pose_matrix, tube
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -178,7 +178,7 @@ def draw_spatial_run(node, fr: Frames, run: LoadedRun, lo, hi, direction, wrench
     turn = _facing(direction)
     cx, cy = float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2
     z = float(hi[2]) + 0.05
-    for key, text, (width, font) in (("sublabel", sublabel_text(run), SUBLABEL), ("label", run.label, LABEL)):
+    for key, text, (width, font) in label_lines(run):
         width = width * LABEL_SCALE
         em = label_em(text, width, font)
         z += 0.22 * em
