@@ -86,6 +86,19 @@ def test_killed_dask_worker_is_rescheduled(fixed_system, dask_cluster, tmp_path)
     client.wait_for_workers(2, timeout=60)
 
 
+def test_every_dask_worker_gets_a_chunk():
+    """distributed 2025.4 to 2026.6 list at most five workers in scheduler_info() unless asked for all:
+    a population is still split over all of them."""
+    class CappedClient:  # those versions' scheduler_info, on a cluster of eight workers
+        def submit(self, fn, *args):
+            raise AssertionError("not called")
+
+        def scheduler_info(self, n_workers=5):
+            return {"workers": {f"tcp://w{i}": {} for i in range(8 if n_workers == -1 else min(n_workers, 8))}}
+
+    assert ExecutorEvaluator(CappedClient()).workers == 8
+
+
 def test_unreachable_scheduler_fails_fast():
     start = time.monotonic()
     with pytest.raises(coopid.CoopidError, match="cannot reach the Dask scheduler"):

@@ -134,7 +134,8 @@ class ExecutorEvaluator:
         self.executor, self.owns = executor, owns
         if workers is None:
             info = getattr(executor, "scheduler_info", None)
-            workers = len(info().get("workers", {})) if callable(info) else 1
+            # n_workers=-1: all of them (distributed 2025.4 to 2026.6 list five unless asked; older ones ignore it)
+            workers = len(info(n_workers=-1).get("workers", {})) if callable(info) else 1
         self.workers = max(1, int(workers))
 
     def __call__(self, problem: FitnessProblem, X: np.ndarray) -> FitnessBatch:
