@@ -48,7 +48,8 @@ from .spec import BASE_MODES, SystemSpec
 from .system import System
 from .system_file import is_system_file
 
-__all__ = ["MOBILITY_MODES", "check_against_model", "load_system", "object_mobility", "system_from_meta"]
+__all__ = ["MOBILITY_MODES", "cached_system", "check_against_model", "load_system", "object_mobility",
+           "system_from_meta"]
 
 #: What :func:`load_system` does when the arms cannot move the object in every direction.
 MOBILITY_MODES = ("error", "warn", "ignore")
@@ -161,6 +162,23 @@ def load_system(spec: str | os.PathLike | SystemSpec = "paper", base: str = "fix
     system = System(spec=spec, base=base, model=model, visual_model=geom, q0=ik.q if ik else q0)
     system.initial_grasp = ik
     return _finish(system, mobility)
+
+
+def cached_system(spec: SystemSpec, base: str) -> System:
+    """``load_system(spec, base=base, visual=False)``, loaded once per process.
+
+    What unpickling a tuning's problems and plants on a worker uses: every population sent
+    there carries the specs, and a spatial system takes about a second to load. The system is
+    shared by every caller, so it is read, never changed (its Pinocchio data is scratch space).
+    """
+    key = (hash(repr(spec)), base)
+    system = _SYSTEMS.get(key)
+    if system is None:  # no meshes: a rollout does not draw
+        system = _SYSTEMS[key] = load_system(spec, base=base, visual=False)
+    return system
+
+
+_SYSTEMS: dict[tuple[int, str], System] = {}
 
 
 def _needs_grasp_solve(spec: SystemSpec) -> bool:

@@ -313,23 +313,39 @@ class Plant:
                 "noise_seed": self.noise_seed, "push": windows(self.push), "base_push": windows(self.base_push),
                 **({"damping_values": passive[0].tolist(), "friction_values": passive[1].tolist()} if passive else {})}
 
-    # pickling (a tuning's worker processes): the nominal system's spec and base mode and the
-    # differences; the nominal system is loaded again on the other side (without meshes)
-    def __getstate__(self) -> dict[str, Any]:
+    # pickling (a tuning's worker processes, Dask): the nominal system's spec and base mode and
+    # the differences; the other side builds the plant once per process (_plant_from_state)
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]:
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init and f.name != "nominal"}
-        return {"spec": self.nominal.spec, "base": self.nominal.base, **fields}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        from .loading import load_system
-
-        state = dict(state)
-        nominal = load_system(state.pop("spec"), base=state.pop("base"), visual=False)
-        self.__init__(nominal, **state)
+        return _plant_from_state, ({"spec": self.nominal.spec, "base": self.nominal.base, **fields},)
 
     def replace(self, **changes: Any) -> Plant:
         """This plant with some differences changed."""
         fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
         return Plant(**{**fields, **changes})
+
+
+def _plant_from_state(state: dict[str, Any]) -> Plant:
+    """The plant a pickle describes, built once per process.
+
+    Every population a worker receives carries its plants; a Plant is immutable, so one object
+    serves them all.
+    """
+    from .loading import cached_system
+
+    key = repr(state)
+    plant = _PLANTS.get(key)
+    if plant is None:
+        state = dict(state)
+        nominal = cached_system(state.pop("spec"), state.pop("base"))
+        plant = Plant(nominal, **state)
+        if len(_PLANTS) >= 256:
+            _PLANTS.pop(next(iter(_PLANTS)))
+        _PLANTS[key] = plant
+    return plant
+
+
+_PLANTS: dict[str, Plant] = {}
 
 
 def differences_text(record: dict[str, Any]) -> str:

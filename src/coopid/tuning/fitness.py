@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import json
 import math
+import uuid
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
@@ -242,12 +243,18 @@ class FitnessProblem:
         if self.space.base and self.system.base != "flying":
             raise InvalidArgument("space", self.space.name, "a space without base gains unless the base is flying")
         self._rollout: BatchRollout | None = None
+        self._token = uuid.uuid4().hex  # names the problem on workers and to Dask
 
     @property
     def rollout(self) -> BatchRollout:
-        """The :class:`BatchRollout` of the problem (built on first use)."""
+        """The :class:`BatchRollout` of the problem (built on first use, once per process)."""
         if self._rollout is None:
-            self._rollout = self.config.rollout(self.system)
+            self._rollout = _WORKER_ROLLOUTS.get(self._token)
+            if self._rollout is None:
+                self._rollout = self.config.rollout(self.system)
+                if len(_WORKER_ROLLOUTS) >= 64:
+                    _WORKER_ROLLOUTS.pop(next(iter(_WORKER_ROLLOUTS)))
+                _WORKER_ROLLOUTS[self._token] = self._rollout
         return self._rollout
 
     def __call__(self, X: np.ndarray) -> FitnessBatch:
@@ -267,26 +274,27 @@ class FitnessProblem:
                 **{k: list(getattr(c, k)) for k in ("q0", "v0") if getattr(c, k) is not None},
                 **({"plant": c.plant.describe()} if c.plant is not None else {})}
 
-    # pickling: ship the spec and base mode, rebuild the Pinocchio model on the other side
+    # pickling: ship the spec and base mode, rebuild the Pinocchio model on the other side (once
+    # per process, and the rollout once per problem: every population a worker receives
+    # carries the problem)
     def __getstate__(self) -> dict:
-        return {"spec": self.system.spec, "base": self.system.base, "space": self.space, "config": self.config}
+        return {"spec": self.system.spec, "base": self.system.base, "space": self.space, "config": self.config,
+                "token": self._token}
 
     def __setstate__(self, state: dict) -> None:
-        from ..loading import load_system
+        from ..loading import cached_system
 
-        self.system = _cached_system(state["spec"], state["base"], load_system)
+        self.system = cached_system(state["spec"], state["base"])
         self.space, self.config, self._rollout = state["space"], state["config"], None
+        self._token = state.get("token") or uuid.uuid4().hex
+
+    def __dask_tokenize__(self) -> tuple[str, str]:
+        """Dask's name of the problem (else Dask pickles it to name every task)."""
+        return "coopid.FitnessProblem", self._token
 
 
-_SYSTEMS: dict[tuple[int, str], System] = {}
 _ROLLOUTS: dict[tuple, BatchRollout] = {}  # reused by gain_fitness() calls
-
-
-def _cached_system(spec, base, load):
-    key = (hash(repr(spec)), base)
-    if key not in _SYSTEMS:  # no meshes: a rollout does not draw (about a second per spatial arm)
-        _SYSTEMS[key] = load(spec, base=base, visual=False)
-    return _SYSTEMS[key]
+_WORKER_ROLLOUTS: dict[str, BatchRollout] = {}  # each problem's rollout, by its token
 
 
 def _rollout_key(system: System, c: FitnessConfig) -> tuple:

@@ -180,6 +180,10 @@ class RobustProblem:
         self.plants = [p.config.plant for p in self.problems]
         self.rollouts_per_individual = len(self.problems)
 
+    def __dask_tokenize__(self) -> tuple[str, ...]:
+        """Dask's name of the problem: its scenarios' problems' (else Dask pickles it to name every task)."""
+        return ("coopid.RobustProblem", self.aggregate, *(p.__dask_tokenize__()[1] for p in self.problems))
+
     @property
     def rollout(self) -> Any:
         """The first scenario's rollout (its trajectory, initial state and path are every scenario's)."""
