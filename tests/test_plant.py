@@ -49,6 +49,43 @@ def test_the_steady_state_error_of_a_wrong_payload_is_the_models_prediction(vert
     assert record["object_mass"] == {"model": 2.0, "plant": 3.0} and record["payload_mass_scale"] == 1.5
 
 
+def test_the_redundant_panda_pairs_payload_error_is_the_models_prediction_with_its_posture_task():
+    """The Panda pair (14 joints, 8 grasp-consistent velocities for 6 object coordinates: each
+    arm's self-motion left to the posture task) holding its pose under gravity with the box
+    50 % heavier (kp 16, kd 10, posture 4/4, no torque limit, 12 s). J_o N is 6 x 8, so Lambda
+    of the non-redundant formula does not exist; what holds is its inverse,
+    Lambda_r^-1 = (J_o N) (N^T M N)^-1 (J_o N)^T: at rest the model's reduced dynamics turn the
+    commanded u into accelerations xi' = -(N^T M N)^-1 N^T J_o^T w (the plant is at rest, the
+    unmodelled weight balancing them), whatever the posture task asks of the null space, and the
+    primary task makes J_o N xi' = kp e exactly, so e = -Lambda_r^-1 w / kp. It reduces to the
+    non-redundant formula when J_o N is square. Compared: the six components of the final
+    object error (position and rotation, world axes) with the prediction at the final state,
+    J_o^T w checked against the difference of Pinocchio's generalised gravity of the model and
+    the plant. Measured: 3.4e-11 relative (7.5e-13 after 20 s)."""
+    import pinocchio as pin
+
+    system = coopid.load_system("panda-pair", base="fixed", gravity=(0.0, 0.0, -9.81), visual=False)
+    plant = coopid.Plant(system, payload_mass_scale=1.5)
+    kp = 16.0
+    hold = coopid.ConstantPose(tuple(system.object_pose(system.q0)))
+    ctrl = coopid.CooperativeController(system, hold, kp=kp, kd=10.0, torque_limit=math.inf)
+    assert ctrl.posture_gains is not None
+    result = coopid.simulate(system, ctrl, t_final=12.0, plant=plant)
+    assert not result.diverged
+    q = result.q[-1]
+    terms = coopid.compute_terms(system, q, np.zeros(system.model.nv))
+    N = scipy.linalg.null_space(terms.Jc)
+    assert N.shape[1] == 8  # redundant: two self-motions beyond the object's six
+    w = np.array([0.0, 0.0, -plant.payload_mass_change * 9.81, 0.0, 0.0, 0.0])  # at the box's centre
+    g_model = pin.computeGeneralizedGravity(system.model, system.model.createData(), q)
+    g_plant = pin.computeGeneralizedGravity(plant.system.model, plant.system.model.createData(), q)
+    np.testing.assert_allclose(terms.J_object.T @ w, g_model - g_plant, atol=1e-12)
+    A = terms.J_object @ N
+    predicted = -A @ np.linalg.solve(N.T @ terms.M @ N, A.T @ w) / kp
+    assert predicted[2] > 0.03  # the box sags 3.1 cm
+    np.testing.assert_allclose(result.object_error[-1], predicted, rtol=0, atol=1e-6 * np.abs(predicted).max())
+
+
 @pytest.mark.parametrize("engine", ["compiled", "python"])
 def test_a_plant_equal_to_the_model_changes_nothing(engine, fixed_system):
     ctrl = coopid.CooperativeController(fixed_system, kp=16.0, kd=10.0)
