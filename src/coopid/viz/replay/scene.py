@@ -28,6 +28,7 @@ from .layout import (
     CAMERA_FOV,
     DEFAULT_FPS,
     DEFAULT_SPACING,
+    Z_ARROW,
     Z_GHOST,
     Z_PATH,
     Z_TRAIL,
@@ -38,6 +39,7 @@ from .layout import (
     label_lines,
     trail_pieces,
 )
+from .pushes import animate_pushes, draw_pushes, push_arrows
 from .runs import LoadedRun, RunInfo, load_runs
 from .scene_spatial import (
     ARROW_LENGTH_3D,
@@ -195,6 +197,10 @@ def draw(viewer, runs: list[LoadedRun], opts: Options, name: str) -> tuple[list[
         node.set_transform(translation(off[0], off[1]))
         _draw_run(node, fr, run, lo, hi, opts, scale, mg)
         animate_run(anim, root, node_name, fr, opts.fps, opts.wrenches, scale)
+        pushes = push_arrows(run)
+        if pushes:  # a plant's pushes (coopid.Plant)
+            draw_pushes(node, pushes, PUSH_LENGTH, mg)
+            animate_pushes(anim, root, node_name, fr, opts.fps, pushes, PUSH_LENGTH, lift=Z_ARROW)
         infos.append(RunInfo(label=run.label, source=run.source, system=run.system.spec.name,
                              base=run.system.base, offset=off, duration=float(fr.times[-1]),
                              frames=len(fr.times), node=f"{root.path.lower()}/{node_name}"))
@@ -236,11 +242,19 @@ def _draw_spatial(viewer, runs: list[LoadedRun], frames: list[Frames], opts: Opt
         node.set_transform(translation(*off))
         draw_spatial_run(node, fr, run, blo, bhi, direction, opts.wrenches, scale, mg)
         animate_spatial(anim, root, node_name, fr, opts.fps, opts.wrenches, scale)
+        pushes = push_arrows(run)
+        if pushes:
+            draw_pushes(node, pushes, PUSH_LENGTH_3D, mg)
+            animate_pushes(anim, root, node_name, fr, opts.fps, pushes, PUSH_LENGTH_3D)
         infos.append(RunInfo(label=run.label, source=run.source, system=run.system.spec.name,
                              base=run.system.base, offset=(float(off[0]), float(off[1])), duration=float(fr.times[-1]),
                              frames=len(fr.times), node=f"{root.path.lower()}/{node_name}"))
     viewer.set_animation(anim, play=opts.play, repetitions=1)
     return infos, scale if opts.wrenches else None
+
+
+#: Length of a push's arrow [m]: planar scenes, spatial ones.
+PUSH_LENGTH, PUSH_LENGTH_3D = 0.6, 0.2
 
 
 def _camera(viewer, centre: np.ndarray, size: np.ndarray, reach: float) -> None:
