@@ -302,3 +302,17 @@ def test_a_plant_pickles_to_the_same_plant(fixed_system):
     jid = fixed_system.model.getJointId("object_root_joint")
     assert again.system.model.inertias[jid] == plant.system.model.inertias[jid]
     np.testing.assert_array_equal(again.system.passive[0], plant.system.passive[0])
+
+
+def test_every_result_states_its_plant_the_model_by_default(fixed_system):
+    """A run without a plant records the model's own: no damping or friction (the stated
+    defaults), no delay, noise, quantisation or push; a plant's own system passed as the system
+    records the plant that built it."""
+    ctrl = coopid.CooperativeController(fixed_system, kp=16.0, kd=10.0)
+    record = coopid.simulate(fixed_system, ctrl, t_final=0.1).meta["plant"]
+    assert (record["damping"], record["friction"], record["delay"], record["noise"], record["push"]) == (
+        "none", "none", 0, None, [])
+    assert coopid.plant.differences_text(record) == "as modelled"
+    plant = coopid.Plant(fixed_system, delay=1)
+    moved = coopid.simulate(plant.system, coopid.CooperativeController(plant.system, kp=16.0, kd=10.0), t_final=0.1)
+    assert moved.meta["plant"]["delay"] == 1

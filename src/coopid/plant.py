@@ -149,6 +149,8 @@ class Plant:
         self._passive_vector("damping", self.damping, self.nominal.model.damping)  # checked here
         self._passive_vector("friction", self.friction, self.nominal.model.friction)
         object.__setattr__(self, "system", self._build())
+        if self.system is not self.nominal:
+            self.system.plant_record = self.describe()
 
     @property
     def object_link(self) -> str:

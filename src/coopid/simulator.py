@@ -155,7 +155,9 @@ def simulate(
             run (tested to 1e-9); ``meta["engine"]`` says which ran.
         plant: A :class:`~coopid.plant.Plant` of ``system``: the robot that moves differs from
             ``system``, which stays the controller's model (a controller built on ``system``
-            computes on it); ``meta["plant"]`` records the differences. None: ``system`` moves.
+            computes on it); ``meta["plant"]`` records the differences. None: ``system`` moves,
+            and ``meta["plant"]`` records the model itself (no joint damping or friction, no
+            delay, noise or push: the defaults, stated in every result).
         joint_limits: ``"report"`` (default): ``meta["joint_limits"]`` (and the summary) count
             the samples and name the arm joints outside their URDF position and velocity limits
             (:mod:`coopid.joint_limits`; the dynamics do not enforce them); ``"stop"``: the run
@@ -168,13 +170,14 @@ def simulate(
     """
     if not isinstance(system, System):
         raise InvalidArgument("system", system, "a coopid System (from coopid.load_system)")
-    plant_record = None
-    if plant is not None:
-        from .plant import Plant
+    from .plant import Plant
 
+    if plant is not None:
         if not isinstance(plant, Plant) or plant.nominal is not system:
             raise InvalidArgument("plant", plant, "a coopid.Plant of the system passed (Plant(system, ...))")
         plant_record, system = plant.describe(), plant.system
+    else:  # every result states its plant: the model itself by default (no joint damping or friction, ...)
+        plant_record = system.plant_record or Plant(system).describe()
     if not callable(controller):
         raise InvalidArgument("controller", controller, "a callable controller(t, state) -> inputs")
     if joint_limits not in JOINT_LIMIT_MODES:
@@ -221,7 +224,7 @@ def simulate(
         trajectory=trajectory.describe() if hasattr(trajectory, "describe") else repr(trajectory),
         diverged=stopped, reason=why, joint_limits=limits, wall_time=wall, projections=end.projections,
         seed=seed, engine="compiled" if compiled else "python",
-        **({"plant": plant_record} if plant_record is not None else {}),
+        plant=plant_record,
     )
 
 

@@ -81,6 +81,8 @@ class System:
         noise: A plant's measurement noise ``(sigma_q, sigma_v, seed)`` on the q and v the
             controller reads (:func:`coopid.disturbances.noise_draws`), or None.
         quantum: A plant's input quantisation, (nu,) steps (0: none), or None.
+        plant_record: The :meth:`coopid.Plant.describe` of the plant that built this system, or
+            None (the system is a model).
         initial_grasp: How the initial grasp was solved (a :class:`coopid.ik.IKSolution`, its
             ``report()`` says from which start each arm's solution came), or None when the
             initial angles were given.
@@ -111,6 +113,7 @@ class System:
     pushes: tuple = field(default=(), init=False, repr=False)
     noise: Any = field(default=None, init=False, repr=False)
     quantum: Any = field(default=None, init=False, repr=False)
+    plant_record: Any = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         model, spec = self.model, self.spec

@@ -106,7 +106,9 @@ def format_summary(result, out) -> str:
     if isinstance(plant, dict):
         from ..plant import differences_text
 
-        lines.append(f"  plant               {differences_text(plant)}")
+        text = differences_text(plant)
+        if text != "as modelled":  # every run records its plant; a summary names only one that differs
+            lines.append(f"  plant               {text}")
     lines.append(f"  saved to            {out}")
     lines.append(f"  simulated           {s['t_final']:.3f} s in {s['samples']} samples")
     if s["final_error"] is not None and len(s["final_error"]) == 6:  # spatial: (p_d - p, log3(R_d R^T))

@@ -77,7 +77,8 @@ def run_label(result: SimulationResult) -> str:
         from ...plant import differences_text
 
         parts = differences_text(plant).split("; ")
-        text += f"; plant: {parts[0]}" + (f" (+{len(parts) - 1} more)" if len(parts) > 1 else "")
+        if parts != ["as modelled"]:
+            text += f"; plant: {parts[0]}" + (f" (+{len(parts) - 1} more)" if len(parts) > 1 else "")
     if result.diverged:
         text += f" - diverged at {result.t[-1]:.3f} s"
     return text

@@ -62,8 +62,8 @@ def plant_lines(run: LoadedRun) -> list[str]:
     if not isinstance(record, dict):
         return []
     parts = differences_text(record).split("; ")
-    if parts == ["as modelled"]:
-        return ["plant as modelled"]
+    if parts == ["as modelled"]:  # every run records its plant; the labels name one that differs
+        return []
     if len(parts) > PLANT_LINES:
         parts = parts[:PLANT_LINES - 1] + [f"and {len(parts) - PLANT_LINES + 1} more differences"]
     return [f"plant: {parts[0]}", *parts[1:]]
