@@ -146,8 +146,10 @@ class Plant:
         eps = self.friction_smoothing
         if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
             raise InvalidArgument("friction_smoothing", eps, "a positive velocity [rad/s]")
-        self._passive_vector("damping", self.damping, self.nominal.model.damping)  # checked here
-        self._passive_vector("friction", self.friction, self.nominal.model.friction)
+        damping = self._passive_vector("damping", self.damping, self.nominal.model.damping)
+        friction = self._passive_vector("friction", self.friction, self.nominal.model.friction)
+        passive = None if not (damping.any() or friction.any()) else (damping, friction, float(eps))
+        object.__setattr__(self, "_passive_torques", passive)
         object.__setattr__(self, "system", self._build())
         if self.system is not self.nominal:
             self.system.plant_record = self.describe()
@@ -244,10 +246,8 @@ class Plant:
         return self.nominal.model.getJointId("object_root_joint")
 
     def _passive(self) -> tuple[np.ndarray, np.ndarray, float] | None:
-        model = self.nominal.model
-        damping = self._passive_vector("damping", self.damping, model.damping)
-        friction = self._passive_vector("friction", self.friction, model.friction)
-        return None if not (damping.any() or friction.any()) else (damping, friction, float(self.friction_smoothing))
+        """``(damping, friction, eps)`` of the arm joints (nv, nv, rad/s), or None (computed once)."""
+        return self._passive_torques
 
     def _body_changes(self) -> dict[str, dict[str, Any]]:
         """Every link change, the payload's as the object link's."""
