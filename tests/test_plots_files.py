@@ -59,3 +59,24 @@ def test_write_figures_writes_every_figure_atomically(floating_run, fixed_run, t
         plots.write_figures(fixed_run, tmp_path / "x", formats=("gif",))
     with pytest.raises(coopid.InvalidArgument, match="prefix"):
         plots.write_figures(fixed_run, tmp_path / "x", prefix="a/b")
+
+
+def test_the_style_keeps_the_interactive_mode_a_backend_set_inside_it():
+    """In a fresh Jupyter kernel the first figure chooses pyplot's backend inside coopid's style,
+    and the inline backend turns the interactive mode on; leaving the style must keep it on
+    (restoring the mode of before hid every later figure of the notebook)."""
+    import matplotlib
+
+    from coopid.viz.plots.style import style
+
+    before = matplotlib.is_interactive()
+    try:
+        matplotlib.interactive(False)
+        with style():
+            matplotlib.interactive(True)  # what the backend chosen inside does
+        assert matplotlib.is_interactive()
+        with style():
+            pass
+        assert matplotlib.is_interactive()  # and a style entered in that mode leaves it
+    finally:
+        matplotlib.interactive(before)

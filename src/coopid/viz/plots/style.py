@@ -60,9 +60,23 @@ def mpl() -> ModuleType:
 
 @contextlib.contextmanager
 def style() -> Iterator[None]:
-    """Draw inside coopid's matplotlib style (fonts, line widths, grid)."""
-    with mpl().rc_context(_RC):
-        yield
+    """Draw inside coopid's matplotlib style (fonts, line widths, grid).
+
+    The interactive mode is kept as it is when the style is left: pyplot's backend may be
+    chosen inside it (a first figure in a fresh Jupyter kernel), and restoring the mode of
+    before would undo what the backend set up, leaving every later figure of the notebook
+    hidden.
+    """
+    m = mpl()
+    interactive = m.is_interactive()
+    try:
+        with m.rc_context(_RC):
+            try:
+                yield
+            finally:
+                interactive = m.is_interactive()
+    finally:
+        m.interactive(interactive)
 
 
 def _new(nrows: int, ncols: int, size: tuple[float, float],
