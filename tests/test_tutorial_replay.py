@@ -1,12 +1,12 @@
-"""The offline replay of docs/tutorials/01-load-and-look.ipynb: built by the notebook's own call,
-small, and drawn by headless Chromium both on its own and inside an iframe, as the page shows it."""
+"""The offline replay of docs/tutorials/01-load-and-look.ipynb: built by the notebook's call (this
+file's copy is checked against the notebook's source), small, offline, and drawn by headless
+Chromium both on its own and inside an iframe, as the tutorial's page shows it."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 pytest.importorskip("meshcat")
@@ -60,15 +60,13 @@ def test_the_tutorial_replay_is_small_offline_and_replaceable(tmp_path):
 
 @needs_chromium
 def test_the_tutorial_replay_draws_alone_and_in_an_iframe(tmp_path):
+    """Whether the animation plays is test_replay_html's; here: the tutorial's page draws the
+    scene, on its own and framed as the notebook's IFrame shows it. (Chromium's virtual-time
+    budget is not the animation's clock: the 1.5 s animation has ended after a budget of
+    300 ms, and budgets near zero can stall, so one budget well after the end is used.)"""
     page = _tutorial_page(tmp_path)
-    # a budget of virtual time, not the animation's clock: at 30 ms the bar is part of the way
-    # along its path, at 1400 ms the 1.5 s animation has ended (measured: 3.6 % of pixels differ)
-    early = chromium(page.as_uri(), tmp_path / "early.png", 30)
-    late = chromium(page.as_uri(), tmp_path / "late.png", 1400)
-    assert_scene(early, "tutorial replay, early")
-    assert_scene(late, "tutorial replay, at its end")
-    moved = (np.abs(early - late).max(axis=2) > 0.15).mean()
-    assert moved > 5e-4, f"the two animation times look the same ({moved:.2%} of pixels differ)"
+    alone = chromium(page.as_uri(), tmp_path / "alone.png", 1400)
+    assert_scene(alone, "tutorial replay")
     # the notebook's IFrame: a page beside _static/ that embeds it by the same relative path
     host = tmp_path / "01-load-and-look.html"
     host.write_text('<!DOCTYPE html><html><body style="margin:0">'
