@@ -287,7 +287,8 @@ def test_gains_tuned_on_a_plant_use_its_dynamics_on_every_backend(tmp_path):
     assert np.all(np.abs(values["engine"] - nominal) > 1e-3)
     result = tune_gains(system, popsize=4, generations=1, plant=plant, validation_t_final=0.2)
     assert result.meta["config"]["plant"]["payload_mass_scale"] == 1.5
-    assert result.validation.meta["plant"]["delay"] == 1
+    # one 5 ms rollout period of delay is validated as the same 5 ms at the validation's 1 ms
+    assert result.meta["config"]["plant"]["delay"] == 1 and result.validation.meta["plant"]["delay"] == 5
     result.save(tmp_path / "t")
     assert TuningResult.load(tmp_path / "t").meta["config"]["plant"]["damping"] == "given"
 

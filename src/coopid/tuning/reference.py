@@ -15,20 +15,26 @@ import warnings
 
 import numpy as np
 
-from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP
+from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SPATIAL_KD, SPATIAL_KP
 from ..exceptions import TuningWarning
 from .fitness import FitnessProblem
 
-__all__ = ["NEAR_ZERO", "hand_tuned_genes", "reference_fitness"]
+__all__ = ["NEAR_ZERO", "hand_gains", "hand_tuned_genes", "reference_fitness"]
 
 #: A fitness (the sum of absolute pose errors over the rollout, m and rad) at or below this is
 #: rounding error: the object never leaves its desired path.
 NEAR_ZERO = 1e-9
 
 
-def hand_tuned_genes(genes: tuple[str, ...], scale: float = 1.0) -> np.ndarray:
-    """The gene vector of the hand-tuned gains (times ``scale``): kp 16, kd 10, base 16 / 10."""
-    value = {"kp": HAND_KP, "kd": HAND_KD, "base_kp": BASE_KP, "base_kd": BASE_KD}
+def hand_gains(spatial: bool) -> tuple[float, float]:
+    """The hand-tuned (kp, kd): the paper's 16 / 10 for a planar system, the spatial presets' 25 / 10."""
+    return (SPATIAL_KP, SPATIAL_KD) if spatial else (HAND_KP, HAND_KD)
+
+
+def hand_tuned_genes(genes: tuple[str, ...], scale: float = 1.0, spatial: bool = False) -> np.ndarray:
+    """The gene vector of the hand-tuned gains (times ``scale``): :func:`hand_gains`, base 16 / 10."""
+    kp, kd = hand_gains(spatial)
+    value = {"kp": kp, "kd": kd, "base_kp": BASE_KP, "base_kd": BASE_KD}
     out = []
     for gene in genes:
         head = next(k for k in ("base_kp", "base_kd", "kp", "kd") if gene == k or gene.startswith(k + "_"))
@@ -42,13 +48,14 @@ def reference_fitness(problem: FitnessProblem) -> dict:
     Returns:
         ``{"gains": {gene: value}, "fitness": f}`` (f is inf when the rollout diverged).
     """
-    genes = tuple(problem.space.genes)
-    hand = hand_tuned_genes(genes)
-    soft = hand_tuned_genes(genes, 0.01)
+    genes, spatial = tuple(problem.space.genes), problem.system.spatial
+    hand = hand_tuned_genes(genes, spatial=spatial)
+    soft = hand_tuned_genes(genes, 0.01, spatial=spatial)
     f = problem(np.stack([hand, soft])).values
+    kp, kd = hand_gains(spatial)
     if f[0] <= NEAR_ZERO and f[1] <= NEAR_ZERO:
         warnings.warn(TuningWarning(
-            f"the task gives a near-zero fitness for every gain (kp {HAND_KP:g}, kd {HAND_KD:g}: {f[0]:.1e}; "
+            f"the task gives a near-zero fitness for every gain (kp {kp:g}, kd {kd:g}: {f[0]:.1e}; "
             f"a hundred times softer: {f[1]:.1e}): the object starts on its path and never leaves it, so there "
             "is nothing to tune; give a trajectory that moves the object (--trajectory), or another initial state"),
             stacklevel=3)

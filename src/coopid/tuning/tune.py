@@ -150,6 +150,19 @@ class TuningResult:
 _HISTORY_ARRAYS = ("evaluated_x", "evaluated_f", "evaluated_generation", "best_x", "best_f", "mean_f")
 
 
+def validation_plant(plant: Any, rollout_dt: float, validation_dt: float) -> Any:
+    """The tuning's plant for a validation run at ``validation_dt``: its delay the same time.
+
+    A delay counts control periods, and the rollouts control every ``rollout_dt`` (5 ms) while
+    the validation run controls every ``validation_dt`` (1 ms): a delay of 2 rollout periods
+    (10 ms) is validated as 10 periods of 1 ms, not 2. A delay that is no whole number of
+    validation periods is rounded to the nearest.
+    """
+    if plant is None or not plant.delay:
+        return plant
+    return plant.replace(delay=int(round(plant.delay * rollout_dt / validation_dt)))
+
+
 def tune_gains(
     system: System,
     optimizer: str = "hea",
@@ -207,7 +220,9 @@ def tune_gains(
         v0: Initial velocity (at rest by default); it must keep the grasps.
         plant: A :class:`coopid.Plant` of ``system``: the rollouts and the validation run move
             it while the controller computes on ``system`` (its nominal model): gains tuned on
-            a plant that differs from the model (recorded in ``tuning.json``'s ``config.plant``).
+            a plant that differs from the model (recorded in ``tuning.json``'s ``config.plant``);
+            its delay is validated as the same time at the validation's period
+            (:func:`validation_plant`).
         scenarios: A :class:`coopid.tuning.robust.Scenarios`: robust tuning, every individual
             scored on its plants and the values aggregated by ``aggregate``; the tuned and the
             hand-tuned gains are then scored on as many held-out plants (``meta["held_out"]``).
@@ -293,7 +308,7 @@ def tune_gains(
                                      **({"base_kp": gains["base_kp"][0], "base_kd": gains["base_kd"][0]}
                                         if gs.base else {}))
         validation = simulate(system, ctrl, t_final=validation_t_final, dt=validation_dt, seed=int(seed),
-                              q0=ro.q0, v0=ro.v0, plant=fconf.plant)
+                              q0=ro.q0, v0=ro.v0, plant=validation_plant(fconf.plant, fconf.dt, validation_dt))
     held_out = None
     if scenarios is not None:
         from .robust import RobustProblem, aggregate_values
