@@ -93,8 +93,11 @@ PUSH_START, PUSH_DURATION, RECOVERED = 1.0, 0.05, 1e-3  # [s], [s], [m]
 LAST = 1.0  # the last second [s]
 KINDS = ("hand", "nominal", "robust")
 LABELS = {"hand": "hand-tuned", "nominal": "nominal-tuned", "robust": "robust-tuned"}
-SWEEPS = {"payload_mass_scale": "payload mass factor", "delay": "actuation delay [ms] (control periods of 1 ms)",
-          "noise": r"measurement noise $\sigma$ (q [rad, m], v [rad/s, m/s])"}
+#: sweep -> (what it changes, its axis label, the tables' name of it)
+SWEEPS = {"payload_mass_scale": ("payload mass", "payload mass factor", "payload mass factor"),
+          "delay": ("actuation delay", "delay [ms]", "actuation delay [ms] (control periods of 1 ms)"),
+          "noise": ("measurement noise", r"noise $\sigma$ [rad, m; rad/s, m/s]",
+                    "measurement noise sigma (on q [rad, m] and v [rad/s, m/s])")}
 FIGURES = ("payload.png", "delay.png", "noise.png", "push.png", "held_out.png")
 
 
@@ -265,15 +268,27 @@ def kind_values(runs: dict[str, list[dict[str, Any]]], kind: str, metric: str) -
     return np.array(rows, float)
 
 
+def log_axis(ax: Any, values: np.ndarray) -> None:
+    """The house log axis (:func:`log_y`), its minor labels only where it spans less than a decade."""
+    from matplotlib.ticker import NullFormatter
+
+    from coopid.viz.plots.style import log_y
+
+    log_y(ax, values)
+    v = values[np.isfinite(values) & (values > 0)]
+    if v.size and v.max() / v.min() >= 10:
+        ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def sweep_figure(study: dict[str, Any], kind: str, out: Path, force: bool) -> None:
     from coopid.viz.plots import save_figure
-    from coopid.viz.plots.style import COLORS, PYPLOT, finish, legend, letter, log_y, panels, style
+    from coopid.viz.plots.style import COLORS, PYPLOT, finish, letter, panels, style
 
     names = list(study["systems"])
     token = PYPLOT.set(False)
     try:
         with style():
-            fig, axes = panels(None, 2, len(names), (3.6 * len(names) + 1.8, 6.2), sharex="col")
+            fig, axes = panels(None, 2, len(names), (3.3 * len(names) + 0.4, 6.4), sharex="col")
             for j, name in enumerate(names):
                 sw = study["systems"][name]["sweeps"][kind]
                 x = np.asarray(sw["x"], float)
@@ -286,25 +301,23 @@ def sweep_figure(study: dict[str, Any], kind: str, out: Path, force: bool) -> No
                             mean, lo, hi = np.nanmean(v, 0), np.nanmin(v, 0), np.nanmax(v, 0)
                         n = len(v)
                         label = LABELS[k] + (f" (mean, min-max of {n} seeds)" if k != "hand" and n > 1 else "")
-                        ax.plot(x, mean, "-o", ms=3.5, color=COLORS[COLOR[k]], label=label)
+                        ax.plot(x, mean, "-o", ms=3.5, color=COLORS[COLOR[k]], label=label if i + j == 0 else None)
                         if n > 1:
                             ax.fill_between(x, lo, hi, color=COLORS[COLOR[k]], alpha=0.18, linewidth=0)
                     if kind == "payload_mass_scale":
                         ax.axvspan(*SCENARIO_RANGES["payload_mass_scale"], color="0.5", alpha=0.12, lw=0,
-                                   label="robust tuning's range")
-                    elif kind == "delay":
-                        ax.axvspan(0, 10, color="0.5", alpha=0.12, lw=0, label="robust tuning's range (0-10 ms)")
-                    else:
+                                   label="robust tuning's range" if i + j == 0 else None)
+                    elif kind == "noise":
                         ax.set_xscale("symlog", linthresh=1e-5)
                         ax.set_xlim(0, x.max() * 1.3)
-                    log_y(ax, 1e3 * np.concatenate([kind_values(sw["runs"], k, metric).ravel() for k in KINDS]))
+                    log_axis(ax, 1e3 * np.concatenate([kind_values(sw["runs"], k, metric).ravel() for k in KINDS]))
                     what = "4 s run" if metric == "rms" else "last second"
                     ax.set_ylabel(f"RMS position error, {what} [mm]" if j == 0 else "")
                     ax.set_title(f"{letter(i * len(names) + j)} {SYSTEMS[name]['title']}" if i == 0 else
                                  f"{letter(i * len(names) + j)} last second (3-4 s)", fontsize=9.5)
-            legend(axes[0, -1])
-            title = f"Object position error against the {SWEEPS[kind].split(' [')[0].split(' (')[0]}"
-            finish(fig, axes, title, "", None, xlabel=SWEEPS[kind])
+            fig.legend(loc="outside lower center", ncols=4, fontsize=8.5)
+            finish(fig, axes, f"Object position error against the {SWEEPS[kind][0]}", "", None,
+                   xlabel=SWEEPS[kind][1])
         save_figure(fig, out / kind_file(kind), ("png",), dpi=100, force=force)
     finally:
         PYPLOT.reset(token)
@@ -316,13 +329,13 @@ def kind_file(kind: str) -> str:
 
 def push_figure(study: dict[str, Any], out: Path, force: bool) -> None:
     from coopid.viz.plots import save_figure
-    from coopid.viz.plots.style import COLORS, PYPLOT, REF, finish, legend, letter, panels, style
+    from coopid.viz.plots.style import COLORS, PYPLOT, REF, finish, letter, panels, style
 
     names = list(study["systems"])
     token = PYPLOT.set(False)
     try:
         with style():
-            fig, axes = panels(None, 1, len(names), (3.6 * len(names) + 1.8, 3.6), sharex=False)
+            fig, axes = panels(None, 1, len(names), (3.3 * len(names) + 0.4, 3.9), sharex=False)
             for j, name in enumerate(names):
                 ax, p = axes[0, j], study["systems"][name]["push"]
                 seen = set()
@@ -333,16 +346,16 @@ def push_figure(study: dict[str, Any], out: Path, force: bool) -> None:
                     t, d = np.asarray(r["trace_t"]), 1e3 * np.asarray(r["trace"])
                     m = t >= p["start"] - 0.1
                     ax.plot(t[m], np.maximum(d[m], 1e-4), color=COLORS[COLOR[k]], lw=1.2 if k != "hand" else 1.8,
-                            label=LABELS[k] if k not in seen else None)
+                            label=LABELS[k] if k not in seen and j == 0 else None)
                     seen.add(k)
-                ax.axhline(1e3 * RECOVERED, color=REF, ls=":", lw=1, label="1 mm")
+                ax.axhline(1e3 * RECOVERED, color=REF, ls=":", lw=1, label="1 mm" if j == 0 else None)
                 ax.set_yscale("log")
                 ax.set_ylim(1e-3, None)
                 f = ", ".join(f"{w:g}" for w in p["wrench"][:3])
                 ax.set_title(f"{letter(j)} {SYSTEMS[name]['title']}\npush ({f}) N at {p['start']:g} s for "
                              f"{p['duration']:g} s", fontsize=9.5)
                 ax.set_ylabel("deviation from the unpushed run [mm]" if j == 0 else "")
-            legend(axes[0, -1])
+            fig.legend(loc="outside lower center", ncols=4, fontsize=8.5)
             finish(fig, axes, "Push recovery: object position deviation caused by the push (every seed)", "", None)
         save_figure(fig, out / "push", ("png",), dpi=100, force=force)
     finally:
@@ -367,6 +380,7 @@ def held_out_figure(study: dict[str, Any], out: Path, force: bool) -> None:
                         ax.plot(range(3), ys, "-", color="0.6", lw=0.8)
                         for x, (k, y) in enumerate(zip(KINDS, ys, strict=True)):
                             ax.plot(x, y, "o", color=COLORS[COLOR[k]], ms=5)
+                    log_axis(ax, np.array([r[k][m] or np.nan for r in h["per_seed"] for k in KINDS], float))
                     ax.set_xticks(range(3), [LABELS[k] for k in KINDS])
                     ax.set_xlim(-0.4, 2.4)
                     ax.set_ylabel(f"held-out fitness, {m} of {h['count']} plants" if j == 0 else "")
@@ -415,7 +429,7 @@ def tables(study: dict[str, Any]) -> str:
             wins = "" if k != "robust" else " / ".join(
                 f"{sum(h['robust_wins_per_seed'][a])} of {len(h['per_seed'])}" for a in ("worst", "mean"))
             lines.append(f"| {name} | {LABELS[k]} | {cell(w, digits=4)} | {cell(m, digits=4)} | {wins} |")
-    for kind, what in SWEEPS.items():
+    for kind, (_, _, what) in SWEEPS.items():
         for metric, mname in (("rms", "RMS over the 4 s run"), ("rms_last_s", "RMS over the last second")):
             xs = next(iter(sysd.values()))["sweeps"][kind]["x"]
             lines += ["", f"## Position error [mm], {mname}, against the {what}", "",
