@@ -10,8 +10,9 @@ circle in a tilted plane, 4 s a turn, with a 0.15 rad oscillation about z). For 
    the nominal model, seeds 0 .. N-1); robust-tuned (HEA on ``Scenarios(16, seed,
    payload_mass_scale=(0.5, 2.0), delay=(0, 2))``, aggregate ``worst``, the same seeds). The
    fitness is eq. 14 (0.5 s rollouts at 5 ms, torque limits: 50 N m planar, the URDF's on the
-   Panda); a delay of the scenarios is in those rollouts' control periods, 5 ms. Budgets
-   (popsize x generations): 20 x 30 on the paper's system, 10 x 10 on the Panda pair;
+   Panda); a delay of the scenarios is in those rollouts' control periods, 5 ms. Budget
+   (popsize x generations): the paper's 20 x 30 on every system (``--paper-budget``,
+   ``--panda-budget``);
 2. held-out: every tuned and the hand-tuned gain set scored on the held-out plants of the same
    seed (``Scenarios(...).plants(system, held_out=True)``, 16 plants drawn from another stream;
    ``RobustProblem``, the same fitness), worst case and mean; the nominal- and robust-tuned of
@@ -80,7 +81,7 @@ SYSTEMS: dict[str, dict[str, Any]] = {
     "paper-floating": {"preset": "paper", "base": "floating", "gravity": None, "hand": (16.0, 10.0),
                        "push": (20.0, 0.0, 0.0), "budget": (20, 30), "title": "paper system, free-floating base"},
     "panda-pair": {"preset": "panda-pair", "base": "fixed", "gravity": (0.0, 0.0, -9.81), "hand": (25.0, 10.0),
-                   "push": (10.0, 0.0, 0.0, 0.0, 0.0, 0.0), "budget": (10, 10),
+                   "push": (10.0, 0.0, 0.0, 0.0, 0.0, 0.0), "budget": (20, 30),
                    "title": "Panda pair, fixed base, gravity"},
 }
 PAYLOAD = (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
@@ -479,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="tuning seeds 0 .. N-1 (3)")
     ap.add_argument("--paper-budget", type=budget, default=None, help="HEA popsize x generations on the paper "
                     "system (20x30)")
-    ap.add_argument("--panda-budget", type=budget, default=None, help="the same on the Panda pair (10x10)")
+    ap.add_argument("--panda-budget", type=budget, default=None, help="the same on the Panda pair (20x30)")
     ap.add_argument("--scenarios", type=int, default=16, help="plants of the robust tuning and held out (16)")
     ap.add_argument("--aggregate", default="worst", help="robust tuning's aggregate: worst, mean or qNN (worst)")
     ap.add_argument("--gains-from", type=Path, default=None, help="reuse the tuned gains of an earlier study.json")
