@@ -42,11 +42,13 @@ time) and ``held_out.png`` (per seed). Each file is one of coopid's files on its
 existing one is replaced only with ``--force`` and only when coopid wrote it (checked before
 any run).
 
-Time on a 2-core machine (shared with other work), compiled engine: ``--quick`` (budgets
-4 x 1, 1 seed, 4 scenarios, 3 to 4 points a sweep) about 20 s; the full study about 15 min
-(the robust paper tunings, 16 x 1220 rollouts each, about 1 min per seed and base; the 3 x 7
-gain sets x 26 runs of 4 s, about 0.15 s a run on the paper's system, 0.4 s on the Panda pair).
-``--gains-from study.json`` reuses an earlier study's gains (no tuning). Run:
+Time on a 2-core machine (shared with other work, load average 3 to 4), compiled engine,
+measured: the full study 14.5 min (872 s), most of it the nine robust tunings (16 x 1220
+rollouts each: 38 to 89 s on the paper's system, 113 to 121 s on the Panda pair), the 3 x 7
+gain sets x 24 runs of 4 s 1.5 min; ``--quick`` (budgets 4 x 1, 1 seed, 4 scenarios, 2 or 3
+points a sweep) 27 s.
+``--gains-from study.json`` reuses an earlier study's gains (no tuning); ``--replot study.json``
+draws the figures and tables of an earlier study again (no runs, a few seconds). Run:
 
     python scripts/robustness_study.py [--out results/robustness] [--seeds 3] [--force]
     python scripts/robustness_study.py --quick --out /tmp/robustness
@@ -232,7 +234,8 @@ def sweeps(system: coopid.System, gain_sets: dict[str, dict[str, Any]], points: 
                                        measures(system, run(system, gains, **sweep_plant(kind, x))) for x in xs]
         pushed = run(system, gains, push=(push, PUSH_START, PUSH_DURATION))
         pushes["runs"][name] = push_measures(system, nominal, pushed)
-        log(f"  {name}: {sum(len(v) for v in points.values()) + 2} runs in {time.perf_counter() - t0:.1f} s")
+        count = 2 + sum(bool(sweep_plant(kind, x)) for kind, xs in points.items() for x in xs)  # the model's run serves
+        log(f"  {name}: {count} runs in {time.perf_counter() - t0:.1f} s")
     return out, pushes, plain
 
 
@@ -381,7 +384,9 @@ def held_out_figure(study: dict[str, Any], out: Path, force: bool) -> None:
                         ax.plot(range(3), ys, "-", color="0.6", lw=0.8)
                         for x, (k, y) in enumerate(zip(KINDS, ys, strict=True)):
                             ax.plot(x, y, "o", color=COLORS[COLOR[k]], ms=5)
-                    log_axis(ax, np.array([r[k][m] or np.nan for r in h["per_seed"] for k in KINDS], float))
+                    v = np.array([r[k][m] or np.nan for r in h["per_seed"] for k in KINDS], float)
+                    if np.nanmax(v) > 10 * np.nanmin(v):
+                        log_axis(ax, v)
                     ax.set_xticks(range(3), [LABELS[k] for k in KINDS])
                     ax.set_xlim(-0.4, 2.4)
                     ax.set_ylabel(f"held-out fitness, {m} of {h['count']} plants" if j == 0 else "")
@@ -485,6 +490,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--aggregate", default="worst", help="robust tuning's aggregate: worst, mean or qNN (worst)")
     ap.add_argument("--gains-from", type=Path, default=None, help="reuse the tuned gains of an earlier study.json")
     ap.add_argument("--quick", action="store_true", help="budgets 4x1, 1 seed, 4 scenarios, 2-3 points a sweep")
+    ap.add_argument("--replot", type=Path, default=None, metavar="STUDY_JSON",
+                    help="only draw the figures and tables of an earlier study.json into --out (no runs)")
     a = ap.parse_args(argv)
     if a.quick:
         a.seeds, a.scenarios = 1, 4
@@ -497,6 +504,8 @@ def main(argv: list[str] | None = None) -> int:
     except CoopidError as exc:
         print(f"robustness_study.py: error: {exc.cli_message()}", file=sys.stderr)
         return 2
+    if a.replot is not None:
+        return write_outputs(json.loads(a.replot.read_text()), a.out, a.force, None)
     earlier = json.loads(a.gains_from.read_text()) if a.gains_from else None
     seeds = list(range(a.seeds))
     t_start = time.perf_counter()
@@ -548,17 +557,23 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time": {"total": time.perf_counter() - t_start, "per_system": walls},
         "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "load_average_at_end": os.getloadavg()},
         "versions": coopid.results.versions()}
-    text = json.dumps(finite(study), indent=1)
-    write_file(a.out / "study.json", lambda fh: fh.write(text.encode()), force=a.force)
-    summary = tables(finite(study))
-    write_file(a.out / "summary.md", lambda fh: fh.write(summary.encode()), force=a.force)
-    shown = finite(study)
-    for kind in points:
-        sweep_figure(shown, kind, a.out, a.force)
-    push_figure(shown, a.out, a.force)
-    held_out_figure(shown, a.out, a.force)
-    print(summary)
+    write_outputs(finite(study), a.out, a.force, study)
     log(f"wrote {a.out}; total {time.perf_counter() - t_start:.1f} s")
+    return 0
+
+
+def write_outputs(study: dict[str, Any], out: Path, force: bool, record: dict[str, Any] | None) -> int:
+    """Write study.json (when ``record`` is given), summary.md and the figures; print the tables."""
+    if record is not None:
+        text = json.dumps(finite(record), indent=1)
+        write_file(out / "study.json", lambda fh: fh.write(text.encode()), force=force)
+    summary = tables(study)
+    write_file(out / "summary.md", lambda fh: fh.write(summary.encode()), force=force)
+    for kind in next(iter(study["systems"].values()))["sweeps"]:
+        sweep_figure(study, kind, out, force)
+    push_figure(study, out, force)
+    held_out_figure(study, out, force)
+    print(summary)
     return 0
 
 

@@ -86,3 +86,11 @@ def test_the_study_does_not_overwrite_without_force_nor_a_file_it_did_not_write(
     (tmp_path / "study.json").write_text("mine")
     assert study_script.main(["--quick", "--force", "--out", str(tmp_path)]) == 2
     assert (tmp_path / "study.json").read_text() == "mine"
+
+
+def test_replot_draws_an_earlier_study_again_without_running_it(study_script, quick, tmp_path):
+    out, _ = quick
+    again = tmp_path / "again"
+    assert study_script.main(["--replot", str(out / "study.json"), "--out", str(again)]) == 0
+    assert (again / "summary.md").read_text() == (out / "summary.md").read_text()
+    assert all((again / name).is_file() for name in study_script.FIGURES) and not (again / "study.json").exists()
