@@ -46,7 +46,7 @@ Time on a 2-core machine (shared with other work, load average 3 to 4), compiled
 measured: the full study 14.5 min (872 s), most of it the nine robust tunings (16 x 1220
 rollouts each: 38 to 89 s on the paper's system, 113 to 121 s on the Panda pair), the 3 x 7
 gain sets x 24 runs of 4 s 1.5 min; ``--quick`` (budgets 4 x 1, 1 seed, 4 scenarios, 2 or 3
-points a sweep) 27 s.
+points a sweep) 24 to 27 s.
 ``--gains-from study.json`` reuses an earlier study's gains (no tuning); ``--replot study.json``
 draws the figures and tables of an earlier study again (no runs, a few seconds). Run:
 
