@@ -38,7 +38,7 @@ HAND_KD: float = 10.0
 #: The gains the paper reports after 30 HEA generations on the fixed base (section 6.1).
 PAPER_TUNED_KP: float = 42950.816466
 PAPER_TUNED_KD: float = 312.897062
-#: Joint torque limit |T| <= 50 N m (section 5.1), applied by saturating the computed torques.
+#: Joint torque limit ``|T| <= 50`` N m (section 5.1), applied by saturating the computed torques.
 TORQUE_LIMIT: float = 50.0  # [N m]
 #: Station-keeping gains of a free-flying base (coopid's addition: the paper's law, own gains).
 BASE_KP: float = 16.0

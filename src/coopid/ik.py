@@ -72,6 +72,8 @@ class IKSolution:
         residual: Norm of log6 of each arm's grasp error at ``q`` (m and rad mixed).
         iterations: Iterations (accepted and refused steps) each arm took.
         sigma_min: Smallest singular value of each arm's end-effector Jacobian at ``q``.
+        choices: How each arm's solution was chosen (:class:`ArmChoice`: its start, its
+            joint-limit margin, the starts tried).
     """
 
     q: np.ndarray

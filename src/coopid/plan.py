@@ -36,7 +36,7 @@ class SimulationConfig:
         baumgarte: Gains (kp [1/s^2], kd [1/s]) of Baumgarte drift correction.
         projection_tolerance: Grasp residual that triggers a projection [m, rad, m/s].
         divergence_residual: Grasp residual after projection that stops the run.
-        max_state: Largest |v| entry before a run counts as diverged.
+        max_state: Largest ``|v|`` entry before a run counts as diverged.
     """
 
     t_final: float = SIM_T_FINAL  # [s]

@@ -1,8 +1,8 @@
 """Where fitness rollouts run: one protocol, the compiled engine and the Python loop behind it.
 
 A rollout backend takes a :class:`~coopid.tuning.rollout.BatchRollout` (its plan, controller
-and system) and the gains of P individuals, and returns one :class:`Rollout` per individual:
-the absolute errors at every sample reached and how the run ended. Both backends run the same
+and system) and the gains of P individuals, and returns one :class:`RolloutBatch` for them all: per
+individual, the absolute errors at every sample reached and how the run ended. Both backends run the same
 closed loop, :func:`coopid.simulate`'s step with its :class:`~coopid.CooperativeController`:
 
 - :class:`EngineBackend`: the compiled engine's batched entry (:func:`coopid.engine.run_many`),

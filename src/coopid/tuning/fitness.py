@@ -3,7 +3,7 @@
 From the paper's initial state, the controller is run for ``t_max = 0.5 s`` with an RK4 step
 of 0.005 s, the controller computed once per step and held, torques saturated at the
 system's limits (the paper's 50 N m; each joint's URDF effort limit for a spatial system).
-The fitness is the sum over the steps of the absolute errors of the controlled variables:
+The fitness is the sum over the steps of the absolute errors of the controlled variables::
 
     Fit = sum_{k=0}^{N-1} sum_j |e_j(t_k)|,   N = t_max / dt = 100,
 
@@ -28,7 +28,7 @@ switch for each (the defaults are coopid's reading; each switch changes only wha
 The rollouts follow the system's own task by default (``SystemSpec.task``: the paper's circle
 for the paper's system, holding the initial object pose for a system file without a
 ``[trajectory]``) from the system's initial state; ``trajectory``, ``q0`` and ``v0`` of
-:class:`FitnessConfig` (or of :func:`fitness`, :func:`batch_fitness` and
+:class:`FitnessConfig` (or of :func:`gain_fitness`, :func:`batch_fitness` and
 :func:`~coopid.tuning.tune.tune_gains`) choose others.
 
 Gains are searched in one of the :data:`GAIN_SPACES`: the paper's two gains (one kp, one kd

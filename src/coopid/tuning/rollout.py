@@ -110,7 +110,7 @@ class BatchRollout:
         base_wrench_limit: Base actuation limits (the system's by default).
         projection_tolerance: Grasp residual that triggers a projection (as in simulate).
         divergence_residual: Grasp pose residual after projection that counts as divergence.
-        max_state: Largest |v| entry before a rollout counts as diverged.
+        max_state: Largest ``|v|`` entry before a rollout counts as diverged.
         backend: ``"auto"``: the compiled engine when it is available (built here on first
             use) and ``$COOPID_NATIVE`` is not ``0``, else the Python loop; ``"engine"``: the
             engine or :class:`~coopid.exceptions.KernelBuildError`; ``"python"``: the Python
