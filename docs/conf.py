@@ -112,8 +112,9 @@ nitpick_ignore = [
     ("py:class", "Axes"),
 ]
 nitpick_ignore_regex = [
-    # numpy, pinocchio, meshcat and the other third-party packages coopid builds on
-    (r"py:.*", r"(numpy|np|pinocchio|pin|meshcat|matplotlib|scipy|cma|distributed|dask|trimesh|collada)(\..*)?"),
-    # the standard library (no intersphinx to Python's own docs either)
-    (r"py:.*", r"(tomllib|collections|typing|os|pathlib|concurrent|multiprocessing|argparse|ctypes|enum|dataclasses|json|threading|subprocess|io|types)(\..*)?"),
+    # numpy's, Pinocchio's and meshcat's types and functions, as the signatures and docstrings
+    # name them (pin.Model, pinocchio.pinocchio_pywrap_default.SE3, np.ndarray, ...)
+    (r"py:.*", r"(numpy|np|pinocchio|pin|meshcat)(\..*)?"),
+    # the standard library's, likewise (no intersphinx to Python's own documentation either)
+    (r"py:.*", r"(collections\.abc|os|types|tomllib)(\..*)?"),
 ]

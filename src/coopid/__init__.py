@@ -9,6 +9,15 @@ object along a trajectory on a fixed, free-floating or free-flying base.
 >>> result = coopid.simulate(system, controller, t_final=0.01, dt=0.001)
 >>> result.object_error.shape
 (11, 3)
+
+The paper's system: 6 joint torques, two planar grasps of ``d = 3`` rows each; a free base
+adds its planar joint (x, y, cos, sin) to ``q``, a free-flying one its wrench to the inputs:
+
+>>> paper = coopid.load_system("paper")
+>>> paper.nu, paper.nc, paper.d, paper.model.nq, paper.model.nv
+(6, 6, 3, 10, 9)
+>>> coopid.load_system("paper", base="flying").input_names[:4]
+('base_fx', 'base_fy', 'base_mz', 'arm1_joint1')
 """
 
 from __future__ import annotations

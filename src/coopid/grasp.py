@@ -72,6 +72,21 @@ def split_wrench(G: np.ndarray, f: np.ndarray, split: str = "min-norm") -> tuple
 
     Raises:
         UnknownName: An unknown ``split``.
+
+    Examples:
+        A bar held at x = +-0.5 m of its centre (planar, d = 3): a squeeze is all internal,
+        lifting with both hands is all motion-inducing.
+
+        >>> import numpy as np
+        >>> G = np.array([[1.0, 0, 0, 1.0, 0, 0],
+        ...               [0, 1.0, 0, 0, 1.0, 0],
+        ...               [0, 0.5, 1.0, 0, -0.5, 1.0]])   # G_k rows: fx, fy, -r_y fx + r_x fy + mz
+        >>> f_m, f_i = split_wrench(G, np.array([-10.0, 0, 0, 10.0, 0, 0]))
+        >>> np.allclose(f_m, 0), np.allclose(f_i, [-10, 0, 0, 10, 0, 0])
+        (True, True)
+        >>> f_m, f_i = split_wrench(G, np.array([0, 5.0, 0, 0, 5.0, 0]))
+        >>> np.allclose(f_m, [0, 5, 0, 0, 5, 0]), np.allclose(f_i, 0)
+        (True, True)
     """
     _check_split(split)
     inverse = np.linalg.pinv(G) if split == "min-norm" else equal_share_map(G)

@@ -58,6 +58,19 @@ class CircleTrajectory(Trajectory):
         radius: r [m].
         angle_amplitude: r1 [rad].
         k: xi = k pi [rad/s] (k = 1: a 2 s period).
+
+    Examples:
+        ``sample(t)`` gives the desired pose (x, y, gamma), velocity and acceleration; the
+        circle starts at (d + r, h), a quarter of a period later it is at its top:
+
+        >>> from coopid import CircleTrajectory
+        >>> point = CircleTrajectory().sample(0.0)
+        >>> point.pose
+        array([ 0.2, -1.5,  0. ])
+        >>> point.velocity                        # r xi = 0.2 pi m/s, r1 xi = 0.1 pi rad/s
+        array([-0.        ,  0.62831853,  0.31415927])
+        >>> CircleTrajectory().sample(0.5).pose.round(6)
+        array([ 0. , -1.3,  0.1])
     """
 
     center: tuple[float, float] = (0.0, -1.5)

@@ -135,6 +135,20 @@ class HEA:
         seed: Seed of the ``numpy.random.Generator``; the same seed gives the same run.
         max_generations: Stop after this many generations (None: no limit).
         max_evaluations: Stop once this many evaluations are spent (None: no limit).
+
+    Examples:
+        The ask/tell loop on a 2-D sphere; the paper's 30 generations of 20 cost
+        20 + 30 x 40 evaluations (a recombination and a mutation phase per generation):
+
+        >>> from coopid.tuning import HEA
+        >>> opt = HEA(dim=2, seed=0, max_generations=30)
+        >>> while not opt.stop():
+        ...     X = opt.ask()
+        ...     opt.tell(X, (X**2).sum(axis=1))
+        >>> opt.result.evaluations, opt.result.generations
+        (1220, 30)
+        >>> bool(opt.result.fbest < 1e-3)
+        True
     """
 
     dim: int

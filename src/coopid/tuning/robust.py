@@ -138,7 +138,20 @@ class Scenarios:
 
 
 def aggregate_values(values: np.ndarray, aggregate: str) -> np.ndarray:
-    """Aggregate (S, P) fitness values over the scenarios: ``"mean"``, ``"worst"`` or ``"qNN"``."""
+    """Aggregate (S, P) fitness values over the scenarios: ``"mean"``, ``"worst"`` or ``"qNN"``.
+
+    One row per scenario (plant), one column per individual. A diverged rollout (+inf) makes
+    the mean and the worst case infinite; a quantile below the share of diverged scenarios
+    stays finite.
+
+    Examples:
+        >>> import numpy as np
+        >>> values = np.array([[18.4, 20.1], [18.9, np.inf], [19.3, 21.0]])
+        >>> aggregate_values(values, "worst")
+        array([19.3,  inf])
+        >>> aggregate_values(values, "q50")       # the median scenario
+        array([18.9, 21. ])
+    """
     if aggregate == "mean":
         return values.mean(axis=0)
     if aggregate == "worst":
