@@ -25,8 +25,6 @@ sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(DOCS / "_ext"))
 # The notebooks run in a Jupyter kernel, a process of its own: it inherits the environment.
 os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "src"), os.environ.get("PYTHONPATH")) if p)
-# matplotlib draws without a display in the notebooks and in autodoc's imports.
-os.environ.setdefault("MPLBACKEND", "Agg")
 
 import coopid  # noqa: E402
 
