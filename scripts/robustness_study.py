@@ -72,6 +72,7 @@ import numpy as np
 import coopid
 from coopid.exceptions import CoopidError
 from coopid.outputs import check_replaceable, write_file
+from coopid.robustness import error_measures, push_recovery
 from coopid.tuning.fitness import fitness_config, gain_fitness, gain_space
 from coopid.tuning.robust import RobustProblem, Scenarios, aggregate_values
 from coopid.tuning.tune import tune_gains
@@ -119,25 +120,9 @@ def finite(x: Any) -> Any:
     return x
 
 
-def position_error(system: coopid.System, result: coopid.SimulationResult) -> np.ndarray:
-    """The object position error's norm at every sample [m]."""
-    return np.linalg.norm(result.object_error[:, :3 if system.spatial else 2], axis=1)
-
-
 def measures(system: coopid.System, result: coopid.SimulationResult) -> dict[str, Any]:
-    """The error measures of a validation run [m, rad]; None for each when it diverged."""
-    e = position_error(system, result)
-    rot = result.object_error[:, 3:] if system.spatial else result.object_error[:, 2:3]
-    ok = not result.diverged and len(e) and np.all(np.isfinite(result.object_error)) \
-        and result.t[-1] >= T_FINAL - 1e-9
-    if not ok:
-        return {"diverged": True, "reason": result.reason, "rms": None, "rms_last_s": None, "max": None,
-                "final": None, "rms_orientation": None}
-    last = result.t >= result.t[-1] - LAST - 1e-9
-    return {"diverged": False, "rms": float(np.sqrt(np.mean(e**2))), "rms_last_s": float(np.sqrt(np.mean(e[last]**2))),
-            "max": float(e.max()), "final": float(e[-1]),
-            "rms_orientation": float(np.sqrt(np.mean(np.sum(rot**2, axis=1)))),
-            "saturated_fraction": result.summary()["saturated_fraction"]}
+    """The error measures of a validation run [m, rad] (:func:`coopid.robustness.error_measures`)."""
+    return error_measures(system, result, T_FINAL, LAST)
 
 
 def spread(values: list[float]) -> dict[str, Any]:
@@ -242,22 +227,7 @@ def sweeps(system: coopid.System, gain_sets: dict[str, dict[str, Any]], points: 
 def push_measures(system: coopid.System, nominal: coopid.SimulationResult,
                   pushed: coopid.SimulationResult) -> dict[str, Any]:
     """Peak deviation of the pushed run from the unpushed one, and the time back within 1 mm."""
-    if pushed.diverged or len(pushed.t) != len(nominal.t):
-        return {"diverged": True, "reason": pushed.reason, "peak_deviation": None, "peak_time": None,
-                "recovery_time": None}
-    n = 3 if system.spatial else 2
-    dev = np.linalg.norm(pushed.object_error[:, :n] - nominal.object_error[:, :n], axis=1)
-    out_of = np.flatnonzero(dev >= RECOVERED)
-    if len(out_of) == 0:
-        recovery = 0.0
-    elif out_of[-1] == len(dev) - 1:
-        recovery = math.inf  # not back by the end
-    else:
-        recovery = float(pushed.t[out_of[-1] + 1] - PUSH_START)
-    every = max(1, round(0.01 / DT))
-    return {"diverged": False, "peak_deviation": float(dev.max()), "peak_time": float(pushed.t[dev.argmax()]),
-            "recovery_time": recovery, "max_error": float(position_error(system, pushed).max()),
-            "trace_t": pushed.t[::every].tolist(), "trace": dev[::every].tolist()}
+    return push_recovery(system, nominal, pushed, PUSH_START, RECOVERED)
 
 
 # ---------------------------------------------------------------- figures

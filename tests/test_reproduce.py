@@ -55,6 +55,30 @@ def test_report_numbers_are_the_saved_ones(folder):
     assert "Where coopid differs from the paper" in text
 
 
+def test_the_model_wrong_section_is_the_saved_runs(folder):
+    """robustness.json's payload sweep and push, recomputed: the tuned gains on a plant with the
+    bar twice as heavy give the error the report shows, the factor 1 run is the nominal one, and
+    the figure is written."""
+    from coopid.robustness import error_measures
+
+    sweeps = json.loads((folder / "robustness.json").read_text())
+    report = json.loads((folder / "report.json").read_text())["robustness"]
+    text = (folder / "report.md").read_text()
+    system = coopid.load_system("paper")
+    s = sweeps["fixed"]
+    kp, kd = s["gains"]["tuned"]["kp"], s["gains"]["tuned"]["kd"]
+    heavy = coopid.simulate(system, coopid.CooperativeController(system, kp=kp, kd=kd), t_final=s["t_final"],
+                            dt=s["dt"], plant=coopid.Plant(system, payload_mass_scale=2.0))
+    again = error_measures(system, heavy, s["t_final"])["rms_last_s"]
+    assert report["fixed"]["gain_sets"]["tuned"]["rms_last_s"]["2.0"] == pytest.approx(again, rel=1e-12)
+    assert f"{1e3 * again:.3g} mm" in text and "## When the model is wrong" in text
+    hand = coopid.SimulationResult.load(folder / "runs" / "hand-fixed")
+    nominal = s["runs"]["hand-tuned"][s["factors"].index(1.0)]
+    assert nominal["rms_last_s"] == pytest.approx(error_measures(system, hand, s["t_final"])["rms_last_s"], rel=1e-12)
+    assert s["pushes"]["tuned"]["peak_deviation"] > 1e-3  # a 20 N push shows
+    assert (folder / "figures" / "robustness" / "payload_sweep.png").stat().st_size > 10_000
+
+
 def test_existing_output_is_refused(folder, capsys):
     assert main(["reproduce", "--out", str(folder), "--quick"]) == 2
     assert "exists" in capsys.readouterr().err

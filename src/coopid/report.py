@@ -81,11 +81,73 @@ def report_numbers(folder: str | Path) -> dict[str, Any]:
     for kind in ("hand", "tuned"):
         a, b = runs[f"{kind}-fixed"], runs[f"{kind}-floating"]
         out[f"{kind}_fixed_vs_floating_error_gap"] = float(np.abs(a.object_error - b.object_error).max())
+    if (folder / "robustness.json").is_file():
+        out["robustness"] = robustness_numbers(json.loads((folder / "robustness.json").read_text()))
     if (folder / "ablation").is_dir():
         from .tuning.ablation import ablation_numbers
 
         out["ablation"] = ablation_numbers(folder / "ablation")
     return out
+
+
+#: The payload factors the report's table shows (the figure has them all).
+REPORT_FACTORS = (0.5, 1.0, 2.0, 3.0)
+
+
+def robustness_numbers(sweeps: dict[str, Any]) -> dict[str, Any]:
+    """The report's numbers of ``robustness.json``.
+
+    Per base and gain set: the error in the last second at :data:`REPORT_FACTORS` [m], the
+    push's peak deviation [m] and its recovery time [s].
+    """
+    out: dict[str, Any] = {}
+    for base, s in sweeps.items():
+        rows = {}
+        for name, measures in s["runs"].items():
+            by = dict(zip(s["factors"], measures, strict=True))
+            push = s.get("pushes", {}).get(name) or {}
+            rows[name] = {"gains": s["gains"][name],
+                          "rms_last_s": {str(f): by[f]["rms_last_s"] for f in REPORT_FACTORS if f in by},
+                          "push_peak": push.get("peak_deviation"), "push_recovery": push.get("recovery_time")}
+        out[base] = {"gain_sets": rows, "push": s.get("push"), "factors": s["factors"], "wall_time": s["wall_time"],
+                     "runs": len(s["factors"]) * len(s["runs"]) + len(s.get("pushes", {}))}
+    return out
+
+
+def render_robustness(r: dict[str, Any]) -> str:
+    """The report's section "When the model is wrong", from :func:`robustness_numbers`."""
+    head = " | ".join(f"x {f:g}" for f in REPORT_FACTORS)
+    lines = [f"| base | gains | {head} | push: peak | back within 1 mm |",
+             "|---|---|" + "---|" * len(REPORT_FACTORS) + "---|---|"]
+    for base, b in r.items():
+        for name, row in b["gain_sets"].items():
+            cells = " | ".join(_fmt(None if row["rms_last_s"].get(str(f)) is None else 1e3 * row["rms_last_s"][str(f)],
+                                    "mm") for f in REPORT_FACTORS)
+            peak = row["push_peak"]
+            lines.append(f"| {base} | {name} (kp {row['gains']['kp']:.4g}, kd {row['gains']['kd']:.4g}) | {cells} | "
+                         f"{_fmt(None if peak is None else 1e3 * peak, 'mm')} | {_fmt(row['push_recovery'], 's')} |")
+    first = next(iter(r.values()))
+    p = first["push"] or {}
+    cost = sum(b["wall_time"] for b in r.values())
+    runs = sum(b["runs"] for b in r.values())
+    return f"""## When the model is wrong
+
+The controller computes on the nominal model while the simulated bar is lighter or heavier
+(its mass and rotational inertia times the factor, `coopid.Plant(payload_mass_scale=...)`), and
+under a push on the bar (({", ".join(f"{x:g}" for x in p.get("wrench", ()))}) N for {p.get("duration", "?")} s at \
+{p.get("start", "?")} s).
+RMS object position error over each run's last second (after the start-up transient, what is
+left is the model error's); the push: the largest difference between the pushed and the unpushed
+run's position error, and the time from the push until it stays under 1 mm (inf: not back by
+the end). The figure `figures/robustness/payload_sweep.png` has every factor
+({", ".join(f"{f:g}" for f in first["factors"])}). {runs} runs, {cost:.1f} s. Gains tuned to hold
+up on such plants (robust tuning, `coopid tune --robust`) and the study of payload, delay, noise
+and pushes on the paper's system and the Panda pair: `docs/robustness.md` in coopid's repository.
+
+{chr(10).join(lines)}
+
+![payload sweep](figures/robustness/payload_sweep.png)
+"""
 
 
 def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
@@ -222,6 +284,7 @@ Python {ver.get('python')}. Every number below is recomputed from the files in t
 {chr(10).join(differences)}
 
 {render_ablation(n["ablation"]) if "ablation" in n else ""}
+{render_robustness(n["robustness"]) if "robustness" in n else ""}
 ## Replay
 
 `replay.html` replays the hand-tuned runs on the fixed (left) and free-floating (right) base in a

@@ -6,7 +6,9 @@ runs with the tuned gains and with the paper's reported gains, writes every figu
 replay of fixed against floating, and ``report.md``: each claim of the paper next to coopid's
 measured value. An ablation (:mod:`coopid.tuning.ablation`) tests why the paper's gains
 differ: HEA tunings with one ambiguous part of the fitness changed at a time, and the fitness
-landscape over kp x kd with and without the torque limit. Everything goes into a temporary
+landscape over kp x kd with and without the torque limit. When the model is wrong: the
+hand-tuned and the tuned gains on plants whose payload is lighter or heavier than modelled,
+and under a push (:mod:`coopid.robustness`). Everything goes into a temporary
 folder that is moved into place at the end, so an interrupted run leaves nothing
 half-written. The figures are drawn from the saved files by a second process while the
 tunings run.
@@ -102,7 +104,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
 
     Returns:
         The folder, holding ``report.md``, ``report.json``, ``runs/``, ``tuning/``,
-        ``figures/`` and ``replay.html``.
+        ``robustness.json``, ``figures/`` and ``replay.html``.
     """
     cfg = config or ReproduceConfig()
     t0 = time.perf_counter()
@@ -151,6 +153,8 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
                 paper_fitness[base] = {"paper_gains": gain_fitness(system, kp, kd),
                                        "hand_tuned": gain_fitness(system, 16, 10)}
             (tmp / "fitness_of_reference_gains.json").write_text(json.dumps(paper_fitness, indent=2))
+            _model_wrong(tmp, systems, tunings, cfg, lambda text: _log(progress, t0, text))
+            draw(_robustness_figure, tmp, cfg.formats)
 
             from .tuning.ablation import run_ablation
 
@@ -182,6 +186,39 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
     path = atomic_directory(out, write, force=force)
     _log(progress, t0, f"done: {path / 'report.md'}")
     return path
+
+
+def _model_wrong(tmp: Path, systems: dict[str, Any], tunings: dict[str, Any], cfg: ReproduceConfig,
+                 log: Callable[[str], None]) -> None:
+    """robustness.json: the hand-tuned and HEA-tuned gains on plants whose payload differs, and a push.
+
+    Every payload factor of :data:`coopid.robustness.PAYLOAD_FACTORS` and a 20 N push along x for
+    0.05 s (at 1 s, or a quarter into a shorter run), each a run of ``cfg.t_final`` at ``cfg.dt``
+    on both bases, the controller on the nominal model (docs/robustness.md has the study with
+    robust tuning).
+    """
+    from .defaults import HAND_KD, HAND_KP
+    from .robustness import payload_sweep
+
+    push = ((20.0, 0.0, 0.0), min(1.0, cfg.t_final / 4), 0.05)
+    sweeps = {}
+    for base, system in systems.items():
+        tuned = tunings[base].best_gains.as_dict()
+        log(f"when the model is wrong, {base} base: payload factors and a push, hand-tuned and tuned gains")
+        sweeps[base] = payload_sweep(system, {"hand-tuned": (HAND_KP, HAND_KD), "tuned": (tuned["kp"], tuned["kd"])},
+                                     t_final=cfg.t_final, dt=cfg.dt, push=push)
+    (tmp / "robustness.json").write_text(json.dumps(sweeps, indent=1))
+
+
+def _robustness_figure(folder: Path, formats: tuple[str, ...]) -> None:
+    """figures/robustness/payload_sweep.*: errors against the payload mass factor, and the push."""
+    from .viz.plots.files import figure_files
+    from .viz.plots.robustness_figures import payload_sweep_figure
+
+    sweeps = json.loads((folder / "robustness.json").read_text())
+    fig = payload_sweep_figure({f"{base} base": s for base, s in sweeps.items()})
+    figure_files(fig, folder / "figures" / "robustness" / "payload_sweep", formats)
+    _close(fig)
 
 
 def _run_figures(run: Path, folder: Path, formats: tuple[str, ...]) -> None:

@@ -222,7 +222,7 @@ def tune_gains(
             it while the controller computes on ``system`` (its nominal model): gains tuned on
             a plant that differs from the model (recorded in ``tuning.json``'s ``config.plant``);
             its delay is validated as the same time at the validation's period
-            (:func:`validation_plant`).
+            (``validation_plant``).
         scenarios: A :class:`coopid.tuning.robust.Scenarios`: robust tuning, every individual
             scored on its plants and the values aggregated by ``aggregate``; the tuned and the
             hand-tuned gains are then scored on as many held-out plants (``meta["held_out"]``).
