@@ -8,7 +8,7 @@ Python loop, of a plain loop of the Pinocchio calls a fourth-order closed-chain 
 (4 ``constraintDynamics`` with one 6D weld per grasp, the proximal settings of
 tests/test_reference_dynamics.py, 4 ``integrate``, 3 ``dIntegrate`` and 1 ``computeAllTerms``
 per step), measured in the same run, the ratio of the compiled time to the loop's, and the
-largest difference between the two paths' object poses. Targets (the engine issue): the
+largest difference between the two paths' object poses. Targets: the
 paper's run in at most 0.3 s and at most 2 times the loop; the Panda pair within 2 times
 the loop.
 

@@ -7,7 +7,7 @@ rollouts of 0.5 s at 5 ms, no validation run: 20 + 30 x 40 = 1220 rollouts on th
 each repeat, the rollouts per second, which code ran the rollouts (``rollout_path``), the gains
 found, and the ratios to a bare loop of the Pinocchio calls of the same rollouts' stages
 (``crba``, ``nonLinearEffects``, ``forwardKinematics``, two ``getFrameJacobian``; over two
-processes, measured in the same run: :mod:`bare_calls`). Target (the one-step issue): within 1.5
+processes, measured in the same run: :mod:`bare_calls`). Target: within 1.5
 times that loop.
 
 ``--python`` also times the same tuning on simulate's Python loop (``COOPID_NATIVE=0``;

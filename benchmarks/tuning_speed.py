@@ -6,8 +6,8 @@ backend (``engine``: the compiled engine, individuals over two threads; ``python
 Python loop, the path without a compiler) and worker count this prints the wall and CPU seconds
 (this process's and its workers'), the rollouts per second, the best fitness, and the ratios of the
 wall and CPU time to a bare loop of ``pinocchio.computeAllTerms`` for the same rollouts (400 calls
-each, over two processes, measured in the same run: :mod:`bare_calls`). Target (the one-step
-issue): the engine's tuning within 1.2 times that loop.
+each, over two processes, measured in the same run: :mod:`bare_calls`). Target: the engine's
+tuning within 1.2 times that loop.
 
 Run: ``python benchmarks/tuning_speed.py [--backends engine python] [--workers 1 2] [--base fixed]
 [--repeat 3]`` (about 2 s per engine run, a minute per Python run; the first engine run compiles

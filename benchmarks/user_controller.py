@@ -3,7 +3,7 @@ and against the compiled CooperativeController, on the paper's 4 s run.
 
 The controller is examples/jacobian_transpose.py following examples/ellipse.py (fixed base, dt 1 ms,
 4000 control samples). Printed: the wall time of each, the best of ``--repeat`` runs, and the
-ratios the issue states its target in (the called-back run over the compiled CooperativeController
+ratios its target is stated in (the called-back run over the compiled CooperativeController
 on the same task; the Python loop over the called-back run), with the time per call back spent
 outside the controller (a controller returning zeros). Run::
 

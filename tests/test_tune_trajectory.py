@@ -1,4 +1,4 @@
-"""Tuning on any trajectory and from any initial state (issue: tuning your own robot).
+"""Tuning on any trajectory and from any initial state: tuning your own robot.
 
 The fitness rollouts, the tuning's validation run and its record all follow one
 trajectory: the system's own task by default (the paper's circle for the paper's system,
