@@ -121,7 +121,10 @@ class Plant:
                 raise InvalidArgument("payload_mass", m, "a positive finite mass [kg], or None")
             if scale != 1.0:
                 raise InvalidArgument("payload_mass", m, "None when payload_mass_scale is given (one or the other)")
-        offset = np.asarray(self.payload_com_offset, dtype=float).ravel()
+        try:
+            offset = np.asarray(self.payload_com_offset, dtype=float).ravel()
+        except (TypeError, ValueError):
+            offset = np.full(1, np.nan)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise InvalidArgument("payload_com_offset", self.payload_com_offset, "3 finite numbers [m]")
         object.__setattr__(self, "payload_com_offset", tuple(float(x) for x in offset))
