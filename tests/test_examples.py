@@ -3,7 +3,6 @@ controller of one's own is checked, recorded and given its terms in the document
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -11,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from module_support import load_module
 
 import coopid
 
@@ -20,11 +20,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 def _example(name: str):
     if str(EXAMPLES) not in sys.path:
         sys.path.insert(0, str(EXAMPLES))  # the examples import each other, as run from their folder
-    spec = importlib.util.spec_from_file_location(f"coopid_example_{name}", EXAMPLES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while the class is made
-    spec.loader.exec_module(module)
-    return module
+    return load_module(f"coopid_example_{name}", EXAMPLES / f"{name}.py")
 
 
 @pytest.fixture(scope="module")

@@ -7,11 +7,11 @@ command-line entry points list every subcommand.
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 from pathlib import Path
 
 import pytest
+from module_support import load_module
 
 import coopid
 
@@ -20,10 +20,7 @@ TOP = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def graph_tool():
-    spec = importlib.util.spec_from_file_location("import_graph", TOP / "scripts" / "import_graph.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module("import_graph", TOP / "scripts" / "import_graph.py")
 
 
 def test_import_graph_has_no_cycles(graph_tool):

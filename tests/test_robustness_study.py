@@ -9,13 +9,13 @@ as the payload departs from the model; and the outputs are not overwritten witho
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from module_support import load_module
 
 import coopid
 
@@ -24,10 +24,7 @@ TOP = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def study_script():
-    spec = importlib.util.spec_from_file_location("robustness_study", TOP / "scripts" / "robustness_study.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module("robustness_study", TOP / "scripts" / "robustness_study.py")
 
 
 @pytest.fixture(scope="module")
