@@ -98,22 +98,17 @@ def checked_bodies(model: pin.Model, bodies: Any, argument: str = "bodies") -> d
         if "mass" in change:
             checked["mass"] = _positive(f"{where}['mass']", change["mass"], "a positive finite mass [kg]")
         if "com_offset" in change:
-            offset = np.asarray(change["com_offset"], dtype=float).ravel() if _numbers(change["com_offset"]) else None
-            if offset is None or offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            try:
+                offset = np.asarray(change["com_offset"], dtype=float).ravel()
+            except (TypeError, ValueError):
+                offset = np.full(1, np.nan)
+            if offset.shape != (3,) or not np.all(np.isfinite(offset)):
                 raise InvalidArgument(f"{where}['com_offset']", change["com_offset"], "3 finite numbers [m]")
             checked["com_offset"] = tuple(float(x) for x in offset)
         if "inertia" in change:
             checked["inertia"] = _inertia_matrix(f"{where}['inertia']", change["inertia"]).tolist()
         out[link] = checked
     return out
-
-
-def _numbers(value: Any) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 def own_inertia(model: pin.Model, link: str) -> pin.Inertia:
