@@ -177,7 +177,9 @@ def simulate(
             raise InvalidArgument("plant", plant, "a coopid.Plant of the system passed (Plant(system, ...))")
         plant_record, system = plant.describe(), plant.system
     else:  # every result states its plant: the model itself by default (no joint damping or friction, ...)
-        plant_record = system.plant_record or Plant(system).describe()
+        if system.plant_record is None:
+            system.plant_record = Plant(system).describe()  # once per system
+        plant_record = system.plant_record
     if not callable(controller):
         raise InvalidArgument("controller", controller, "a callable controller(t, state) -> inputs")
     if joint_limits not in JOINT_LIMIT_MODES:
@@ -257,8 +259,7 @@ def closed_loop(system: System, controller: Callable, config: SimulationConfig, 
     projection_tolerance = config.projection_tolerance
     projections, status, residual = 0, Status.OK, 0.0
     u = u_cmd = np.zeros(system.nu)
-    delay, line = system.actuation_delay, []
-    check_timing(system, config.t_final, None if hold is None else config.control_period)
+    delay, line = system.actuation_delay, []  # the plant's timing is checked by the callers (check_timing)
     noise = noise_draws(system, 0 if hold is None else (n - 1) // hold + 1)
     sensed = measuring_twin(system) if noise is not None else None
     k = 0

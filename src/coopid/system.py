@@ -81,8 +81,8 @@ class System:
         noise: A plant's measurement noise ``(sigma_q, sigma_v, seed)`` on the q and v the
             controller reads (:func:`coopid.disturbances.noise_draws`), or None.
         quantum: A plant's input quantisation, (nu,) steps (0: none), or None.
-        plant_record: The :meth:`coopid.Plant.describe` of the plant that built this system, or
-            None (the system is a model).
+        plant_record: The :meth:`coopid.Plant.describe` of the system's plant: the plant that
+            built it, or for a model the model itself (set by the first :func:`coopid.simulate`).
         initial_grasp: How the initial grasp was solved (a :class:`coopid.ik.IKSolution`, its
             ``report()`` says from which start each arm's solution came), or None when the
             initial angles were given.

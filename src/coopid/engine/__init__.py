@@ -41,7 +41,7 @@ from ..exceptions import InvalidArgument, KernelBuildError, UnknownName
 from ..plan import RunPlan
 from ..status import Status
 from .library import Kernel, default_threads
-from .marshal import RunArrays, SystemArrays, set_plant
+from .marshal import RunArrays, SystemArrays
 from .model import CModel, unsupported
 from .structs import OUT_ARRAYS, EngineOut, bind
 
@@ -172,8 +172,7 @@ def run(system: Any, controller: Any, plan: RunPlan, arrays: dict[str, np.ndarra
     """
     plant, model = _pair(system, controller)
     out = EngineOut(**_out_pointers(arrays))
-    run_arrays = RunArrays(controller, plan, record=True)
-    set_plant(run_arrays, system)
+    run_arrays = RunArrays(controller, plan, record=True, plant=system)
     _call(plant, model, ctypes.byref(run_arrays.struct), ctypes.byref(out), 1, 1)
     return _result(out)
 
@@ -194,8 +193,7 @@ def run_callback(system: Any, callback: Any, plan: RunPlan, arrays: dict[str, np
     """
     plant = _prepared(system)
     out = EngineOut(**_out_pointers(arrays))
-    run_arrays = RunArrays(_Inert(system, plan), plan, record=True)
-    set_plant(run_arrays, system)
+    run_arrays = RunArrays(_Inert(system, plan), plan, record=True, plant=system)
     run_arrays.struct.control = callback.function
     run_arrays.struct.control_buffers = ctypes.pointer(callback.struct)
     _call(plant, None, ctypes.byref(run_arrays.struct), ctypes.byref(out), 1, 1)
@@ -250,7 +248,8 @@ def run_many(system: Any, controller: Any, run_arrays: RunArrays, kp: np.ndarray
     Args:
         system: The plant.
         controller: The :class:`~coopid.CooperativeController` whose other settings the rollouts share.
-        run_arrays: The shared :class:`~coopid.engine.marshal.RunArrays` (built with ``record=False``).
+        run_arrays: The shared :class:`~coopid.engine.marshal.RunArrays` (built with ``record=False``
+            and ``plant=system``, so the runs read the plant's differences).
         kp: Proportional gains [1/s^2], (P, d).
         kd: Derivative gains [1/s], (P, d).
         base_kp: Station-keeping proportional gains of a flying base, (P, d).
@@ -263,7 +262,6 @@ def run_many(system: Any, controller: Any, run_arrays: RunArrays, kp: np.ndarray
         The :class:`ManyRuns`.
     """
     plant, model = _pair(system, controller)
-    set_plant(run_arrays, system)
     n = run_arrays.struct.n_steps + 1
     gains = [np.ascontiguousarray(g, dtype=np.float64) for g in (kp, kd, base_kp, base_kd)]
     P = len(gains[0])

@@ -77,7 +77,10 @@ class SystemArrays:
 
 
 def set_plant(run: RunArrays, system: Any) -> None:
-    """Give ``run`` the plant ``system``'s differences (coopid.plant): delay, passive torques, pushes, noise."""
+    """Give ``run`` the plant ``system``'s differences (coopid.plant): delay, passive torques, pushes, noise.
+
+    ``system`` None (or a model) leaves every difference off.
+    """
     s, keep = run.struct, run._keep
     s.delay = int(getattr(system, "actuation_delay", 0) or 0)
     pushes = getattr(system, "pushes", ())
@@ -117,9 +120,11 @@ class RunArrays:
         controller: The :class:`~coopid.CooperativeController` (its public settings).
         plan: The run's :class:`~coopid.plan.RunPlan`.
         record: Record every array (a simulation), or only the errors (a fitness rollout).
+        plant: The system the runs move, whose plant differences (:func:`set_plant`) the runs
+            read; None: none.
     """
 
-    def __init__(self, controller: Any, plan: RunPlan, record: bool) -> None:
+    def __init__(self, controller: Any, plan: RunPlan, record: bool, plant: Any = None) -> None:
         g = controller.gains
         squeeze = controller.squeeze
         posture = controller.posture_gains
@@ -141,3 +146,4 @@ class RunArrays:
             int(squeeze is not None), float(squeeze or 0.0), p["internal"], int(controller.wrench_split == "equal"),
             int(posture is not None), float(posture[0]) if posture else 0.0, float(posture[1]) if posture else 0.0,
             p["posture_q"], plan.stride, p["pose"], p["vel"], p["acc"])
+        set_plant(self, plant)  # once per run settings, not once per call

@@ -90,7 +90,7 @@ class EngineBackend:
         plan, ctrl = rollout.plan, rollout.controller
         arrays = self._arrays.get(plan)
         if arrays is None:
-            arrays = self._arrays[plan] = engine.RunArrays(ctrl, plan, record=False)
+            arrays = self._arrays[plan] = engine.RunArrays(ctrl, plan, record=False, plant=rollout.moving)
         out = engine.run_many(rollout.moving, ctrl, arrays, kp, kd, base_kp, base_kd, rollout.n_vars, self.threads)
         out.errors[np.arange(plan.n_steps + 1)[None, :] >= out.rows[:, None]] = np.nan  # only the samples reached
         return RolloutBatch(out.errors, out.status, out.fail_step * plan.dt, out.residual, out.projections)

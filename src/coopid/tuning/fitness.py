@@ -244,14 +244,14 @@ class FitnessProblem:
             raise InvalidArgument("space", self.space.name, "a space without base gains unless the base is flying")
         self._rollout: BatchRollout | None = None
         self._token = uuid.uuid4().hex  # names the problem on workers and to Dask
+        self._unpickled = False
 
     @property
     def rollout(self) -> BatchRollout:
-        """The :class:`BatchRollout` of the problem (built on first use, once per process)."""
+        """The :class:`BatchRollout` of the problem (built on first use; on a worker, once per process)."""
         if self._rollout is None:
-            self._rollout = _WORKER_ROLLOUTS.get(self._token)
-            if self._rollout is None:
-                self._rollout = self.config.rollout(self.system)
+            self._rollout = self.config.rollout(self.system)
+            if self._unpickled:  # every population a worker receives carries a copy of the problem
                 if len(_WORKER_ROLLOUTS) >= 64:
                     _WORKER_ROLLOUTS.pop(next(iter(_WORKER_ROLLOUTS)))
                 _WORKER_ROLLOUTS[self._token] = self._rollout
@@ -285,8 +285,9 @@ class FitnessProblem:
         from ..loading import cached_system
 
         self.system = cached_system(state["spec"], state["base"])
-        self.space, self.config, self._rollout = state["space"], state["config"], None
+        self.space, self.config = state["space"], state["config"]
         self._token = state.get("token") or uuid.uuid4().hex
+        self._rollout, self._unpickled = _WORKER_ROLLOUTS.get(self._token), True
 
     def __dask_tokenize__(self) -> tuple[str, str]:
         """Dask's name of the problem (else Dask pickles it to name every task)."""
