@@ -120,7 +120,7 @@ class RunArrays:
         controller: The :class:`~coopid.CooperativeController` (its public settings).
         plan: The run's :class:`~coopid.plan.RunPlan`.
         record: Record every array (a simulation), or only the errors (a fitness rollout).
-        plant: The system the runs move, whose plant differences (:func:`set_plant`) the runs
+        plant: The system the runs move, whose plant differences (``set_plant``) the runs
             read; None: none.
     """
 
