@@ -13,9 +13,7 @@ import base64
 import os
 import re
 import shutil
-import signal
 import socket
-import subprocess
 import threading
 from pathlib import Path
 
@@ -56,50 +54,42 @@ def no_servers_left():
     assert not left, f"servers still running: {left}"
 
 
-def chromium(url: str, png: Path, budget_ms: int, attempts: int = 3) -> np.ndarray:
-    """Screenshot ``url`` after ``budget_ms`` of virtual time; the image as (h, w, 3) floats.
+def chromium(url: str, png: Path, *, at: float | None = None, ready=None) -> np.ndarray:
+    """A screenshot of ``url`` as (h, w, 3) floats, taken by headless Chromium in real time.
 
-    Headless Chromium very rarely stalls with a virtual time budget on a loaded machine, so
-    an attempt that takes over 40 s is killed (its whole process group) and retried.
+    ``at``: the animation's time [s] to show (the page's animation is paused there first).
+    ``ready``: screenshots are retaken until ``ready(image)`` holds, up to 30 s; by default,
+    until a scene is drawn (:func:`scene_problem` finds nothing). See headless_chromium.py for
+    why the DevTools protocol is used rather than ``--screenshot --virtual-time-budget``.
     """
-    import matplotlib.image
+    from headless_chromium import picture
 
-    profile = png.with_suffix(".profile")
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-           "--disable-background-networking", "--disable-component-update", "--no-first-run",
-           "--disable-sync", f"--user-data-dir={profile}", f"--screenshot={png}",
-           "--window-size=1024,768", f"--virtual-time-budget={budget_ms}", url]
-    problem = ""
-    for _ in range(attempts):
-        png.unlink(missing_ok=True)
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True)
-        try:
-            _, err = proc.communicate(timeout=40)
-            problem = f"exit {proc.returncode}: {err[-2000:]}"
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)  # chromium and the renderers it started
-            proc.communicate()
-            problem = "timed out after 40 s"
-        shutil.rmtree(profile, ignore_errors=True)
-        if png.is_file() and png.stat().st_size > 0:
-            break
-    assert png.is_file(), f"chromium wrote no screenshot ({problem})"
-    img = matplotlib.image.imread(str(png))
-    return np.asarray(img[..., :3], float)
+    ready = ready or (lambda img: scene_problem(img) is None)
+    return picture(CHROMIUM, url, png, at=at, ready=ready)
 
 
-def assert_scene(img: np.ndarray, what: str) -> None:
-    """Not blank: many colours, and thousands of saturated pixels (arms, object, trail)."""
+def scene_problem(img: np.ndarray) -> str | None:
+    """What is missing for a drawn scene: many colours, thousands of saturated pixels (arms,
+    object, trail), and both arms' colours; None when nothing is."""
     rgb = np.round(img * 255).astype(np.uint8).reshape(-1, 3)
     n_colours = len(np.unique(rgb, axis=0))
     saturation = img.max(axis=2) - img.min(axis=2)   # the background is pale grey-blue (< 0.12)
     content = int((saturation > 0.35).sum())
-    assert n_colours > 300, f"{what}: only {n_colours} distinct colours"
-    assert content > 3000, f"{what}: only {content} saturated pixels; is the scene drawn?"
+    if n_colours <= 300:
+        return f"only {n_colours} distinct colours"
+    if content <= 3000:
+        return f"only {content} saturated pixels; is the scene drawn?"
     orange = (img[..., 0] > 0.6) & (img[..., 1] > 0.2) & (img[..., 1] < 0.55) & (img[..., 2] < 0.2)
     blue = (img[..., 2] > 0.45) & (img[..., 0] < 0.2) & (img[..., 1] > 0.25) & (img[..., 1] < 0.6)
-    assert orange.sum() > 300 and blue.sum() > 300, f"{what}: arm 1 (orange) or arm 2 (blue) not visible"
+    if orange.sum() <= 300 or blue.sum() <= 300:
+        return "arm 1 (orange) or arm 2 (blue) not visible"
+    return None
+
+
+def assert_scene(img: np.ndarray, what: str) -> None:
+    """The picture shows a drawn scene (see :func:`scene_problem`)."""
+    problem = scene_problem(img)
+    assert problem is None, f"{what}: {problem}"
 
 
 def listening(port: int) -> list[str]:

@@ -91,10 +91,18 @@ def test_the_page_sends_only_geometries_meshcat_draws_right(ur5_page):
 def test_the_ur5_pair_is_drawn_whole_in_chromium(ur5_page, tmp_path):
     """No blue cap floats apart from the arms: every blue part (the UR5's joint caps) touches the
     arms' grey and black body. Sent unbaked, 4 of its 11 caps float free (measured)."""
-    img = chromium(ur5_page.as_uri(), tmp_path / "ur5.png", 4000)
-    r, g, b = img[..., 0], img[..., 1], img[..., 2]
-    blue = (b > r + 0.12) & (b > 0.3) & (g < 0.75) & (b < 0.9)
-    body = (np.abs(r - g) < 0.06) & (np.abs(g - b) < 0.06) & (img.max(axis=2) < 0.65)
+    def parts(img):
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        blue = (b > r + 0.12) & (b > 0.3) & (g < 0.75) & (b < 0.9)
+        body = (np.abs(r - g) < 0.06) & (np.abs(g - b) < 0.06) & (img.max(axis=2) < 0.65)
+        return blue, body
+
+    def drawn(img):
+        blue, body = parts(img)
+        return blue.sum() > 5000 and body.sum() > 20000
+
+    img = chromium(ur5_page.as_uri(), tmp_path / "ur5.png", ready=drawn)
+    blue, body = parts(img)
     assert blue.sum() > 5000 and body.sum() > 20000, (blue.sum(), body.sum())
     labels, n = ndimage.label(blue)
     floating = 0

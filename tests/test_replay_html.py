@@ -58,8 +58,8 @@ def test_static_html_is_complete_atomic_and_never_overwritten(runs, tmp_path, no
 @needs_chromium
 def test_static_html_replays_in_chromium(runs, tmp_path):
     out = rp.replay(runs, html=tmp_path / "replay.html").html
-    early = chromium(out.as_uri(), tmp_path / "early.png", 400)
-    late = chromium(out.as_uri(), tmp_path / "late.png", 2400)
+    early = chromium(out.as_uri(), tmp_path / "early.png", at=0.4)
+    late = chromium(out.as_uri(), tmp_path / "late.png", at=2.4)
     assert_scene(early, "static replay at ~0.4 s")
     assert_scene(late, "static replay at ~2.4 s")
     moved = (np.abs(early - late).max(axis=2) > 0.15).mean()

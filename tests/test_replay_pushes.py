@@ -43,7 +43,7 @@ def test_a_push_is_drawn_while_it_acts(fixed_system, tmp_path):
 
     def orange(run):
         page = rp.replay([run], html=tmp_path / f"{run.name}.html").html
-        img = chromium(page.as_uri(), tmp_path / f"{run.name}.png", 600)
+        img = chromium(page.as_uri(), tmp_path / f"{run.name}.png", at=0.6)
         return int((np.abs(img - colour).max(axis=2) < 0.06).sum())
 
     with_push, without = orange(pushed), orange(plain)

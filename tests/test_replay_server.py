@@ -37,7 +37,7 @@ def test_live_server_serves_on_loopback_only(runs, tmp_path, no_servers_left):
             for p in (port, zmq_port):
                 with pytest.raises(OSError), socket.create_connection((ip, p), timeout=3):
                     pass
-        assert_scene(chromium(rep.url, tmp_path / "live.png", 2500), "live viewer")
+        assert_scene(chromium(rep.url, tmp_path / "live.png"), "live viewer")
     assert listening(port) == [] and listening(zmq_port) == []
     with pytest.raises(OSError), socket.create_connection(("127.0.0.1", port), timeout=3):
         pass

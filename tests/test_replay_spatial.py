@@ -84,11 +84,17 @@ def test_cli_writes_the_spatial_page(spatial_run, tmp_path):
 
 @needs_chromium
 def test_spatial_page_draws_the_pandas_in_chromium(page, tmp_path):
-    img = chromium(page[1].as_uri(), tmp_path / "pair.png", 4000)
+    def dark(img):
+        return img.max(axis=2) < 0.25                                               # their dark joint caps
+
+    def green(img):
+        return (img[..., 1] > 0.45) & (img[..., 0] < 0.45) & (img[..., 2] < 0.45)   # the box
+
+    img = chromium(page[1].as_uri(), tmp_path / "pair.png",
+                   ready=lambda img: dark(img).sum() > 1500 and green(img).sum() > 5000)
     rgb = np.round(img * 255).astype(np.uint8).reshape(-1, 3)
     assert len(np.unique(rgb, axis=0)) > 300, "blank page"
-    dark = img.max(axis=2) < 0.25                                                   # their dark joint caps
-    green = (img[..., 1] > 0.45) & (img[..., 0] < 0.45) & (img[..., 2] < 0.45)       # the box
+    dark, green = dark(img), green(img)
     h, w = green.shape
     assert dark.sum() > 1500 and green.sum() > 5000, (dark.sum(), green.sum())
     ys, xs = np.nonzero(green)

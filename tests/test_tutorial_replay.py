@@ -61,16 +61,14 @@ def test_the_tutorial_replay_is_small_offline_and_replaceable(tmp_path):
 @needs_chromium
 def test_the_tutorial_replay_draws_alone_and_in_an_iframe(tmp_path):
     """Whether the animation plays is test_replay_html's; here: the tutorial's page draws the
-    scene, on its own and framed as the notebook's IFrame shows it. (Chromium's virtual-time
-    budget is not the animation's clock: the 1.5 s animation has ended after a budget of
-    300 ms, and budgets near zero can stall, so one budget well after the end is used.)"""
+    scene, on its own and framed as the notebook's IFrame shows it."""
     page = _tutorial_page(tmp_path)
-    alone = chromium(page.as_uri(), tmp_path / "alone.png", 1400)
+    alone = chromium(page.as_uri(), tmp_path / "alone.png")
     assert_scene(alone, "tutorial replay")
     # the notebook's IFrame: a page beside _static/ that embeds it by the same relative path
     host = tmp_path / "01-load-and-look.html"
     host.write_text('<!DOCTYPE html><html><body style="margin:0">'
                     '<iframe src="_static/replay-01.html" width="1000" height="740" frameborder="0"></iframe>'
                     "</body></html>")
-    framed = chromium(host.as_uri(), tmp_path / "framed.png", 1400)
+    framed = chromium(host.as_uri(), tmp_path / "framed.png")
     assert_scene(framed, "tutorial replay inside an iframe")
