@@ -41,6 +41,18 @@ def flying_system() -> coopid.System:
     return coopid.load_system("paper", base="flying")
 
 
+@pytest.fixture(scope="session")
+def panda_floating() -> coopid.System:
+    """The Panda pair on a free-floating base, without meshes."""
+    return coopid.load_system("panda-pair", base="floating", visual=False)
+
+
+@pytest.fixture(scope="session")
+def panda_flying() -> coopid.System:
+    """The Panda pair on a free-flying base, without meshes."""
+    return coopid.load_system("panda-pair", base="flying", visual=False)
+
+
 def open_loop_torque(t: float) -> np.ndarray:
     """A smooth open-loop torque profile of a few tens of N m for the six arm joints."""
     return np.array([20 * math.sin(3 * t), -15 * math.cos(2 * t), 10.0,

@@ -22,16 +22,6 @@ from coopid.exceptions import InvalidArgument
 LOOPS = ("compiled", "python")
 
 
-@pytest.fixture(scope="module")
-def paper_floating():
-    return coopid.load_system("paper", base="floating", visual=False)
-
-
-@pytest.fixture(scope="module")
-def panda_floating():
-    return coopid.load_system("panda-pair", base="floating", visual=False)
-
-
 def _both(system, plant, **kw):
     runs = {}
     for engine in LOOPS:
@@ -92,11 +82,11 @@ def test_the_payload_arguments_are_the_object_links_change(fixed_system):
         coopid.Plant(fixed_system, payload_mass_scale=1.5, bodies={"object": {"mass": 3.0}})
 
 
-def test_a_heavier_link_on_both_loops_keeps_a_free_floating_bases_momentum(paper_floating):
+def test_a_heavier_link_on_both_loops_keeps_a_free_floating_bases_momentum(floating_system):
     """An arm link 50 % heavier, its inertia set, in zero gravity: the two loops agree (1e-9) and
     the momentum stays where it started (1e-10)."""
-    plant = coopid.Plant(paper_floating, bodies={"arm1_link2": {"mass": 1.5, "inertia": [0.2, 0, 0, 0.2, 0, 0.3]}})
-    runs = _both(paper_floating, plant, t_final=0.5)
+    plant = coopid.Plant(floating_system, bodies={"arm1_link2": {"mass": 1.5, "inertia": [0.2, 0, 0, 0.2, 0, 0.3]}})
+    runs = _both(floating_system, plant, t_final=0.5)
     _agree(runs)
     assert np.abs(runs["compiled"].momentum - runs["compiled"].momentum[0]).max() < 1e-10
     assert runs["compiled"].meta["plant"]["bodies"] == {"arm1_link2": {"mass": 1.5, "inertia": [
@@ -160,12 +150,12 @@ def test_noise_on_the_panda_pair_on_both_loops(panda_floating):
 
 # -- quantisation --------------------------------------------------------------------------------
 
-def test_applied_inputs_are_whole_steps_and_the_loops_agree(paper_floating):
-    plant = coopid.Plant(paper_floating, quantisation={"arm1_joint1": 0.5, "arm2_joint3": 0.05})
-    runs = _both(paper_floating, plant, t_final=0.5)
+def test_applied_inputs_are_whole_steps_and_the_loops_agree(floating_system):
+    plant = coopid.Plant(floating_system, quantisation={"arm1_joint1": 0.5, "arm2_joint3": 0.05})
+    runs = _both(floating_system, plant, t_final=0.5)
     _agree(runs)
     r = runs["compiled"]
-    names = paper_floating.input_names
+    names = floating_system.input_names
     for name, step in (("arm1_joint1", 0.5), ("arm2_joint3", 0.05)):
         u = r.joint_torque[:, names.index(name)]
         np.testing.assert_allclose(u / step, np.round(u / step), atol=1e-9)
@@ -234,10 +224,10 @@ def test_a_plant_that_does_not_fit_the_run_is_refused(fixed_system, kwargs, run,
             coopid.simulate(fixed_system, ctrl, plant=coopid.Plant(fixed_system, **kwargs), engine=engine, **run)
 
 
-def test_a_plant_with_every_difference_pickles_to_the_same_plant(paper_floating):
+def test_a_plant_with_every_difference_pickles_to_the_same_plant(floating_system):
     import pickle
 
-    plant = coopid.Plant(paper_floating, payload_mass=3.0, bodies={"arm2_link1": {"inertia_scale": 1.5}},
+    plant = coopid.Plant(floating_system, payload_mass=3.0, bodies={"arm2_link1": {"inertia_scale": 1.5}},
                          noise=(1e-4, 1e-3), noise_seed=5, quantisation=0.01, delay=2,
                          base_push=((0.0, 5.0, 0.0), 0.1, 0.1), push=[((1.0, 0.0, 0.0), 0.2, 0.1)])
     back = pickle.loads(pickle.dumps(plant))

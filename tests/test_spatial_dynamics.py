@@ -16,11 +16,6 @@ from coopid.dynamics import compute_terms, forward_dynamics
 PROX_ACCURACY, PROX_MU, PROX_MAX_ITER = 1e-12, 1e-6, 100
 
 
-@pytest.fixture(scope="module")
-def pair_floating():
-    return coopid.load_system("panda-pair", base="floating", visual=False)
-
-
 @pytest.mark.parametrize("name,base", [("panda-pair", "fixed"), ("panda-pair", "floating"),
                                        ("panda-pair", "flying"), ("baxter", "fixed"), ("baxter", "floating")])
 def test_initial_grasp_residual(name, base):
@@ -67,10 +62,10 @@ def test_closed_chain_accelerations_match_constraint_dynamics(name, base):
         np.testing.assert_allclose(lam, np.asarray(data.lambda_c), atol=1e-7 * max(1.0, np.abs(lam).max()))
 
 
-def test_free_floating_momentum_is_conserved(pair_floating):
+def test_free_floating_momentum_is_conserved(panda_floating):
     """Zero gravity, free-floating base, the controller acting for 2 s: linear momentum and
     angular momentum about the world origin stay at their initial value (zero) to 1e-8."""
-    s = pair_floating
+    s = panda_floating
     ctrl = coopid.CooperativeController(s, kp=25, kd=10)
     r = coopid.simulate(s, ctrl, t_final=2.0, dt=0.005)
     assert not r.diverged and r.momentum.shape == (len(r.t), 6)
@@ -78,10 +73,10 @@ def test_free_floating_momentum_is_conserved(pair_floating):
     assert np.abs(r.momentum - r.momentum[0]).max() <= 1e-8
 
 
-def test_fourth_order_on_the_free_flyer(pair_floating):
+def test_fourth_order_on_the_free_flyer(panda_floating):
     """Smooth open-loop torques on the free-floating pair: halving dt divides the error of
     the base's free-flyer pose (and of the whole state) by about 16."""
-    s = pair_floating
+    s = panda_floating
     def u_of_t(t, state):
         return np.array([3 * math.sin(3 * t), -2 * math.cos(2 * t), 1.0, 2 * math.cos(t),
                          0.5 * math.sin(4 * t), 0.3, -0.2] * 2)

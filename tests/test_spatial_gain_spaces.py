@@ -15,16 +15,6 @@ T = 0.05  # [s]: 10 steps of 5 ms keep the Panda pair's rollouts cheap
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
-@pytest.fixture(scope="module")
-def floating():
-    return coopid.load_system("panda-pair", base="floating", visual=False)
-
-
-@pytest.fixture(scope="module")
-def flying():
-    return coopid.load_system("panda-pair", base="flying", visual=False)
-
-
 def test_planar_spaces_keep_their_genes(fixed_system):
     assert GAIN_SPACES["per-variable+base"].genes == (
         "kp_x", "kp_y", "kp_gamma", "kd_x", "kd_y", "kd_gamma",
@@ -33,14 +23,14 @@ def test_planar_spaces_keep_their_genes(fixed_system):
         assert gain_space(name, fixed_system) is space
 
 
-def test_spatial_spaces_have_six_values_per_gain(floating, flying):
-    shared = gain_space("paper", floating)
+def test_spatial_spaces_have_six_values_per_gain(panda_floating, panda_flying):
+    shared = gain_space("paper", panda_floating)
     assert shared.genes == ("kp", "kd") and shared.d == 6
     g = shared.decode(np.array([[25.0, 10.0], [1.0, 2.0]]))
     np.testing.assert_array_equal(g["kp"], [[25.0] * 6, [1.0] * 6])
-    axis = gain_space("per-variable", floating)
+    axis = gain_space("per-variable", panda_floating)
     assert axis.genes == tuple(f"kp_{a}" for a in AXES) + tuple(f"kd_{a}" for a in AXES)
-    full = FitnessProblem(flying, "per-variable+base").space
+    full = FitnessProblem(panda_flying, "per-variable+base").space
     assert full.dim == 24 and full.genes[12:18] == tuple(f"base_kp_{a}" for a in AXES)
     g = full.decode(np.arange(1.0, 25.0))  # gene i goes where its name says
     for key, first in (("kp", 1), ("kd", 7), ("base_kp", 13), ("base_kd", 19)):
@@ -49,8 +39,8 @@ def test_spatial_spaces_have_six_values_per_gain(floating, flying):
         axis.decode(np.zeros((1, 6)))  # the planar space's width
 
 
-def test_per_axis_gains_reach_each_axis(floating):
-    br = BatchRollout(floating, t_final=T)
+def test_per_axis_gains_reach_each_axis(panda_floating):
+    br = BatchRollout(panda_floating, t_final=T)
     shared = br.run(np.array([25.0]), np.array([10.0])).fitness[0]
     same = br.run(np.full((1, 6), 25.0), np.full((1, 6), 10.0)).fitness[0]
     assert same == shared  # six equal values are the shared gain
@@ -63,9 +53,9 @@ def test_per_axis_gains_reach_each_axis(floating):
 
 
 @pytest.mark.parametrize("base", ["floating", "flying"])
-def test_reference_rollout_gives_the_simulated_errors(base, floating, flying):
+def test_reference_rollout_gives_the_simulated_errors(base, panda_floating, panda_flying):
     """The rollout loop (no recording, samples kept) computes coopid.simulate's closed loop."""
-    s = floating if base == "floating" else flying
+    s = panda_floating if base == "floating" else panda_flying
     kp, kd = np.array([30.0, 20, 25, 40, 35, 50]), np.array([10.0, 8, 12, 9, 11, 10])
     br = BatchRollout(s, t_final=T)
     out = br.run_recorded(kp[None], kd[None], np.full((1, 6), 20.0), np.full((1, 6), 9.0))
@@ -80,18 +70,18 @@ def test_reference_rollout_gives_the_simulated_errors(base, floating, flying):
     assert out.fitness[0] == pytest.approx(expected[:-1].sum(), rel=1e-12)
 
 
-def test_torque_limits_of_spatial_rollouts(floating):
-    urdf = BatchRollout(floating, t_final=T)
+def test_torque_limits_of_spatial_rollouts(panda_floating):
+    urdf = BatchRollout(panda_floating, t_final=T)
     np.testing.assert_array_equal(urdf.input_limit, [87.0] * 4 + [12.0] * 3 + [87.0] * 4 + [12.0] * 3)
-    five = BatchRollout(floating, t_final=T, torque_limit=5.0)
+    five = BatchRollout(panda_floating, t_final=T, torque_limit=5.0)
     np.testing.assert_array_equal(five.input_limit, np.full(14, 5.0))  # one number for every joint
     kp, kd = np.array([1e4]), np.array([200.0])
-    free = BatchRollout(floating, t_final=T, torque_limit=math.inf).run(kp, kd).fitness[0]
+    free = BatchRollout(panda_floating, t_final=T, torque_limit=math.inf).run(kp, kd).fitness[0]
     capped = five.run(kp, kd).fitness[0]
     assert capped > 1.5 * free  # stiff gains saturate at 5 N m
     c = FitnessConfig()
-    assert c.torque_limit is None and c.torque_limit_record(floating) == "urdf effort limits"
-    assert FitnessConfig(torque_limit=5).torque_limit_record(floating) == 5.0
+    assert c.torque_limit is None and c.torque_limit_record(panda_floating) == "urdf effort limits"
+    assert FitnessConfig(torque_limit=5).torque_limit_record(panda_floating) == 5.0
     for bad in (0.0, -1.0, "50", True):
         with pytest.raises(coopid.InvalidArgument, match="torque_limit"):
             FitnessConfig(torque_limit=bad)
