@@ -77,13 +77,14 @@ from coopid.tuning.fitness import fitness_config, gain_fitness, gain_space
 from coopid.tuning.robust import RobustProblem, Scenarios, aggregate_values
 from coopid.tuning.tune import tune_gains
 
-#: name -> how to load it, its hand-tuned gains, its push and its tuning budget (popsize, generations)
+#: name -> how to load it, its push and its tuning budget (popsize, generations); the hand-tuned gains
+#: are the system's own (``spec.hand_gains``)
 SYSTEMS: dict[str, dict[str, Any]] = {
-    "paper-fixed": {"preset": "paper", "base": "fixed", "gravity": None, "hand": (16.0, 10.0),
+    "paper-fixed": {"preset": "paper", "base": "fixed", "gravity": None,
                     "push": (20.0, 0.0, 0.0), "budget": (20, 30), "title": "paper system, fixed base"},
-    "paper-floating": {"preset": "paper", "base": "floating", "gravity": None, "hand": (16.0, 10.0),
+    "paper-floating": {"preset": "paper", "base": "floating", "gravity": None,
                        "push": (20.0, 0.0, 0.0), "budget": (20, 30), "title": "paper system, free-floating base"},
-    "panda-pair": {"preset": "panda-pair", "base": "fixed", "gravity": (0.0, 0.0, -9.81), "hand": (25.0, 10.0),
+    "panda-pair": {"preset": "panda-pair", "base": "fixed", "gravity": (0.0, 0.0, -9.81),
                    "push": (10.0, 0.0, 0.0, 0.0, 0.0, 0.0), "budget": (20, 30),
                    "title": "Panda pair, fixed base, gravity"},
 }
@@ -491,8 +492,8 @@ def main(argv: list[str] | None = None) -> int:
         bud = budgets["panda" if spec["preset"] == "panda-pair" else "paper"]
         log(f"{name}: tuning, HEA {bud[0]} x {bud[1]}, seeds {seeds}")
         t0 = time.perf_counter()
-        gain_sets: dict[str, dict[str, Any]] = {"hand": {"kind": "hand", "seed": None, "kp": spec["hand"][0],
-                                                         "kd": spec["hand"][1]}}
+        kp, kd = system.spec.hand_gains
+        gain_sets: dict[str, dict[str, Any]] = {"hand": {"kind": "hand", "seed": None, "kp": kp, "kd": kd}}
         if earlier is not None:
             old = earlier["systems"][name]["gains"]
             gain_sets.update({f"{k}-s{s}": old[f"{k}-s{s}"] for k in ("nominal", "robust") for s in seeds})

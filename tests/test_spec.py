@@ -101,3 +101,26 @@ def test_spec_needs_neither_pinocchio_nor_numpy():
                 outside.update(a.name.split(".")[0] for a in node.names)
     assert {"spec", "defaults", "exceptions"} <= seen
     assert not outside & {"pinocchio", "numpy"}, (seen, outside)
+
+
+def test_hand_gains_are_the_specs_own():
+    """Planar specs default to the paper's 16 / 10, spatial ones to 25 / 10; a system file may
+    give its own, which round-trips and is what tuning compares with; bad values name the key."""
+    assert minimal_spec().hand_gains == (defaults.HAND_KP, defaults.HAND_KD)
+    assert coopid.SPATIAL_PRESETS["panda-pair"].hand_gains == (defaults.SPATIAL_KP, defaults.SPATIAL_KD)
+    assert "hand_gains" not in minimal_spec().to_dict()  # the default is not written
+    own = minimal_spec(hand_gains=[20, 5])
+    assert own.hand_gains == (20.0, 5.0) and own.to_dict()["hand_gains"] == [20.0, 5.0]
+    assert SystemSpec.from_dict(own.to_dict()) == own != minimal_spec()
+    for bad in ((0.0, 1.0), (10.0, -1.0), (1.0,), ("a", 2.0), (float("nan"), 1.0)):
+        with pytest.raises(coopid.SpecError, match="hand_gains"):
+            minimal_spec(hand_gains=bad)
+
+
+def test_reference_fitness_uses_the_systems_hand_gains():
+    from coopid.tuning.fitness import FitnessConfig, FitnessProblem
+    from coopid.tuning.reference import reference_fitness
+
+    system = coopid.load_system(dataclasses.replace(PAPER, hand_gains=(20.0, 5.0)))
+    ref = reference_fitness(FitnessProblem(system, config=FitnessConfig(t_max=0.1)))
+    assert ref["gains"] == {"kp": 20.0, "kd": 5.0}

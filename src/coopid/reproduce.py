@@ -30,8 +30,6 @@ from typing import Any
 import numpy as np
 
 from .defaults import (
-    HAND_KD,
-    HAND_KP,
     HEA_GENERATIONS,
     HEA_POPSIZE,
     SIM_DT,
@@ -131,7 +129,7 @@ def reproduce(out: str | Path, config: ReproduceConfig | None = None, force: boo
             systems = {base: load_system("paper", base=base) for base in BASES}
             kp, kd = PAPER_CLAIMS["tuned_kp"], PAPER_CLAIMS["tuned_kd"]
             for base, system in systems.items():
-                for name, gains in (("hand", (HAND_KP, HAND_KD)), ("paper-gains", (kp, kd))):
+                for name, gains in (("hand", system.spec.hand_gains), ("paper-gains", (kp, kd))):
                     _log(progress, t0, f"{name} run, {base} base (kp {gains[0]:g}, kd {gains[1]:g}, "
                                        f"{cfg.t_final} s at {cfg.dt} s)")
                     run = simulate(system, CooperativeController(system, kp=gains[0], kd=gains[1]),
@@ -197,7 +195,6 @@ def _model_wrong(tmp: Path, systems: dict[str, Any], tunings: dict[str, Any], cf
     on both bases, the controller on the nominal model (docs/robustness.md has the study with
     robust tuning).
     """
-    from .defaults import HAND_KD, HAND_KP
     from .robustness import payload_sweep
 
     push = ((20.0, 0.0, 0.0), min(1.0, cfg.t_final / 4), 0.05)
@@ -205,8 +202,8 @@ def _model_wrong(tmp: Path, systems: dict[str, Any], tunings: dict[str, Any], cf
     for base, system in systems.items():
         tuned = tunings[base].best_gains.as_dict()
         log(f"when the model is wrong, {base} base: payload factors and a push, hand-tuned and tuned gains")
-        sweeps[base] = payload_sweep(system, {"hand-tuned": (HAND_KP, HAND_KD), "tuned": (tuned["kp"], tuned["kd"])},
-                                     t_final=cfg.t_final, dt=cfg.dt, push=push)
+        gains = {"hand-tuned": system.spec.hand_gains, "tuned": (tuned["kp"], tuned["kd"])}
+        sweeps[base] = payload_sweep(system, gains, t_final=cfg.t_final, dt=cfg.dt, push=push)
     (tmp / "robustness.json").write_text(json.dumps(sweeps, indent=1))
 
 

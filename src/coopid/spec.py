@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from .defaults import BASE_WRENCH_LIMIT, SPATIAL_BASE_WRENCH_LIMIT
+from .defaults import BASE_WRENCH_LIMIT, HAND_KD, HAND_KP, SPATIAL_BASE_WRENCH_LIMIT, SPATIAL_KD, SPATIAL_KP
 from .exceptions import SpecError
 from .model_files import PACKAGED, models_dir, resolve_model_path
 
@@ -53,6 +53,15 @@ def _numbers(value: Any, n: int, what: str, limits: bool = False) -> tuple[float
     if len(out) != n or len(out) != len(value) or not all(ok(v) for v in out):
         raise SpecError(f"{what} must be {n} {'positive' if limits else 'finite'} numbers, got {value!r}")
     return out
+
+
+def _default_hand_gains(spatial: bool) -> tuple[float, float]:
+    """A system's hand-tuned (kp, kd) when its spec gives none.
+
+    The paper's for a planar system; for a spatial one, those its presets' default tasks are
+    checked at.
+    """
+    return (SPATIAL_KP, SPATIAL_KD) if spatial else (HAND_KP, HAND_KD)
 
 
 @dataclass(frozen=True)
@@ -132,6 +141,9 @@ class SystemSpec:
         initial_from_ik: ``initial_joints`` is the seed posture of the inverse kinematics
             that :func:`coopid.load_system` runs to put every end-effector on its grasp frame
             (:func:`coopid.ik.solve_grasps`), rather than the initial angles themselves.
+        hand_gains: The system's hand-tuned (kp [1/s^2], kd [1/s]): what tuning compares its
+            result with and robustness studies start from. None: the paper's 16 / 10 for a
+            planar system, 25 / 10 for a spatial one (``defaults.SPATIAL_KP``, ``SPATIAL_KD``).
     """
 
     name: str
@@ -151,6 +163,7 @@ class SystemSpec:
     description: str = field(default="", compare=False)
     robot: Any = None
     initial_from_ik: bool = False
+    hand_gains: tuple[float, float] | None = None
 
     @property
     def spatial(self) -> bool:
@@ -172,6 +185,11 @@ class SystemSpec:
                 put("base_wrench_limit", SPATIAL_BASE_WRENCH_LIMIT)
             if tuple(self.initial_base_pose) == (0.0, 0.0, 0.0):
                 put("initial_base_pose", (0.0,) * 6)
+        gains = (_default_hand_gains(self.spatial) if self.hand_gains is None
+                 else _numbers(self.hand_gains, 2, "hand_gains"))
+        if not (gains[0] > 0 and gains[1] >= 0):
+            raise SpecError(f"hand_gains must be (kp > 0, kd >= 0), got {self.hand_gains!r}")
+        put("hand_gains", gains)
         if not isinstance(self.initial_from_ik, bool):
             raise SpecError(f"initial_from_ik must be true or false, got {self.initial_from_ik!r}")
 
@@ -297,6 +315,8 @@ class SystemSpec:
             out["robot"] = assembly_to_dict(self.resolved_robot() if absolute else self.robot)
         if self.initial_from_ik:
             out["initial_from_ik"] = True
+        if self.hand_gains != _default_hand_gains(self.spatial):
+            out["hand_gains"] = list(self.hand_gains)  # written only when not the kind's default
         return out
 
     @classmethod

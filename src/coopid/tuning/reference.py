@@ -15,25 +15,25 @@ import warnings
 
 import numpy as np
 
-from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SPATIAL_KD, SPATIAL_KP
+from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP
 from ..exceptions import TuningWarning
 from .fitness import FitnessProblem
 
-__all__ = ["NEAR_ZERO", "hand_gains", "hand_tuned_genes", "reference_fitness"]
+__all__ = ["NEAR_ZERO", "hand_tuned_genes", "reference_fitness"]
 
 #: A fitness (the sum of absolute pose errors over the rollout, m and rad) at or below this is
 #: rounding error: the object never leaves its desired path.
 NEAR_ZERO = 1e-9
 
 
-def hand_gains(spatial: bool) -> tuple[float, float]:
-    """The hand-tuned (kp, kd): the paper's 16 / 10 for a planar system, the spatial presets' 25 / 10."""
-    return (SPATIAL_KP, SPATIAL_KD) if spatial else (HAND_KP, HAND_KD)
+def hand_tuned_genes(genes: tuple[str, ...], scale: float = 1.0,
+                     gains: tuple[float, float] = (HAND_KP, HAND_KD)) -> np.ndarray:
+    """The gene vector of hand-tuned gains (times ``scale``).
 
-
-def hand_tuned_genes(genes: tuple[str, ...], scale: float = 1.0, spatial: bool = False) -> np.ndarray:
-    """The gene vector of the hand-tuned gains (times ``scale``): :func:`hand_gains`, base 16 / 10."""
-    kp, kd = hand_gains(spatial)
+    ``gains``: (kp, kd), a system's ``spec.hand_gains`` (by default the paper's 16 / 10); the
+    base's gains are 16 / 10.
+    """
+    kp, kd = gains
     value = {"kp": kp, "kd": kd, "base_kp": BASE_KP, "base_kd": BASE_KD}
     out = []
     for gene in genes:
@@ -48,11 +48,10 @@ def reference_fitness(problem: FitnessProblem) -> dict:
     Returns:
         ``{"gains": {gene: value}, "fitness": f}`` (f is inf when the rollout diverged).
     """
-    genes, spatial = tuple(problem.space.genes), problem.system.spatial
-    hand = hand_tuned_genes(genes, spatial=spatial)
-    soft = hand_tuned_genes(genes, 0.01, spatial=spatial)
+    genes, (kp, kd) = tuple(problem.space.genes), problem.system.spec.hand_gains
+    hand = hand_tuned_genes(genes, gains=(kp, kd))
+    soft = hand_tuned_genes(genes, 0.01, gains=(kp, kd))
     f = problem(np.stack([hand, soft])).values
-    kp, kd = hand_gains(spatial)
     if f[0] <= NEAR_ZERO and f[1] <= NEAR_ZERO:
         warnings.warn(TuningWarning(
             f"the task gives a near-zero fitness for every gain (kp {kp:g}, kd {kd:g}: {f[0]:.1e}; "
