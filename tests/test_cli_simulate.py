@@ -65,16 +65,3 @@ def test_flying_and_continuous(tmp_path, capsys):
     assert "max |input| base" in capsys.readouterr().out
     r = coopid.SimulationResult.load(out)
     assert r.meta["config"]["control_period"] is None
-
-
-def test_gains_default_to_the_systems_hand_gains(tmp_path):
-    """Without --kp / --kd the controller runs on the system's own hand-tuned gains."""
-    import dataclasses
-
-    spec = dataclasses.replace(coopid.PRESETS["paper"], hand_gains=(20.0, 5.0))
-    path = spec.to_toml(tmp_path / "mine.toml")
-    for argv, gains in (([], (20.0, 5.0)), (["--kp", "16", "--kd", "10"], (16.0, 10.0))):
-        out = tmp_path / f"run{len(argv)}"
-        assert main(["simulate", "--system", str(path), "--t-final", "0.01", "--out", str(out), *argv]) == 0
-        controller = json.loads((out / "run.json").read_text())["controller"]["gains"]
-        assert (controller["kp"][0], controller["kd"][0]) == gains

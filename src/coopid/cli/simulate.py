@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, SPATIAL_KD, SPATIAL_KP, TORQUE_LIMIT
+from ..defaults import BASE_KD, BASE_KP, HAND_KD, HAND_KP, SIM_DT, SIM_T_FINAL, TORQUE_LIMIT
 from ..engine import ENGINES
 from ..outputs import check_replaceable
 from ..trajectories import TRAJECTORY_KINDS
@@ -38,12 +38,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "controller, save the result folder and print a summary.")
     add_system_options(sim)
     add_plant_options(sim)
-    sim.add_argument("--kp", type=nonnegative, default=None,
-                     help=f"proportional gain [1/s^2] (the system's hand_gains: {HAND_KP:g} planar, "
-                          f"{SPATIAL_KP:g} spatial)")
-    sim.add_argument("--kd", type=nonnegative, default=None,
-                     help=f"derivative gain [1/s] (the system's hand_gains: {HAND_KD:g} planar, "
-                          f"{SPATIAL_KD:g} spatial)")
+    sim.add_argument("--kp", type=nonnegative, default=HAND_KP, help=f"proportional gain [1/s^2] ({HAND_KP:g})")
+    sim.add_argument("--kd", type=nonnegative, default=HAND_KD, help=f"derivative gain [1/s] ({HAND_KD:g})")
     sim.add_argument("--base-kp", type=nonnegative, default=BASE_KP, help="station-keeping kp, flying base")
     sim.add_argument("--base-kd", type=nonnegative, default=BASE_KD, help="station-keeping kd, flying base")
     sim.add_argument("--torque-limit", type=positive, default=_DefaultLimit(TORQUE_LIMIT),
@@ -86,9 +82,8 @@ def run(args: argparse.Namespace) -> int:
     system = load_system(args.system, base=args.base)
     trajectory = parse_trajectory(args.trajectory, system)
     limit = None if isinstance(args.torque_limit, _DefaultLimit) else args.torque_limit
-    hand_kp, hand_kd = system.spec.hand_gains
     controller = CooperativeController(
-        system, trajectory, kp=hand_kp if args.kp is None else args.kp, kd=hand_kd if args.kd is None else args.kd,
+        system, trajectory, kp=args.kp, kd=args.kd,
         torque_limit=limit, internal_force=args.internal_force,
         base_kp=args.base_kp, base_kd=args.base_kd)
     plant = plant_from_args(system, args)
