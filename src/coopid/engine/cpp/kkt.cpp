@@ -1,4 +1,4 @@
-// The skyline Schur-complement KKT solve of kkt.hpp.
+// The blocked skyline Schur-complement KKT solve of kkt.hpp.
 #include "kkt.hpp"
 
 #include <algorithm>
@@ -14,20 +14,69 @@ bool all_finite(const double* x, long n) {
   return true;
 }
 
+// out[t] = init[t] - sum_k coef[k cs] src[k ss + t] (ADD: + sum_k), t < W, k from k0 to k1 - 1 in
+// order: W running sums in registers, so the rows k follow each other without waiting on memory
+template <int W, bool ADD>
+inline void rows_w(double* out, const double* init, const double* coef, long cs, const double* src, long ss, int k0,
+                   int k1) {
+  double acc[W];
+  for (int t = 0; t < W; ++t) acc[t] = init[t];
+  for (int k = k0; k < k1; ++k) {
+    const double c = coef[k * cs];
+    const double* s = src + k * ss;
+    for (int t = 0; t < W; ++t) {
+      if (ADD) acc[t] += c * s[t];
+      else acc[t] -= c * s[t];
+    }
+  }
+  for (int t = 0; t < W; ++t) out[t] = acc[t];
+}
+
+// rows_w over any width w, in pieces of at most 8 columns
+template <bool ADD = false>
+inline __attribute__((always_inline)) void rows(int w, double* out, const double* init, const double* coef, long cs,
+                                                const double* src, long ss, int k0, int k1) {
+  if (k0 >= k1) {
+    if (out != init)
+      for (int t = 0; t < w; ++t) out[t] = init[t];
+    return;
+  }
+  for (; w >= 8; w -= 8, out += 8, init += 8, src += 8) rows_w<8, ADD>(out, init, coef, cs, src, ss, k0, k1);
+  switch (w) {
+    case 1: rows_w<1, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 2: rows_w<2, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 3: rows_w<3, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 4: rows_w<4, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 5: rows_w<5, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 6: rows_w<6, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 7: rows_w<7, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    default: break;
+  }
+}
+
+// consecutive indices in runs: [k, k + 1) joins the last run when it continues it with the same columns
+void add_run(std::vector<Kkt::Run>& runs, int begin, int k, int c0, int c1) {
+  if (static_cast<int>(runs.size()) > begin && runs.back().k1 == k && runs.back().c0 == c0 && runs.back().c1 == c1)
+    ++runs.back().k1;
+  else
+    runs.push_back({k, k + 1, c0, c1});
+}
+
 }  // namespace
 
 Kkt::Kkt(const KktStructure& st)
-    : nv_(st.nv), nc_(st.nc), first_(st.first), U_(MatrixXd::Zero(st.nv, st.nv)), Y_(MatrixXd::Zero(st.nv, st.nc)),
-      invd_(st.nv), schur_(static_cast<size_t>(st.nc) * st.nc), invs_(st.nc), z_(st.nv), w_(st.nv) {
+    : nv_(st.nv), nc_(st.nc), first_(st.first), block_end_(st.nv), ylo_(st.nv, 0), yhi_(st.nv, 0),
+      U_(static_cast<size_t>(st.nv) * st.nv, 0.0), Ut_(static_cast<size_t>(st.nv) * st.nv, 0.0),
+      Y_(static_cast<size_t>(st.nv) * st.nc, 0.0), invd_(st.nv), schur_(static_cast<size_t>(st.nc) * st.nc),
+      invs_(st.nc), r_(std::max(st.nv, st.nc)), z_(st.nv), w_(st.nv) {
   const int nv = nv_, nc = nc_;
-  rk_off_.assign(1, 0);  // the rows of U: k > i with first[k] <= i
-  for (int i = 0; i < nv; ++i) {
-    for (int k = i + 1; k < nv; ++k)
-      if (first_[k] <= i) rk_.push_back(k);
-    rk_off_.push_back(static_cast<int>(rk_.size()));
+  for (int e = nv; e > 0;) {  // blocks: runs of columns with the same first row
+    int s = e - 1;
+    while (s > 0 && first_[s - 1] == first_[e - 1] && first_[e - 1] <= s - 1) --s;
+    for (int j = s; j < e; ++j) block_end_[j] = e;
+    e = s;
   }
   std::vector<char> ynz(static_cast<size_t>(nc) * nv, 0);  // where Y = U^-T Jc^T may be nonzero
-  ystart_.assign(nc, nv);
   for (int c = 0; c < nc; ++c) {
     std::vector<char> jc(nv, 0);
     for (const int j : st.jc_cols[c]) jc[j] = 1;
@@ -35,192 +84,189 @@ Kkt::Kkt(const KktStructure& st)
       bool nz = jc[i] != 0;
       for (int k = first_[i]; k < i && !nz; ++k) nz = ynz[c * nv + k] != 0;
       ynz[c * nv + i] = nz;
-      if (nz && ystart_[c] == nv) ystart_[c] = i;
     }
   }
-  yl_off_.assign(1, 0);  // per column of Y, its nonzero rows
+  for (int i = 0; i < nv; ++i) {  // row i of Y: the range of its nonzero columns
+    int lo = nc, hi = 0;
+    for (int c = 0; c < nc; ++c)
+      if (ynz[c * nv + i]) {
+        lo = std::min(lo, c);
+        hi = c + 1;
+      }
+    ylo_[i] = hi > 0 ? lo : 0;
+    yhi_[i] = hi;
+  }
+  yrun_off_.assign(1, 0);  // per row i of Y, the rows k < i of its sum, in runs of the same columns
+  for (int i = 0; i < nv; ++i) {
+    for (int k = first_[i]; k < i; ++k)
+      if (ylo_[k] < yhi_[k]) add_run(yrun_, yrun_off_.back(), k, ylo_[k], yhi_[k]);
+    yrun_off_.push_back(static_cast<int>(yrun_.size()));
+  }
+  urun_off_.assign(1, 0);  // per row i of U, its nonzero columns k > i
+  for (int i = 0; i < nv; ++i) {
+    for (int k = i + 1; k < nv; ++k)
+      if (first_[k] <= i) add_run(urun_, urun_off_.back(), k, 0, 0);
+    urun_off_.push_back(static_cast<int>(urun_.size()));
+  }
+  crun_off_.assign(1, 0);  // per column c of Y, its nonzero rows
   for (int c = 0; c < nc; ++c) {
     for (int i = 0; i < nv; ++i)
-      if (ynz[c * nv + i]) yl_.push_back(i);
-    yl_off_.push_back(static_cast<int>(yl_.size()));
-  }
-  sl_off_.assign(1, 0);  // per pair of columns of Y, the rows where both are nonzero
-  for (int c = 0; c < nc; ++c)
-    for (int d = 0; d < nc; ++d) {
-      if (d >= c)
-        for (int i = 0; i < nv; ++i)
-          if (ynz[c * nv + i] && ynz[d * nv + i]) sl_.push_back(i);
-      sl_off_.push_back(static_cast<int>(sl_.size()));
-    }
-  yc_off_.assign(1, 0);  // per row of Y, its nonzero columns
-  for (int i = 0; i < nv; ++i) {
-    for (int c = 0; c < nc; ++c)
-      if (ynz[c * nv + i]) yc_.push_back(c);
-    yc_off_.push_back(static_cast<int>(yc_.size()));
+      if (ylo_[i] <= c && c < yhi_[i]) add_run(crun_, crun_off_.back(), i, 0, 0);
+    crun_off_.push_back(static_cast<int>(crun_.size()));
   }
 }
 
 bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
   const int nv = nv_, nc = nc_;
   if (!all_finite(Jc.data(), Jc.size())) return false;
-  const int* fs = first_.data();
-  for (int i = 0; i < nv; ++i) {  // M = U^T U along the skyline
-    const double* ui = U_.data() + static_cast<long>(i) * nv;  // column i of U
-    const int fi = fs[i];
-    const int I = nv - 1 - i;  // the entries in reversed order (see kkt.hpp)
-    double d = M(I, I);
-    for (int k = fi; k < i; ++k) d -= ui[k] * ui[k];
-    if (!(d > 0) || !std::isfinite(d)) return false;
-    const double r = std::sqrt(d);
-    U_(i, i) = r;
-    const double id = 1.0 / r;
-    invd_[i] = id;
-    for (int t = rk_off_[i]; t < rk_off_[i + 1]; ++t) {
-      const int j = rk_[t];
-      const double* uj = U_.data() + static_cast<long>(j) * nv;
-      double s = M(nv - 1 - j, I);  // M(i, j) reversed: an upper entry of M
-      for (int k = std::max(fi, fs[j]); k < i; ++k) s -= ui[k] * uj[k];
-      U_(i, j) = s * id;
+  double *U = U_.data(), *Ut = Ut_.data(), *r = r_.data();
+  for (int s = 0; s < nv;) {  // M = U^T U, a block of columns [s, e) at a time, row by row
+    const int e = block_end_[s], f = first_[s];
+    for (int i = f; i < e; ++i) {
+      const int j0 = std::max(i, s), w = e - j0;
+      const double* mi = M.data() + static_cast<long>(nv - 1 - i) * nv + (nv - 1 - j0);
+      for (int t = 0; t < w; ++t) r[t] = mi[-t];  // M(i, j) reversed: an upper entry
+      const int lo = i < s ? std::max(first_[i], f) : f;
+      rows(w, r, r, Ut + static_cast<long>(i) * nv, 1, U + j0, nv, lo, i);
+      double* row = U + static_cast<long>(i) * nv + j0;
+      int t0 = 0;
+      if (i >= s) {  // a row of the block's own triangle: its pivot
+        const double d = r[0];
+        if (!(d > 0) || !std::isfinite(d)) return false;
+        const double root = std::sqrt(d);
+        row[0] = root;
+        Ut[static_cast<long>(i) * nv + i] = root;
+        invd_[i] = 1.0 / root;
+        t0 = 1;
+      }
+      const double id = invd_[i];
+      for (int t = t0; t < w; ++t) {
+        const double x = r[t] * id;
+        row[t] = x;
+        Ut[static_cast<long>(j0 + t) * nv + i] = x;
+      }
     }
+    s = e;
   }
-  for (int i = 0; i < nv; ++i) {  // the rows of Y = U^-T Jc^T, its columns interleaved
-    const double* ui = U_.data() + static_cast<long>(i) * nv;
+  double* Y = Y_.data();
+  for (int i = 0; i < nv; ++i) {  // the rows of Y = U^-T Jc^T
+    const int c0 = ylo_[i], c1 = yhi_[i];
+    if (c0 == c1) continue;
+    double* yi = Y + static_cast<long>(i) * nc;
+    const double* jc = Jc.data() + static_cast<long>(nv - 1 - i) * nc;
+    for (int c = c0; c < c1; ++c) yi[c] = jc[c];
+    const double* ui = Ut + static_cast<long>(i) * nv;
+    for (int t = yrun_off_[i]; t < yrun_off_[i + 1]; ++t) {
+      const Run& run = yrun_[t];
+      rows(run.c1 - run.c0, yi + run.c0, yi + run.c0, ui, 1, Y + run.c0, nc, run.k0, run.k1);
+    }
     const double id = invd_[i];
-    for (int t = yc_off_[i]; t < yc_off_[i + 1]; ++t) {
-      const int c = yc_[t];
-      double* y = Y_.data() + static_cast<long>(c) * nv;
-      double s = Jc(c, nv - 1 - i);
-      for (int k = std::max(fs[i], ystart_[c]); k < i; ++k) s -= ui[k] * y[k];
-      y[i] = s * id;
-    }
+    for (int c = c0; c < c1; ++c) yi[c] *= id;
   }
-  for (int c = 0; c < nc; ++c)  // S = Y^T Y, its upper triangle (row-major)
-    for (int d = c; d < nc; ++d) {
-      const double* yc = Y_.data() + static_cast<long>(c) * nv;
-      const double* yd = Y_.data() + static_cast<long>(d) * nv;
-      double s = 0;
-      for (int t = sl_off_[c * nc + d]; t < sl_off_[c * nc + d + 1]; ++t) s += yc[sl_[t]] * yd[sl_[t]];
-      schur_[c * nc + d] = s;
-    }
-  for (int i = 0; i < nc; ++i) {  // S = R^T R in place
-    double d = schur_[i * nc + i];
-    for (int k = 0; k < i; ++k) d -= schur_[k * nc + i] * schur_[k * nc + i];
+  // S = Y^T Y, its upper triangle (row-major): row c, over Y's rows where column c may be nonzero,
+  // summed with the sign turned (0 - y y' - ..., exactly the negated sum)
+  double* S = schur_.data();
+  for (int c = 0; c < nc; ++c) {
+    double* sc = S + static_cast<long>(c) * nc + c;
+    for (int d = 0; d < nc - c; ++d) sc[d] = 0.0;
+    for (int t = crun_off_[c]; t < crun_off_[c + 1]; ++t)
+      rows(nc - c, sc, sc, Y + c, nc, Y + c, nc, crun_[t].k0, crun_[t].k1);
+    for (int d = 0; d < nc - c; ++d) sc[d] = -sc[d];
+  }
+  for (int i = 0; i < nc; ++i) {  // S = R^T R in place, row by row
+    double* si = S + static_cast<long>(i) * nc;
+    rows(nc - i, si + i, si + i, S + i, nc, S + i, nc, 0, i);
+    const double d = si[i];
     if (!(d > 0) || !std::isfinite(d)) return false;
-    const double r = std::sqrt(d);
-    schur_[i * nc + i] = r;
-    invs_[i] = 1.0 / r;
-    for (int j = i + 1; j < nc; ++j) {
-      double s = schur_[i * nc + j];
-      for (int k = 0; k < i; ++k) s -= schur_[k * nc + i] * schur_[k * nc + j];
-      schur_[i * nc + j] = s * invs_[i];
-    }
+    const double root = std::sqrt(d);
+    si[i] = root;
+    invs_[i] = 1.0 / root;
+    for (int j = i + 1; j < nc; ++j) si[j] *= invs_[i];
   }
   return true;
 }
 
 void Kkt::solve(const double* f, const double* g, double* a, double* l) {
   const int nv = nv_, nc = nc_;
-  const int* fs = first_.data();
+  const double *U = U_.data(), *Ut = Ut_.data(), *Y = Y_.data(), *S = schur_.data();
   double* z = z_.data();
   for (int i = 0; i < nv; ++i) {  // z = U^-T f
-    const double* ui = U_.data() + static_cast<long>(i) * nv;
+    const double* ui = Ut + static_cast<long>(i) * nv;
     double s = f ? f[nv - 1 - i] : 0.0;
-    for (int k = fs[i]; k < i; ++k) s -= ui[k] * z[k];
+    for (int k = first_[i]; k < i; ++k) s -= ui[k] * z[k];
     z[i] = s * invd_[i];
   }
   for (int c = 0; c < nc; ++c) {  // l = g - Y^T z
-    const double* y = Y_.data() + static_cast<long>(c) * nv;
-    double s = 0;
-    for (int t = yl_off_[c]; t < yl_off_[c + 1]; ++t) s += y[yl_[t]] * z[yl_[t]];
+    double s = 0.0;
+    for (int t = crun_off_[c]; t < crun_off_[c + 1]; ++t)
+      for (int i = crun_[t].k0; i < crun_[t].k1; ++i) s += Y[static_cast<long>(i) * nc + c] * z[i];
     l[c] = (g ? g[c] : 0.0) - s;
   }
   for (int i = 0; i < nc; ++i) {  // R^T x = l, R l = x
     double s = l[i];
-    for (int k = 0; k < i; ++k) s -= schur_[k * nc + i] * l[k];
+    for (int k = 0; k < i; ++k) s -= S[k * nc + i] * l[k];
     l[i] = s * invs_[i];
   }
   for (int i = nc - 1; i >= 0; --i) {
     double s = l[i];
-    for (int k = i + 1; k < nc; ++k) s -= schur_[i * nc + k] * l[k];
+    const double* si = S + static_cast<long>(i) * nc;
+    for (int k = i + 1; k < nc; ++k) s -= si[k] * l[k];
     l[i] = s * invs_[i];
   }
   double* w = w_.data();
-  for (int i = 0; i < nv; ++i) {  // w = z + Y l
+  for (int i = nv - 1; i >= 0; --i) {  // w = z + Y l, a = U^-1 w
+    const double* yi = Y + static_cast<long>(i) * nc;
     double s = z[i];
-    for (int t = yc_off_[i]; t < yc_off_[i + 1]; ++t) s += Y_(i, yc_[t]) * l[yc_[t]];
-    w[i] = s;
-  }
-  for (int i = nv - 1; i >= 0; --i) {  // a = U^-1 w
-    double s = w[i];
-    for (int t = rk_off_[i]; t < rk_off_[i + 1]; ++t) s -= U_(i, rk_[t]) * w[rk_[t]];
-    w[i] = s * invd_[i];  // w's entries below i are done with: a, reversed, in place
+    for (int c = ylo_[i]; c < yhi_[i]; ++c) s += yi[c] * l[c];
+    const double* ui = U + static_cast<long>(i) * nv;
+    for (int t = urun_off_[i]; t < urun_off_[i + 1]; ++t)
+      for (int j = urun_[t].k0; j < urun_[t].k1; ++j) s -= ui[j] * w[j];
+    w[i] = s * invd_[i];
   }
   for (int i = 0; i < nv; ++i) a[nv - 1 - i] = w[i];
 }
 
 void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
   const int nv = nv_, nc = nc_, m = static_cast<int>(B.cols());
-  const int* fs = first_.data();
+  const double *U = U_.data(), *Ut = Ut_.data(), *Y = Y_.data(), *S = schur_.data();
   zm_.resize(static_cast<size_t>(nv) * m);  // row-major nv x m
   lm_.resize(static_cast<size_t>(nc) * m);  // row-major nc x m
   am_.resize(static_cast<size_t>(nv) * m);
-  s_.resize(m);
-  double *Z = zm_.data(), *L = lm_.data(), *A = am_.data(), *s = s_.data();
-  for (int i = 0; i < nv; ++i) {
-    for (int j = 0; j < m; ++j) s[j] = B(nv - 1 - i, j);
-    const double* ui = U_.data() + static_cast<long>(i) * nv;
-    for (int k = fs[i]; k < i; ++k) {
-      const double u = ui[k];
-      const double* zk = Z + static_cast<long>(k) * m;
-      for (int j = 0; j < m; ++j) s[j] -= u * zk[j];
-    }
+  bm_.resize(static_cast<size_t>(nv + nc) * m);  // B, row-major
+  double *Z = zm_.data(), *L = lm_.data(), *A = am_.data(), *Bm = bm_.data();
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < nv + nc; ++i) Bm[static_cast<long>(i) * m + j] = B(i, j);
+  for (int i = 0; i < nv; ++i) {  // Z = U^-T F
     double* zi = Z + static_cast<long>(i) * m;
-    for (int j = 0; j < m; ++j) zi[j] = s[j] * invd_[i];
+    rows(m, zi, Bm + static_cast<long>(nv - 1 - i) * m, Ut + static_cast<long>(i) * nv, 1, Z, m, first_[i], i);
+    const double id = invd_[i];
+    for (int j = 0; j < m; ++j) zi[j] *= id;
   }
-  for (int c = 0; c < nc; ++c) {
-    for (int j = 0; j < m; ++j) s[j] = 0;
-    const double* y = Y_.data() + static_cast<long>(c) * nv;
-    for (int t = yl_off_[c]; t < yl_off_[c + 1]; ++t) {
-      const int k = yl_[t];
-      const double* zk = Z + static_cast<long>(k) * m;
-      for (int j = 0; j < m; ++j) s[j] += y[k] * zk[j];
-    }
+  for (int c = 0; c < nc; ++c) {  // L = G - Y^T Z: the sum with the sign turned, then added to G
     double* lc = L + static_cast<long>(c) * m;
-    for (int j = 0; j < m; ++j) lc[j] = B(nv + c, j) - s[j];
+    for (int j = 0; j < m; ++j) lc[j] = 0.0;
+    for (int t = crun_off_[c]; t < crun_off_[c + 1]; ++t) rows(m, lc, lc, Y + c, nc, Z, m, crun_[t].k0, crun_[t].k1);
+    const double* gc = Bm + static_cast<long>(nv + c) * m;
+    for (int j = 0; j < m; ++j) lc[j] = gc[j] + lc[j];
   }
-  for (int i = 0; i < nc; ++i) {
+  for (int i = 0; i < nc; ++i) {  // R^T X = L, R L = X
     double* li = L + static_cast<long>(i) * m;
-    for (int k = 0; k < i; ++k) {
-      const double r = schur_[k * nc + i];
-      const double* lk = L + static_cast<long>(k) * m;
-      for (int j = 0; j < m; ++j) li[j] -= r * lk[j];
-    }
+    rows(m, li, li, S + i, nc, L, m, 0, i);
     for (int j = 0; j < m; ++j) li[j] *= invs_[i];
   }
   for (int i = nc - 1; i >= 0; --i) {
     double* li = L + static_cast<long>(i) * m;
-    for (int k = i + 1; k < nc; ++k) {
-      const double r = schur_[i * nc + k];
-      const double* lk = L + static_cast<long>(k) * m;
-      for (int j = 0; j < m; ++j) li[j] -= r * lk[j];
-    }
+    rows(m, li, li, S + static_cast<long>(i) * nc, 1, L, m, i + 1, nc);
     for (int j = 0; j < m; ++j) li[j] *= invs_[i];
   }
-  for (int i = nv - 1; i >= 0; --i) {
-    const double* zi = Z + static_cast<long>(i) * m;
-    for (int j = 0; j < m; ++j) s[j] = zi[j];
-    for (int t = yc_off_[i]; t < yc_off_[i + 1]; ++t) {
-      const double y = Y_(i, yc_[t]);
-      const double* lc = L + static_cast<long>(yc_[t]) * m;
-      for (int j = 0; j < m; ++j) s[j] += y * lc[j];
-    }
-    for (int t = rk_off_[i]; t < rk_off_[i + 1]; ++t) {
-      const double u = U_(i, rk_[t]);
-      const double* ak = A + static_cast<long>(rk_[t]) * m;
-      for (int j = 0; j < m; ++j) s[j] -= u * ak[j];
-    }
+  for (int i = nv - 1; i >= 0; --i) {  // A = U^-1 (Z + Y L)
     double* ai = A + static_cast<long>(i) * m;
-    for (int j = 0; j < m; ++j) ai[j] = s[j] * invd_[i];
+    const double* yi = Y + static_cast<long>(i) * nc;
+    rows<true>(m, ai, Z + static_cast<long>(i) * m, yi, 1, L, m, ylo_[i], yhi_[i]);
+    const double* ui = U + static_cast<long>(i) * nv;
+    for (int t = urun_off_[i]; t < urun_off_[i + 1]; ++t) rows(m, ai, ai, ui, 1, A, m, urun_[t].k0, urun_[t].k1);
+    const double id = invd_[i];
+    for (int j = 0; j < m; ++j) ai[j] *= id;
   }
   out.resize(nv + nc, m);
   for (int i = 0; i < nv; ++i)

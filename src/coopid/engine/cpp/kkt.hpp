@@ -10,9 +10,20 @@
 // contiguous, so U keeps M's skyline (the first structurally nonzero row of every column) with no
 // fill outside it, however many branches the tree has (in the natural order a floating base would
 // fill the blocks between its arms). Y is zero outside the rows reachable from Jc's nonzero
-// columns. Only exact zeros are skipped, so this is the dense algorithm's arithmetic. Several
-// right-hand sides (the controller's affine map, nu + 1 columns) are solved at once, their columns
-// interleaved in the inner loops. The inputs and outputs are in the natural order.
+// columns.
+//
+// Every entry is a sum over the rows before it. Computed as scalar dot products (566 loops a
+// factorisation of the Panda pair's, most a few terms long), their loop control and the branches
+// that end them cost more than their arithmetic, most of all inside a rollout, where other code
+// runs between two factorisations and the branch predictor forgets their lengths. So the work is
+// arranged in row operations of fixed width, their running sums in registers (pieces of at most
+// 8 columns, the width a template argument): consecutive columns with the same first row (a tree
+// branch: an arm's joints, a free joint's six entries) form a block, and U is computed one row of
+// a block at a time; a row of Y, over the constraint columns it can reach (a contiguous range: an
+// arm's own weld, or every weld below a base); a row of S over the rows of Y where its column may
+// be nonzero; and the right-hand sides' columns together. Each sum still runs over the same rows
+// in the same order as the dense algorithm's, so the results are the dot products' to the last
+// bit; only exact zeros are skipped (or added). The inputs and outputs are in the natural order.
 #pragma once
 
 #include <vector>
@@ -21,7 +32,6 @@
 
 namespace coopid {
 
-// The sparsity of a system's KKT matrix
 // The sparsity of a system's KKT matrix, its velocity entries in reversed order (entry nv - 1 - j)
 struct KktStructure {
   int nv = 0, nc = 0;
@@ -40,11 +50,18 @@ class Kkt {
   // [a; l] for every column of B = [F; G] ((nv + nc) x m)
   void solve(const MatrixXd& B, MatrixXd& out);
 
+  struct Run {  // the rows [k0, k1) of a sum, over the columns [c0, c1)
+    int k0, k1, c0, c1;
+  };
+
  private:
   const int nv_, nc_;
-  std::vector<int> first_, ystart_, rk_off_, rk_, yl_off_, yl_, sl_off_, sl_, yc_off_, yc_;
-  MatrixXd U_, Y_;
-  std::vector<double> invd_, schur_, invs_, z_, w_, zm_, lm_, am_, s_;
+  std::vector<int> first_, block_end_;  // block_end_[j]: the end of the block of column j
+  std::vector<int> ylo_, yhi_;          // row i of Y may be nonzero in the columns [ylo_[i], yhi_[i])
+  std::vector<int> yrun_off_, urun_off_, crun_off_;  // per row of Y, of U, per column of Y: its runs
+  std::vector<Run> yrun_, urun_, crun_;
+  std::vector<double> U_, Ut_, Y_;  // U row-major and column-major (Ut_), Y row-major (nv x nc)
+  std::vector<double> invd_, schur_, invs_, r_, z_, w_, zm_, lm_, am_, bm_;
 };
 
 }  // namespace coopid
