@@ -9,6 +9,24 @@
 
 namespace coopid {
 
+namespace {
+
+// T's rows [r0, r0 + J.rows()) = J A, J nonzero only in the columns `cols` (a task frame's
+// Jacobian: the joints supporting the frame), each entry summed over those columns in order
+template <typename Derived>
+void rows_on(const MatrixXd& J, const Eigen::MatrixBase<Derived>& A, const std::vector<int>& cols, MatrixXd& T,
+             int r0) {
+  const Eigen::Index rows = J.rows(), n = A.cols();
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < rows; ++i) {
+      double s = 0.0;
+      for (const int c : cols) s += J(i, c) * A(c, j);
+      T(r0 + i, j) = s;
+    }
+}
+
+}  // namespace
+
 Controller::Controller(const CoopidEngineSystem& system)
     : s_(system), nv_(system.nv), nu_(system.nu), nc_(system.d * system.ng), d_(system.d),
       ng_(system.ng), ps_(system.spatial ? 7 : 3) {
@@ -116,7 +134,7 @@ void Controller::command(int idx, const VectorXd& q, const VectorXd& v, const Te
   const int rows = nc + (s.flying ? d : 0);
   T_.resize(rows, nu);
   rt_.resize(rows);
-  T_.topRows(d).noalias() = t.Jo.lazyProduct(Av);
+  rows_on(t.Jo, Av, dyn.object_cols(), T_, 0);
   rt_.head(d) = a_ - t.oacc;
   rt_.head(d).noalias() -= t.Jo * bv;
   T_.middleRows(d, nc - d).noalias() = NW_.lazyProduct(Al);
@@ -126,7 +144,7 @@ void Controller::command(int idx, const VectorXd& q, const VectorXd& v, const Te
     const VectorXd eb = pose_error(r.base_hold, t.bpose);
     VectorXd ab(d);
     for (int i = 0; i < d; ++i) ab[i] = r.base_kp[i] * eb[i] - r.base_kd[i] * t.bvel[i];
-    T_.bottomRows(d).noalias() = t.Jb.lazyProduct(Av);
+    rows_on(t.Jb, Av, dyn.base_cols(), T_, rows - d);
     rt_.tail(d) = ab - t.bacc;
     rt_.tail(d).noalias() -= t.Jb * bv;
   }

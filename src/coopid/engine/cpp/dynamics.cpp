@@ -102,6 +102,9 @@ Dynamics::Dynamics(const CoopidEngineSystem& system, bool base_task)
 
 Dynamics::~Dynamics() = default;
 
+const std::vector<int>& Dynamics::object_cols() const { return impl_->object_cols; }
+const std::vector<int>& Dynamics::base_cols() const { return impl_->base_cols; }
+
 // The KKT matrix [[M, -Jc^T], [Jc, 0]] of coopid.dynamics.kkt_matrix, factored by its Schur
 // complement along the tree's sparsity (kkt.hpp). An M or a Schur complement that is not
 // positive definite falls back to LU with partial pivoting of the whole matrix,
@@ -318,7 +321,12 @@ void Dynamics::dexp_inv(const VectorXd& q, const VectorXd& theta, const VectorXd
     pinocchio::dIntegrate(m.model, q, theta, m.Jdi, pinocchio::ARG1);
     for (int j = 0; j < s.n_other; ++j) {
       const int iv = s.other[4 * j + 2], n = s.other[4 * j + 3];
-      out.segment(iv, n) = m.Jdi.block(iv, iv, n, n).partialPivLu().solve(v.segment(iv, n));
+      if (n == 6) {  // a free joint: the same LU with partial pivoting at a fixed size, no allocation
+        const Mat6 J = m.Jdi.block<6, 6>(iv, iv);
+        out.segment<6>(iv) = Eigen::PartialPivLU<Mat6>(J).solve(v.segment<6>(iv));
+      } else {
+        out.segment(iv, n) = m.Jdi.block(iv, iv, n, n).partialPivLu().solve(v.segment(iv, n));
+      }
     }
   }
 }

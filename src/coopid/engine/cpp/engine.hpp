@@ -103,6 +103,11 @@ class Dynamics {
   void momentum(double* out);
   double kinetic_energy();
 
+  // The velocity entries of the joints supporting the object's (base's) frame: Terms::Jo's (Jb's)
+  // only nonzero columns
+  const std::vector<int>& object_cols() const;
+  const std::vector<int>& base_cols() const;
+
   struct Impl;
 
  private:

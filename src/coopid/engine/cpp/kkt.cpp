@@ -8,31 +8,23 @@ namespace coopid {
 
 namespace {
 
-bool all_finite(const double* x, long n) {
-  for (long i = 0; i < n; ++i)
-    if (!std::isfinite(x[i])) return false;
-  return true;
-}
-
 // out[t] = init[t] - sum_k coef[k cs] src[k ss + t] (ADD: + sum_k), t < W, k from k0 to k1 - 1 in
-// order: W running sums in registers, so the rows k follow each other without waiting on memory
+// order: W running sums in registers (an Eigen vector of fixed size, added in packets), so the
+// rows k follow each other without waiting on memory
 template <int W, bool ADD>
 inline void rows_w(double* out, const double* init, const double* coef, long cs, const double* src, long ss, int k0,
                    int k1) {
-  double acc[W];
-  for (int t = 0; t < W; ++t) acc[t] = init[t];
+  using V = Eigen::Matrix<double, W, 1>;
+  V acc = Eigen::Map<const V>(init);
   for (int k = k0; k < k1; ++k) {
-    const double c = coef[k * cs];
-    const double* s = src + k * ss;
-    for (int t = 0; t < W; ++t) {
-      if (ADD) acc[t] += c * s[t];
-      else acc[t] -= c * s[t];
-    }
+    if (ADD) acc.noalias() += coef[k * cs] * Eigen::Map<const V>(src + k * ss);
+    else acc.noalias() -= coef[k * cs] * Eigen::Map<const V>(src + k * ss);
   }
-  for (int t = 0; t < W; ++t) out[t] = acc[t];
+  Eigen::Map<V> res(out);
+  res = acc;
 }
 
-// rows_w over any width w, in pieces of at most 8 columns
+// rows_w over any width w, in pieces of at most 16 columns
 template <bool ADD = false>
 inline __attribute__((always_inline)) void rows(int w, double* out, const double* init, const double* coef, long cs,
                                                 const double* src, long ss, int k0, int k1) {
@@ -41,7 +33,7 @@ inline __attribute__((always_inline)) void rows(int w, double* out, const double
       for (int t = 0; t < w; ++t) out[t] = init[t];
     return;
   }
-  for (; w >= 8; w -= 8, out += 8, init += 8, src += 8) rows_w<8, ADD>(out, init, coef, cs, src, ss, k0, k1);
+  for (; w > 16; w -= 16, out += 16, init += 16, src += 16) rows_w<16, ADD>(out, init, coef, cs, src, ss, k0, k1);
   switch (w) {
     case 1: rows_w<1, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
     case 2: rows_w<2, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
@@ -50,6 +42,15 @@ inline __attribute__((always_inline)) void rows(int w, double* out, const double
     case 5: rows_w<5, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
     case 6: rows_w<6, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
     case 7: rows_w<7, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 8: rows_w<8, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 9: rows_w<9, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 10: rows_w<10, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 11: rows_w<11, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 12: rows_w<12, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 13: rows_w<13, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 14: rows_w<14, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 15: rows_w<15, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
+    case 16: rows_w<16, ADD>(out, init, coef, cs, src, ss, k0, k1); break;
     default: break;
   }
 }
@@ -66,9 +67,9 @@ void add_run(std::vector<Kkt::Run>& runs, int begin, int k, int c0, int c1) {
 
 Kkt::Kkt(const KktStructure& st)
     : nv_(st.nv), nc_(st.nc), first_(st.first), block_end_(st.nv), ylo_(st.nv, 0), yhi_(st.nv, 0),
-      U_(static_cast<size_t>(st.nv) * st.nv, 0.0), Ut_(static_cast<size_t>(st.nv) * st.nv, 0.0),
+      U_(static_cast<size_t>(st.nv) * st.nv, 0.0),
       Y_(static_cast<size_t>(st.nv) * st.nc, 0.0), invd_(st.nv), schur_(static_cast<size_t>(st.nc) * st.nc),
-      invs_(st.nc), r_(std::max(st.nv, st.nc)), z_(st.nv), w_(st.nv) {
+      invs_(st.nc), z_(st.nv), w_(st.nv) {
   const int nv = nv_, nc = nc_;
   for (int e = nv; e > 0;) {  // blocks: runs of columns with the same first row
     int s = e - 1;
@@ -118,32 +119,30 @@ Kkt::Kkt(const KktStructure& st)
 
 bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
   const int nv = nv_, nc = nc_;
-  if (!all_finite(Jc.data(), Jc.size())) return false;
-  double *U = U_.data(), *Ut = Ut_.data(), *r = r_.data();
+  // Not finite: a NaN or an infinity in M or Jc reaches a pivot of U or of R (S's diagonal is the
+  // sum of the squares of Y's column, and Y holds every entry of Jc that may be nonzero), whose
+  // test refuses it
+  double* U = U_.data();
   for (int s = 0; s < nv;) {  // M = U^T U, a block of columns [s, e) at a time, row by row
     const int e = block_end_[s], f = first_[s];
     for (int i = f; i < e; ++i) {
       const int j0 = std::max(i, s), w = e - j0;
-      const double* mi = M.data() + static_cast<long>(nv - 1 - i) * nv + (nv - 1 - j0);
-      for (int t = 0; t < w; ++t) r[t] = mi[-t];  // M(i, j) reversed: an upper entry
-      const int lo = i < s ? std::max(first_[i], f) : f;
-      rows(w, r, r, Ut + static_cast<long>(i) * nv, 1, U + j0, nv, lo, i);
+      // row i of U over the block's columns from j0, in place: M(i, j) reversed (upper entries), minus
+      // the rows above it, then scaled by its pivot
       double* row = U + static_cast<long>(i) * nv + j0;
-      int t0 = 0;
+      const double* mi = M.data() + static_cast<long>(nv - 1 - i) * nv + (nv - 1 - j0);
+      for (int t = 0; t < w; ++t) row[t] = mi[-t];
+      const int lo = i < s ? std::max(first_[i], f) : f;
+      rows(w, row, row, U + i, nv, U + j0, nv, lo, i);  // coefficients: column i of U
       if (i >= s) {  // a row of the block's own triangle: its pivot
-        const double d = r[0];
+        const double d = row[0];
         if (!(d > 0) || !std::isfinite(d)) return false;
         const double root = std::sqrt(d);
         row[0] = root;
-        Ut[static_cast<long>(i) * nv + i] = root;
         invd_[i] = 1.0 / root;
-        t0 = 1;
-      }
-      const double id = invd_[i];
-      for (int t = t0; t < w; ++t) {
-        const double x = r[t] * id;
-        row[t] = x;
-        Ut[static_cast<long>(j0 + t) * nv + i] = x;
+        for (int t = 1; t < w; ++t) row[t] *= invd_[i];
+      } else {
+        for (int t = 0; t < w; ++t) row[t] *= invd_[i];
       }
     }
     s = e;
@@ -155,10 +154,9 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
     double* yi = Y + static_cast<long>(i) * nc;
     const double* jc = Jc.data() + static_cast<long>(nv - 1 - i) * nc;
     for (int c = c0; c < c1; ++c) yi[c] = jc[c];
-    const double* ui = Ut + static_cast<long>(i) * nv;
     for (int t = yrun_off_[i]; t < yrun_off_[i + 1]; ++t) {
       const Run& run = yrun_[t];
-      rows(run.c1 - run.c0, yi + run.c0, yi + run.c0, ui, 1, Y + run.c0, nc, run.k0, run.k1);
+      rows(run.c1 - run.c0, yi + run.c0, yi + run.c0, U + i, nv, Y + run.c0, nc, run.k0, run.k1);
     }
     const double id = invd_[i];
     for (int c = c0; c < c1; ++c) yi[c] *= id;
@@ -188,12 +186,11 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
 
 void Kkt::solve(const double* f, const double* g, double* a, double* l) {
   const int nv = nv_, nc = nc_;
-  const double *U = U_.data(), *Ut = Ut_.data(), *Y = Y_.data(), *S = schur_.data();
+  const double *U = U_.data(), *Y = Y_.data(), *S = schur_.data();
   double* z = z_.data();
   for (int i = 0; i < nv; ++i) {  // z = U^-T f
-    const double* ui = Ut + static_cast<long>(i) * nv;
     double s = f ? f[nv - 1 - i] : 0.0;
-    for (int k = first_[i]; k < i; ++k) s -= ui[k] * z[k];
+    for (int k = first_[i]; k < i; ++k) s -= U[static_cast<long>(k) * nv + i] * z[k];
     z[i] = s * invd_[i];
   }
   for (int c = 0; c < nc; ++c) {  // l = g - Y^T z
@@ -228,7 +225,7 @@ void Kkt::solve(const double* f, const double* g, double* a, double* l) {
 
 void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
   const int nv = nv_, nc = nc_, m = static_cast<int>(B.cols());
-  const double *U = U_.data(), *Ut = Ut_.data(), *Y = Y_.data(), *S = schur_.data();
+  const double *U = U_.data(), *Y = Y_.data(), *S = schur_.data();
   zm_.resize(static_cast<size_t>(nv) * m);  // row-major nv x m
   lm_.resize(static_cast<size_t>(nc) * m);  // row-major nc x m
   am_.resize(static_cast<size_t>(nv) * m);
@@ -238,7 +235,7 @@ void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
     for (int i = 0; i < nv + nc; ++i) Bm[static_cast<long>(i) * m + j] = B(i, j);
   for (int i = 0; i < nv; ++i) {  // Z = U^-T F
     double* zi = Z + static_cast<long>(i) * m;
-    rows(m, zi, Bm + static_cast<long>(nv - 1 - i) * m, Ut + static_cast<long>(i) * nv, 1, Z, m, first_[i], i);
+    rows(m, zi, Bm + static_cast<long>(nv - 1 - i) * m, U + i, nv, Z, m, first_[i], i);
     const double id = invd_[i];
     for (int j = 0; j < m; ++j) zi[j] *= id;
   }

@@ -16,13 +16,13 @@
 // factorisation of the Panda pair's, most a few terms long), their loop control and the branches
 // that end them cost more than their arithmetic, most of all inside a rollout, where other code
 // runs between two factorisations and the branch predictor forgets their lengths. So the work is
-// arranged in row operations of fixed width, their running sums in registers (pieces of at most
-// 8 columns, the width a template argument): consecutive columns with the same first row (a tree
-// branch: an arm's joints, a free joint's six entries) form a block, and U is computed one row of
-// a block at a time; a row of Y, over the constraint columns it can reach (a contiguous range: an
-// arm's own weld, or every weld below a base); a row of S over the rows of Y where its column may
-// be nonzero; and the right-hand sides' columns together. Each sum still runs over the same rows
-// in the same order as the dense algorithm's, so the results are the dot products' to the last
+// arranged in row operations of fixed width, their running sums in registers (Eigen vectors of at
+// most 16 entries, the width a template argument): consecutive columns with the same first row (a
+// tree branch: an arm's joints, a free joint's six entries) form a block, and U is computed one row
+// of a block at a time; a row of Y, over the constraint columns it can reach (a contiguous range:
+// an arm's own weld, or every weld below a base); a row of S over the rows of Y where its column
+// may be nonzero; and the right-hand sides' columns together. Each sum still runs over the same
+// rows in the same order as the dense algorithm's, so the results are the dot products' to the last
 // bit; only exact zeros are skipped (or added). The inputs and outputs are in the natural order.
 #pragma once
 
@@ -60,8 +60,8 @@ class Kkt {
   std::vector<int> ylo_, yhi_;          // row i of Y may be nonzero in the columns [ylo_[i], yhi_[i])
   std::vector<int> yrun_off_, urun_off_, crun_off_;  // per row of Y, of U, per column of Y: its runs
   std::vector<Run> yrun_, urun_, crun_;
-  std::vector<double> U_, Ut_, Y_;  // U row-major and column-major (Ut_), Y row-major (nv x nc)
-  std::vector<double> invd_, schur_, invs_, r_, z_, w_, zm_, lm_, am_, bm_;
+  std::vector<double> U_, Y_;  // U and Y (nv x nc) row-major
+  std::vector<double> invd_, schur_, invs_, z_, w_, zm_, lm_, am_, bm_;
 };
 
 }  // namespace coopid

@@ -25,6 +25,9 @@ void weld_rows(const Dynamics& dyn, const Dynamics::Impl& m, int k, const pinocc
   const Eigen::Matrix3d& R = oMe.rotation();
   const Eigen::Vector3d& p = oMe.translation();
   const bool planar = d == 3 && dyn.s.axes[0] == 0 && dyn.s.axes[1] == 1 && dyn.s.axes[2] == 5;
+  const bool full = d == 6 && dyn.s.axes[0] == 0 && dyn.s.axes[1] == 1 && dyn.s.axes[2] == 2 && dyn.s.axes[3] == 3 &&
+                    dyn.s.axes[4] == 4 && dyn.s.axes[5] == 5;
+  const Eigen::Matrix3d Rt = R.transpose();
   for (const auto& [c, sign] : m.grasp_cols[k]) {
     // oMe.actInv of the column (v_0, w): (R^T (v_0 - p x w), R^T w), its d kept components
     const double* col = m.data.J.data() + 6 * static_cast<long>(c);
@@ -35,6 +38,12 @@ void weld_rows(const Dynamics& dyn, const Dynamics::Impl& m, int k, const pinocc
       out[0] = sign * R.col(0).dot(lin);
       out[1] = sign * R.col(1).dot(lin);
       out[2] = sign * R.col(2).dot(w);
+      continue;
+    }
+    if (full) {  // all six components, in order: R^T lin and R^T w
+      Eigen::Map<Eigen::Vector3d> top(out), bottom(out + 3);
+      top.noalias() = sign * (Rt * lin);
+      bottom.noalias() = sign * (Rt * w);
       continue;
     }
     for (int i = 0; i < d; ++i) {
