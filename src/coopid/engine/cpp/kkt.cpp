@@ -188,23 +188,23 @@ void Kkt::solve(const double* f, const double* g, double* a, double* l) {
   const int nv = nv_, nc = nc_;
   const double *U = U_.data(), *Y = Y_.data(), *S = schur_.data();
   double* z = z_.data();
-  for (int i = 0; i < nv; ++i) {  // z = U^-T f
-    double s = f ? f[nv - 1 - i] : 0.0;
-    for (int k = first_[i]; k < i; ++k) s -= U[static_cast<long>(k) * nv + i] * z[k];
-    z[i] = s * invd_[i];
+  for (int i = 0; i < nv; ++i) z[i] = f ? f[nv - 1 - i] : 0.0;
+  for (int i = 0; i < nv; ++i) {  // z = U^-T f: z_i, then its terms taken from the entries of z it reaches
+    z[i] *= invd_[i];
+    const double* ui = U + static_cast<long>(i) * nv;
+    for (int t = urun_off_[i]; t < urun_off_[i + 1]; ++t) {
+      const int k0 = urun_[t].k0, w = urun_[t].k1 - k0;
+      rows(w, z + k0, z + k0, z + i, 0, ui + k0, 0, 0, 1);
+    }
   }
-  for (int c = 0; c < nc; ++c) {  // l = g - Y^T z
-    double s = 0.0;
-    for (int t = crun_off_[c]; t < crun_off_[c + 1]; ++t)
-      for (int i = crun_[t].k0; i < crun_[t].k1; ++i) s += Y[static_cast<long>(i) * nc + c] * z[i];
-    l[c] = (g ? g[c] : 0.0) - s;
+  for (int c = 0; c < nc; ++c) l[c] = 0.0;  // l = g - Y^T z: the sum over Y's rows with the sign turned
+  rows(nc, l, l, z, 1, Y, nc, 0, nv);
+  for (int c = 0; c < nc; ++c) l[c] = (g ? g[c] : 0.0) + l[c];
+  for (int i = 0; i < nc; ++i) {  // R^T x = l in place: x_i, then its terms taken from the entries after it
+    l[i] *= invs_[i];
+    rows(nc - 1 - i, l + i + 1, l + i + 1, l + i, 0, S + static_cast<long>(i) * nc + i + 1, 0, 0, 1);
   }
-  for (int i = 0; i < nc; ++i) {  // R^T x = l, R l = x
-    double s = l[i];
-    for (int k = 0; k < i; ++k) s -= S[k * nc + i] * l[k];
-    l[i] = s * invs_[i];
-  }
-  for (int i = nc - 1; i >= 0; --i) {
+  for (int i = nc - 1; i >= 0; --i) {  // R l = x
     double s = l[i];
     const double* si = S + static_cast<long>(i) * nc;
     for (int k = i + 1; k < nc; ++k) s -= si[k] * l[k];

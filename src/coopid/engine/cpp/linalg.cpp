@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <utility>
+#include <vector>
 
 #include "engine.hpp"
 
@@ -21,6 +22,82 @@ namespace {
 double qr_rank_margin(Eigen::Index m) {
   return RANK_TOLERANCE * std::ldexp(1.0, static_cast<int>(m)) * std::sqrt(double(m));
 }
+
+// The column-pivoted Householder QR A Pi = Q R of an n x m matrix (n >= m), in place (LAPACK's
+// reflectors H_j = I - tau_j v_j v_j^T, v_j[j] = 1, v_j's other entries below R's diagonal), each
+// step's pivot the remaining column of largest norm over the remaining rows (computed again each
+// step, not downdated). Buffers of its own, reused from call to call: a step allocates nothing.
+struct PivotedQR {
+  std::vector<double> a, tau;  // a: column-major n x m
+  std::vector<int> perm;       // A Pi's column j is A's column perm[j]
+  int n = 0, m = 0;
+
+  // of T^T, for an m x n T
+  void compute_transposed(const MatrixXd& T) {
+    m = static_cast<int>(T.rows());
+    n = static_cast<int>(T.cols());
+    a.resize(static_cast<size_t>(n) * m);
+    tau.assign(m, 0.0);
+    perm.resize(m);
+    double* A = a.data();
+    for (int j = 0; j < m; ++j) {
+      perm[j] = j;
+      for (int i = 0; i < n; ++i) A[static_cast<size_t>(j) * n + i] = T(j, i);
+    }
+    for (int j = 0; j < m; ++j) {
+      int p = j;
+      double best = -1.0;
+      for (int c = j; c < m; ++c) {
+        const double* col = A + static_cast<size_t>(c) * n;
+        double s = 0.0;
+        for (int i = j; i < n; ++i) s += col[i] * col[i];
+        if (s > best) {
+          best = s;
+          p = c;
+        }
+      }
+      double* v = A + static_cast<size_t>(j) * n;
+      if (p != j) {
+        std::swap_ranges(v, v + n, A + static_cast<size_t>(p) * n);
+        std::swap(perm[j], perm[p]);
+      }
+      const double alpha = v[j];
+      double tail = 0.0;
+      for (int i = j + 1; i < n; ++i) tail += v[i] * v[i];
+      if (tail == 0.0) continue;  // nothing to reflect: tau_j = 0
+      const double norm = std::sqrt(alpha * alpha + tail);
+      const double beta = alpha >= 0 ? -norm : norm;
+      const double t = (beta - alpha) / beta;
+      tau[j] = t;
+      const double scale = 1.0 / (alpha - beta);
+      for (int i = j + 1; i < n; ++i) v[i] *= scale;
+      v[j] = beta;
+      for (int c = j + 1; c < m; ++c) {  // H_j applied to the remaining columns
+        double* col = A + static_cast<size_t>(c) * n;
+        double s = col[j];
+        for (int i = j + 1; i < n; ++i) s += v[i] * col[i];
+        s *= t;
+        col[j] -= s;
+        for (int i = j + 1; i < n; ++i) col[i] -= s * v[i];
+      }
+    }
+  }
+  double R(int i, int j) const { return a[static_cast<size_t>(j) * n + i]; }
+  // x = Q x, x of n entries: H_0 H_1 ... H_{m-1} x, from the last reflector
+  void apply_q(double* x) const {
+    const double* A = a.data();
+    for (int j = m - 1; j >= 0; --j) {
+      const double t = tau[j];
+      if (t == 0.0) continue;
+      const double* v = A + static_cast<size_t>(j) * n;
+      double s = x[j];
+      for (int i = j + 1; i < n; ++i) s += v[i] * x[i];
+      s *= t;
+      x[j] -= s;
+      for (int i = j + 1; i < n; ++i) x[i] -= s * v[i];
+    }
+  }
+};
 
 }  // namespace
 
@@ -183,24 +260,30 @@ bool solve_task(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const V
     // min_i |R_ii| > qr_rank_margin(m) |R_00| proves that the SVD's rank test would pass; then
     // u_0 = Q_1 R_1^-T Pi^T r is the minimum-norm solution and Q_2 an orthonormal basis of
     // null(T), which give the same u as the SVD's. Otherwise the SVD decides, as in Python.
-    const Eigen::ColPivHouseholderQR<MatrixXd> qr(T.transpose());
-    const MatrixXd& QR = qr.matrixQR();
+    thread_local PivotedQR buffers;
+    PivotedQR& qr = buffers;
+    qr.compute_transposed(T);
     double rmin = std::numeric_limits<double>::infinity();
-    for (Eigen::Index i = 0; i < m; ++i) rmin = std::min(rmin, std::fabs(QR(i, i)));
-    if (rmin > qr_rank_margin(m) * std::fabs(QR(0, 0))) {
-      // Q applied to vectors, never formed: u_0 = Q [y; 0], null(T) = Q [0; I]
-      const VectorXd rp = qr.colsPermutation().transpose() * r;
-      VectorXd y = VectorXd::Zero(n);
-      y.head(m) = QR.topLeftCorner(m, m).triangularView<Eigen::Upper>().transpose().solve(rp);
-      const VectorXd u0 = qr.householderQ() * y;
-      if (P == nullptr) {
-        u = u0;
-        return false;
+    for (int i = 0; i < m; ++i) rmin = std::min(rmin, std::fabs(qr.R(i, i)));
+    if (rmin > qr_rank_margin(m) * std::fabs(qr.R(0, 0))) {
+      // Q applied to vectors, never formed: u_0 = Q [y; 0] with R^T y = Pi^T r, null(T) = Q [0; I]
+      u.setZero(n);
+      for (int i = 0; i < m; ++i) {
+        double s = r[qr.perm[i]];
+        for (int k = 0; k < i; ++k) s -= qr.R(k, i) * u[k];
+        u[i] = s / qr.R(i, i);
       }
-      MatrixXd Zn = MatrixXd::Zero(n, n - m);
-      Zn.bottomRows(n - m).setIdentity();
-      Zn.applyOnTheLeft(qr.householderQ());
-      u = u0 + Zn * least_squares(*P * Zn, *pp - *P * u0);
+      qr.apply_q(u.data());
+      if (P == nullptr) return false;
+      thread_local MatrixXd null_basis;
+      MatrixXd& Zn = null_basis;
+      Zn.setZero(n, n - m);
+      for (Eigen::Index k = 0; k < n - m; ++k) {
+        Zn(m + k, k) = 1.0;
+        qr.apply_q(Zn.col(k).data());
+      }
+      const VectorXd z = least_squares(*P * Zn, *pp - *P * u);
+      u.noalias() += Zn * z;
       return false;
     }
   }
