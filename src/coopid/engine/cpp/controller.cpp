@@ -12,11 +12,16 @@ namespace coopid {
 namespace {
 
 // T's rows [r0, r0 + J.rows()) = J A, J nonzero only in the columns `cols` (a task frame's
-// Jacobian: the joints supporting the frame), each entry summed over those columns in order
+// Jacobian: the joints supporting the frame, in order): one product of the blocks when they are
+// consecutive (a free or planar joint, a chain), else each entry summed over them
 template <typename Derived>
 void rows_on(const MatrixXd& J, const Eigen::MatrixBase<Derived>& A, const std::vector<int>& cols, MatrixXd& T,
              int r0) {
-  const Eigen::Index rows = J.rows(), n = A.cols();
+  const Eigen::Index rows = J.rows(), n = A.cols(), k = static_cast<Eigen::Index>(cols.size());
+  if (k > 0 && cols.back() - cols.front() + 1 == k) {
+    T.middleRows(r0, rows).noalias() = J.middleCols(cols.front(), k).lazyProduct(A.middleRows(cols.front(), k));
+    return;
+  }
   for (Eigen::Index j = 0; j < n; ++j)
     for (Eigen::Index i = 0; i < rows; ++i) {
       double s = 0.0;
@@ -40,20 +45,18 @@ VectorXd Controller::pose_error(const double* desired, const VectorXd& actual) c
   return coopid::pose_error(s_.spatial != 0, desired, actual);
 }
 
-// coopid.grasp.internal_rows
-MatrixXd Controller::internal_rows(const MatrixXd& G) const {
+// coopid.grasp.internal_rows, into L
+void Controller::internal_rows(const MatrixXd& G, MatrixXd& L) const {
   const int m = nc_ - d_;
   if (r_->split == 0) {  // an orthonormal basis of null(G): the last columns of the Q of G^T = Q R
-    MatrixXd Nt;
-    null_basis_rows(G, Nt);
-    return Nt;
+    null_basis_rows(G, L);
+    return;
   }
-  MatrixXd L = MatrixXd::Zero(m, nc_);
+  L.setZero(m, nc_);
   for (int k = 0; k < ng_ - 1; ++k) {
     L.block(d_ * k, d_ * k, d_, d_) = G.block(0, d_ * k, d_, d_);
     L.block(d_ * k, nc_ - d_, d_, d_) = -G.block(0, nc_ - d_, d_, d_);
   }
-  return L;
 }
 
 MatrixXd Controller::wrench_map(const Terms& t) const {
@@ -128,7 +131,7 @@ void Controller::command(int idx, const VectorXd& q, const VectorXd& v, const Te
   const auto bv = sol_.col(nu).head(nv);
   const auto bl = sol_.col(nu).tail(nc);
 
-  Nt_ = internal_rows(t.G);
+  internal_rows(t.G, Nt_);
   W_ = wrench_map(t);
   NW_.noalias() = Nt_.lazyProduct(W_);
   const int rows = nc + (s.flying ? d : 0);

@@ -317,17 +317,20 @@ void Dynamics::dexp_inv(const VectorXd& q, const VectorXd& theta, const VectorXd
     out[iv + 1] = hcot * uy + h * ux - (dd * ry + 0.5 * rx) * uz;
     out[iv + 2] = uz;
   }
-  if (s.n_other) {
-    pinocchio::dIntegrate(m.model, q, theta, m.Jdi, pinocchio::ARG1);
-    for (int j = 0; j < s.n_other; ++j) {
-      const int iv = s.other[4 * j + 2], n = s.other[4 * j + 3];
-      if (n == 6) {  // a free joint: the same LU with partial pivoting at a fixed size, no allocation
-        const Mat6 J = m.Jdi.block<6, 6>(iv, iv);
-        out.segment<6>(iv) = Eigen::PartialPivLU<Mat6>(J).solve(v.segment<6>(iv));
-      } else {
-        out.segment(iv, n) = m.Jdi.block(iv, iv, n, n).partialPivLu().solve(v.segment(iv, n));
-      }
+  bool whole = false;  // Pinocchio's dIntegrate of the whole model, computed when a joint needs it
+  for (int j = 0; j < s.n_other; ++j) {
+    const int nq_j = s.other[4 * j + 1], iv = s.other[4 * j + 2], n = s.other[4 * j + 3];
+    if (nq_j == 7 && n == 6) {  // a free joint: its dIntegrate d/dv is Jexp6 of its step, solved by
+      // the same LU with partial pivoting at a fixed size (no allocation)
+      const Vec6 step = theta.segment<6>(iv);
+      Mat6 J;
+      pinocchio::Jexp6<pinocchio::SETTO>(pinocchio::MotionRef<const Vec6>(step), J);
+      out.segment<6>(iv) = Eigen::PartialPivLU<Mat6>(J).solve(v.segment<6>(iv));
+      continue;
     }
+    if (!whole) pinocchio::dIntegrate(m.model, q, theta, m.Jdi, pinocchio::ARG1);
+    whole = true;
+    out.segment(iv, n) = m.Jdi.block(iv, iv, n, n).partialPivLu().solve(v.segment(iv, n));
   }
 }
 

@@ -158,7 +158,7 @@ class Controller {
   int rank_deficient = 0;  // calls solved by damped least squares
 
  private:
-  MatrixXd internal_rows(const MatrixXd& G) const;
+  void internal_rows(const MatrixXd& G, MatrixXd& L) const;
   VectorXd internal_setpoint(const Terms& t) const;
   const CoopidEngineSystem& s_;
   const CoopidEngineRun* r_ = nullptr;

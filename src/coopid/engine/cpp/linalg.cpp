@@ -212,8 +212,13 @@ void null_basis_rows(const MatrixXd& G, MatrixXd& Nt) {
   // Householder QR of G^T (m x n, LAPACK's reflectors: H_j = I - tau_j v_j v_j^T, v_j[j] = 1),
   // then Q e_k for k >= n, applied reflector by reflector from the last
   const Eigen::Index n = G.rows(), m = G.cols();
-  MatrixXd A = G.transpose();
-  VectorXd tau(n);
+  thread_local MatrixXd A_buffer;  // reused from call to call: no allocation once sized
+  thread_local VectorXd tau_buffer, x_buffer;
+  MatrixXd& A = A_buffer;
+  VectorXd &tau = tau_buffer, &x = x_buffer;
+  A = G.transpose();
+  tau.resize(n);
+  x.resize(m);
   for (Eigen::Index j = 0; j < n; ++j) {
     const double alpha = A(j, j);
     double tail = 0;
@@ -237,7 +242,6 @@ void null_basis_rows(const MatrixXd& G, MatrixXd& Nt) {
     }
   }
   Nt.resize(m - n, m);
-  VectorXd x(m);
   for (Eigen::Index k = n; k < m; ++k) {
     x.setZero();
     x[k] = 1.0;
