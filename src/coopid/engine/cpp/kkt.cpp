@@ -69,7 +69,7 @@ Kkt::Kkt(const KktStructure& st)
     : nv_(st.nv), nc_(st.nc), first_(st.first), block_end_(st.nv), ylo_(st.nv, 0), yhi_(st.nv, 0),
       U_(static_cast<size_t>(st.nv) * st.nv, 0.0),
       Y_(static_cast<size_t>(st.nv) * st.nc, 0.0), invd_(st.nv), schur_(static_cast<size_t>(st.nc) * st.nc),
-      invs_(st.nc), z_(st.nv), w_(st.nv) {
+      invs_(st.nc), zeros_(st.nc, 0.0), z_(st.nv), w_(st.nv) {
   const int nv = nv_, nc = nc_;
   for (int e = nv; e > 0;) {  // blocks: runs of columns with the same first row
     int s = e - 1;
@@ -96,12 +96,6 @@ Kkt::Kkt(const KktStructure& st)
       }
     ylo_[i] = hi > 0 ? lo : 0;
     yhi_[i] = hi;
-  }
-  yrun_off_.assign(1, 0);  // per row i of Y, the rows k < i of its sum, in runs of the same columns
-  for (int i = 0; i < nv; ++i) {
-    for (int k = first_[i]; k < i; ++k)
-      if (ylo_[k] < yhi_[k]) add_run(yrun_, yrun_off_.back(), k, ylo_[k], yhi_[k]);
-    yrun_off_.push_back(static_cast<int>(yrun_.size()));
   }
   urun_off_.assign(1, 0);  // per row i of U, its nonzero columns k > i
   for (int i = 0; i < nv; ++i) {
@@ -151,13 +145,10 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
   for (int i = 0; i < nv; ++i) {  // the rows of Y = U^-T Jc^T
     const int c0 = ylo_[i], c1 = yhi_[i];
     if (c0 == c1) continue;
+    // Jc(c, i) reversed (contiguous in c) minus the rows of Y above, over the whole range: a row k
+    // reaching fewer columns adds exact zeros in the others
     double* yi = Y + static_cast<long>(i) * nc;
-    const double* jc = Jc.data() + static_cast<long>(nv - 1 - i) * nc;
-    for (int c = c0; c < c1; ++c) yi[c] = jc[c];
-    for (int t = yrun_off_[i]; t < yrun_off_[i + 1]; ++t) {
-      const Run& run = yrun_[t];
-      rows(run.c1 - run.c0, yi + run.c0, yi + run.c0, U + i, nv, Y + run.c0, nc, run.k0, run.k1);
-    }
+    rows(c1 - c0, yi + c0, Jc.data() + static_cast<long>(nv - 1 - i) * nc + c0, U + i, nv, Y + c0, nc, first_[i], i);
     const double id = invd_[i];
     for (int c = c0; c < c1; ++c) yi[c] *= id;
   }
@@ -166,9 +157,11 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
   double* S = schur_.data();
   for (int c = 0; c < nc; ++c) {
     double* sc = S + static_cast<long>(c) * nc + c;
-    for (int d = 0; d < nc - c; ++d) sc[d] = 0.0;
-    for (int t = crun_off_[c]; t < crun_off_[c + 1]; ++t)
-      rows(nc - c, sc, sc, Y + c, nc, Y + c, nc, crun_[t].k0, crun_[t].k1);
+    const double* init = zeros_.data();
+    for (int t = crun_off_[c]; t < crun_off_[c + 1]; ++t, init = sc)
+      rows(nc - c, sc, init, Y + c, nc, Y + c, nc, crun_[t].k0, crun_[t].k1);
+    if (init != sc)
+      for (int d = 0; d < nc - c; ++d) sc[d] = 0.0;
     for (int d = 0; d < nc - c; ++d) sc[d] = -sc[d];
   }
   for (int i = 0; i < nc; ++i) {  // S = R^T R in place, row by row

@@ -58,10 +58,10 @@ class Kkt {
   const int nv_, nc_;
   std::vector<int> first_, block_end_;  // block_end_[j]: the end of the block of column j
   std::vector<int> ylo_, yhi_;          // row i of Y may be nonzero in the columns [ylo_[i], yhi_[i])
-  std::vector<int> yrun_off_, urun_off_, crun_off_;  // per row of Y, of U, per column of Y: its runs
-  std::vector<Run> yrun_, urun_, crun_;
+  std::vector<int> urun_off_, crun_off_;  // per row of U, per column of Y: its runs
+  std::vector<Run> urun_, crun_;
   std::vector<double> U_, Y_;  // U and Y (nv x nc) row-major
-  std::vector<double> invd_, schur_, invs_, z_, w_, zm_, lm_, am_, bm_;
+  std::vector<double> invd_, schur_, invs_, zeros_, z_, w_, zm_, lm_, am_, bm_;
 };
 
 }  // namespace coopid
