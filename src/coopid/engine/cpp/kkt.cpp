@@ -113,9 +113,9 @@ Kkt::Kkt(const KktStructure& st)
 
 bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
   const int nv = nv_, nc = nc_;
-  // Not finite: a NaN or an infinity in M or Jc reaches a pivot of U or of R (S's diagonal is the
-  // sum of the squares of Y's column, and Y holds every entry of Jc that may be nonzero), whose
-  // test refuses it
+  // M and Jc are not checked for NaN or infinity entry by entry: such a value reaches a pivot of U
+  // or of R (S's diagonal is the sum of the squares of Y's column, and Y holds every entry of Jc
+  // that may be nonzero), whose test refuses it
   double* U = U_.data();
   for (int s = 0; s < nv;) {  // M = U^T U, a block of columns [s, e) at a time, row by row
     const int e = block_end_[s], f = first_[s];
