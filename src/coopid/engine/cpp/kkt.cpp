@@ -55,12 +55,12 @@ inline __attribute__((always_inline)) void rows(int w, double* out, const double
   }
 }
 
-// consecutive indices in runs: [k, k + 1) joins the last run when it continues it with the same columns
-void add_run(std::vector<Kkt::Run>& runs, int begin, int k, int c0, int c1) {
-  if (static_cast<int>(runs.size()) > begin && runs.back().k1 == k && runs.back().c0 == c0 && runs.back().c1 == c1)
+// index k appended to the runs from `begin` on: it extends the last run when it follows it
+void add_run(std::vector<Kkt::Run>& runs, int begin, int k) {
+  if (static_cast<int>(runs.size()) > begin && runs.back().k1 == k)
     ++runs.back().k1;
   else
-    runs.push_back({k, k + 1, c0, c1});
+    runs.push_back({k, k + 1});
 }
 
 }  // namespace
@@ -100,13 +100,13 @@ Kkt::Kkt(const KktStructure& st)
   urun_off_.assign(1, 0);  // per row i of U, its nonzero columns k > i
   for (int i = 0; i < nv; ++i) {
     for (int k = i + 1; k < nv; ++k)
-      if (first_[k] <= i) add_run(urun_, urun_off_.back(), k, 0, 0);
+      if (first_[k] <= i) add_run(urun_, urun_off_.back(), k);
     urun_off_.push_back(static_cast<int>(urun_.size()));
   }
   crun_off_.assign(1, 0);  // per column c of Y, its nonzero rows
   for (int c = 0; c < nc; ++c) {
     for (int i = 0; i < nv; ++i)
-      if (ylo_[i] <= c && c < yhi_[i]) add_run(crun_, crun_off_.back(), i, 0, 0);
+      if (ylo_[i] <= c && c < yhi_[i]) add_run(crun_, crun_off_.back(), i);
     crun_off_.push_back(static_cast<int>(crun_.size()));
   }
 }

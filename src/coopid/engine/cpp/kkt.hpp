@@ -50,8 +50,8 @@ class Kkt {
   // [a; l] for every column of B = [F; G] ((nv + nc) x m)
   void solve(const MatrixXd& B, MatrixXd& out);
 
-  struct Run {  // the rows [k0, k1) of a sum, over the columns [c0, c1)
-    int k0, k1, c0, c1;
+  struct Run {  // consecutive indices [k0, k1)
+    int k0, k1;
   };
 
  private:

@@ -23,17 +23,18 @@ double qr_rank_margin(Eigen::Index m) {
   return RANK_TOLERANCE * std::ldexp(1.0, static_cast<int>(m)) * std::sqrt(double(m));
 }
 
-// The column-pivoted Householder QR A Pi = Q R of an n x m matrix (n >= m), in place (LAPACK's
-// reflectors H_j = I - tau_j v_j v_j^T, v_j[j] = 1, v_j's other entries below R's diagonal), each
-// step's pivot the remaining column of largest norm over the remaining rows (computed again each
-// step, not downdated). Buffers of its own, reused from call to call: a step allocates nothing.
-struct PivotedQR {
+// The Householder QR A Pi = Q R of an n x m matrix (n >= m), in place (LAPACK's reflectors
+// H_j = I - tau_j v_j v_j^T, v_j[j] = 1, v_j's other entries below R's diagonal): with column
+// pivoting, each step's pivot the remaining column of largest norm over the remaining rows
+// (computed again each step, not downdated); without it, Pi = I (numpy.linalg.qr's). Buffers of
+// its own, reused from call to call: a step allocates nothing.
+struct HouseholderQR {
   std::vector<double> a, tau;  // a: column-major n x m
   std::vector<int> perm;       // A Pi's column j is A's column perm[j]
   int n = 0, m = 0;
 
   // of T^T, for an m x n T
-  void compute_transposed(const MatrixXd& T) {
+  void compute_transposed(const MatrixXd& T, bool pivot) {
     m = static_cast<int>(T.rows());
     n = static_cast<int>(T.cols());
     a.resize(static_cast<size_t>(n) * m);
@@ -47,7 +48,7 @@ struct PivotedQR {
     for (int j = 0; j < m; ++j) {
       int p = j;
       double best = -1.0;
-      for (int c = j; c < m; ++c) {
+      for (int c = j; pivot && c < m; ++c) {
         const double* col = A + static_cast<size_t>(c) * n;
         double s = 0.0;
         for (int i = j; i < n; ++i) s += col[i] * col[i];
@@ -209,49 +210,18 @@ bool lu_solve(const MatrixXd& T, const VectorXd& r, VectorXd& u) {
 }
 
 void null_basis_rows(const MatrixXd& G, MatrixXd& Nt) {
-  // Householder QR of G^T (m x n, LAPACK's reflectors: H_j = I - tau_j v_j v_j^T, v_j[j] = 1),
-  // then Q e_k for k >= n, applied reflector by reflector from the last
+  // The Householder QR of G^T (m x n), then Q e_k for k >= n
+  thread_local HouseholderQR buffers;
+  HouseholderQR& qr = buffers;
+  qr.compute_transposed(G, false);
   const Eigen::Index n = G.rows(), m = G.cols();
-  thread_local MatrixXd A_buffer;  // reused from call to call: no allocation once sized
-  thread_local VectorXd tau_buffer, x_buffer;
-  MatrixXd& A = A_buffer;
-  VectorXd &tau = tau_buffer, &x = x_buffer;
-  A = G.transpose();
-  tau.resize(n);
-  x.resize(m);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    const double alpha = A(j, j);
-    double tail = 0;
-    for (Eigen::Index i = j + 1; i < m; ++i) tail += A(i, j) * A(i, j);
-    if (tail == 0) {  // nothing to reflect
-      tau[j] = 0;
-      continue;
-    }
-    const double norm = std::sqrt(alpha * alpha + tail);
-    const double beta = alpha >= 0 ? -norm : norm;
-    tau[j] = (beta - alpha) / beta;
-    const double scale = 1.0 / (alpha - beta);
-    for (Eigen::Index i = j + 1; i < m; ++i) A(i, j) *= scale;
-    A(j, j) = beta;
-    for (Eigen::Index c = j + 1; c < n; ++c) {  // apply H_j to the remaining columns
-      double s = A(j, c);
-      for (Eigen::Index i = j + 1; i < m; ++i) s += A(i, j) * A(i, c);
-      s *= tau[j];
-      A(j, c) -= s;
-      for (Eigen::Index i = j + 1; i < m; ++i) A(i, c) -= s * A(i, j);
-    }
-  }
+  thread_local VectorXd x_buffer;
+  VectorXd& x = x_buffer;
   Nt.resize(m - n, m);
   for (Eigen::Index k = n; k < m; ++k) {
-    x.setZero();
+    x.setZero(m);
     x[k] = 1.0;
-    for (Eigen::Index j = n - 1; j >= 0; --j) {
-      double s = x[j];
-      for (Eigen::Index i = j + 1; i < m; ++i) s += A(i, j) * x[i];
-      s *= tau[j];
-      x[j] -= s;
-      for (Eigen::Index i = j + 1; i < m; ++i) x[i] -= s * A(i, j);
-    }
+    qr.apply_q(x.data());
     Nt.row(k - n) = x.transpose();
   }
 }
@@ -264,9 +234,9 @@ bool solve_task(const MatrixXd& T, const VectorXd& r, const MatrixXd* P, const V
     // min_i |R_ii| > qr_rank_margin(m) |R_00| proves that the SVD's rank test would pass; then
     // u_0 = Q_1 R_1^-T Pi^T r is the minimum-norm solution and Q_2 an orthonormal basis of
     // null(T), which give the same u as the SVD's. Otherwise the SVD decides, as in Python.
-    thread_local PivotedQR buffers;
-    PivotedQR& qr = buffers;
-    qr.compute_transposed(T);
+    thread_local HouseholderQR buffers;
+    HouseholderQR& qr = buffers;
+    qr.compute_transposed(T, true);
     double rmin = std::numeric_limits<double>::infinity();
     for (int i = 0; i < m; ++i) rmin = std::min(rmin, std::fabs(qr.R(i, i)));
     if (rmin > qr_rank_margin(m) * std::fabs(qr.R(0, 0))) {
