@@ -36,9 +36,7 @@ Controller::Controller(const CoopidEngineSystem& system)
     : s_(system), nv_(system.nv), nu_(system.nu), nc_(system.d * system.ng), d_(system.d),
       ng_(system.ng), ps_(system.spatial ? 7 : 3) {
   rhs_.setZero(nv_ + nc_, nu_ + 1);
-  rhs_.topLeftCorner(nv_, nu_) =
-      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(s_.S, nu_, nv_)
-          .transpose();
+  rhs_.topLeftCorner(nv_, nu_) = Eigen::Map<const RowMatrixXd>(s_.S, nu_, nv_).transpose();
 }
 
 VectorXd Controller::pose_error(const double* desired, const VectorXd& actual) const {

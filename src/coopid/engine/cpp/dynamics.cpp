@@ -31,8 +31,7 @@ Dynamics::Dynamics(const CoopidEngineSystem& system, bool base_task)
   m.K.setZero(nv + nc, nv + nc);
   m.qtmp.resize(nq);
   m.Jdi.setZero(nv, nv);
-  m.St = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(s.S, nu, nv)
-             .transpose();
+  m.St = Eigen::Map<const RowMatrixXd>(s.S, nu, nv).transpose();
   m.fb.resize(nv + nc);
   // the velocity entry each input drives, when S selects one per input (coopid's S always does)
   for (int i = 0; i < nu && m.act_v.size() == static_cast<size_t>(i); ++i) {
@@ -124,20 +123,10 @@ bool Dynamics::factor(Terms& t) {
   return (m.lu.matrixLU().diagonal().array() != 0.0).all();
 }
 
-void Dynamics::kkt_solve(const MatrixXd& B, MatrixXd& out) {
+void Dynamics::kkt_solve(const RowMatrixXd& B, RowMatrixXd& out) {
   Impl& m = *impl_;
   if (m.use_lu) out = m.lu.solve(B);
   else m.kkt->solve(B, out);
-}
-
-void Dynamics::kkt_solve(const VectorXd& b, VectorXd& out) {
-  Impl& m = *impl_;
-  if (m.use_lu) {
-    out = m.lu.solve(b);
-    return;
-  }
-  out.resize(nv + nc);
-  m.kkt->solve(b.data(), b.data() + nv, out.data(), out.data() + nv);
 }
 
 // v - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc v on the factored terms: [a; l] of the right-hand side

@@ -24,6 +24,7 @@ namespace coopid {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 // coopid.controller.RANK_TOLERANCE and solve_task's default damping
 constexpr double RANK_TOLERANCE = 1e-10;
@@ -71,18 +72,18 @@ class Dynamics {
                         bool same_q = false);
   void full_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool same_q = false);
   // The pose part of constraint_terms alone (Jc and perr at q, from the kinematics): what a
-  // Gauss-Newton step of the projection reads
-  void grasp_errors(const VectorXd& q, Terms& t);
-  // M at q alone (crba), after grasp_errors moved q
-  void mass_matrix(const VectorXd& q, Terms& t);
+  // Gauss-Newton step of the projection reads. mass: from crba, which also leaves M (and the
+  // placements and J, as computeJointJacobians does), so that constraint_terms with same_q
+  // completes the terms at q
+  void grasp_errors(const VectorXd& q, Terms& t, bool mass = false);
   // Factors the KKT matrix of `t`, the terms computed last; false when it is singular
   bool factor(Terms& t);
   // t.M from the last crba (constraint_terms keeps it in Pinocchio's data; only the projection
   // and a singular KKT matrix read it)
   void fill_mass(Terms& t);
-  // [x; lam] for the matrix factored last, one column per right-hand side
-  void kkt_solve(const MatrixXd& B, MatrixXd& out);
-  void kkt_solve(const VectorXd& b, VectorXd& out);
+  // [x; lam] for the matrix factored last, one column per right-hand side (row-major, the layout
+  // the solve works in: no copies in or out)
+  void kkt_solve(const RowMatrixXd& B, RowMatrixXd& out);
   // The projection's velocity step v - M^-1 Jc^T (Jc M^-1 Jc^T)^-1 Jc v, on the factored terms
   void project_velocity(const Terms& t, VectorXd& v);
   // coopid.disturbances.push_force: adds J^T w to tau for a wrench w (d: world axes at the origin of
@@ -163,7 +164,7 @@ class Controller {
   const CoopidEngineSystem& s_;
   const CoopidEngineRun* r_ = nullptr;
   const int nv_, nu_, nc_, d_, ng_, ps_;
-  MatrixXd rhs_, sol_;  // the affine map's right-hand sides [S^T, -h; 0, -drift] and solution
+  RowMatrixXd rhs_, sol_;  // the affine map's right-hand sides [S^T, -h; 0, -drift] and solution
   MatrixXd Nt_, W_, NW_, T_, P_;  // the task rows and their parts
   VectorXd a_, rt_, pq_;
 };

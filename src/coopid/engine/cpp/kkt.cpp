@@ -216,16 +216,14 @@ void Kkt::solve(const double* f, const double* g, double* a, double* l) {
   for (int i = 0; i < nv; ++i) a[nv - 1 - i] = w[i];
 }
 
-void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
+void Kkt::solve(const RowMatrixXd& B, RowMatrixXd& out) {
   const int nv = nv_, nc = nc_, m = static_cast<int>(B.cols());
-  const double *U = U_.data(), *Y = Y_.data(), *S = schur_.data();
-  zm_.resize(static_cast<size_t>(nv) * m);  // row-major nv x m
-  lm_.resize(static_cast<size_t>(nc) * m);  // row-major nc x m
-  am_.resize(static_cast<size_t>(nv) * m);
-  bm_.resize(static_cast<size_t>(nv + nc) * m);  // B, row-major
-  double *Z = zm_.data(), *L = lm_.data(), *A = am_.data(), *Bm = bm_.data();
-  for (int j = 0; j < m; ++j)
-    for (int i = 0; i < nv + nc; ++i) Bm[static_cast<long>(i) * m + j] = B(i, j);
+  const double *U = U_.data(), *Y = Y_.data(), *S = schur_.data(), *Bm = B.data();
+  zm_.resize(static_cast<size_t>(nv) * m);  // row-major nv x m, reversed order
+  out.resize(nv + nc, m);
+  // L is solved in place in out's last nc rows; A = U^-1 (...) is written into out's first nv rows
+  // in the natural order, row i of the reversed order at nv - 1 - i (read back with stride -m)
+  double *Z = zm_.data(), *L = out.data() + static_cast<long>(nv) * m, *A = out.data() + static_cast<long>(nv - 1) * m;
   for (int i = 0; i < nv; ++i) {  // Z = U^-T F
     double* zi = Z + static_cast<long>(i) * m;
     rows(m, zi, Bm + static_cast<long>(nv - 1 - i) * m, U + i, nv, Z, m, first_[i], i);
@@ -250,19 +248,14 @@ void Kkt::solve(const MatrixXd& B, MatrixXd& out) {
     for (int j = 0; j < m; ++j) li[j] *= invs_[i];
   }
   for (int i = nv - 1; i >= 0; --i) {  // A = U^-1 (Z + Y L)
-    double* ai = A + static_cast<long>(i) * m;
+    double* ai = A - static_cast<long>(i) * m;
     const double* yi = Y + static_cast<long>(i) * nc;
     rows<true>(m, ai, Z + static_cast<long>(i) * m, yi, 1, L, m, ylo_[i], yhi_[i]);
     const double* ui = U + static_cast<long>(i) * nv;
-    for (int t = urun_off_[i]; t < urun_off_[i + 1]; ++t) rows(m, ai, ai, ui, 1, A, m, urun_[t].k0, urun_[t].k1);
+    for (int t = urun_off_[i]; t < urun_off_[i + 1]; ++t) rows(m, ai, ai, ui, 1, A, -m, urun_[t].k0, urun_[t].k1);
     const double id = invd_[i];
     for (int j = 0; j < m; ++j) ai[j] *= id;
   }
-  out.resize(nv + nc, m);
-  for (int i = 0; i < nv; ++i)
-    for (int j = 0; j < m; ++j) out(nv - 1 - i, j) = A[static_cast<long>(i) * m + j];
-  for (int c = 0; c < nc; ++c)
-    for (int j = 0; j < m; ++j) out(nv + c, j) = L[static_cast<long>(c) * m + j];
 }
 
 }  // namespace coopid

@@ -47,8 +47,8 @@ class Kkt {
   bool factor(const MatrixXd& M, const MatrixXd& Jc);
   // [a; l] for the right-hand side [f; g] (g null: zero)
   void solve(const double* f, const double* g, double* a, double* l);
-  // [a; l] for every column of B = [F; G] ((nv + nc) x m)
-  void solve(const MatrixXd& B, MatrixXd& out);
+  // [a; l] for every column of B = [F; G] ((nv + nc) x m, row-major in and out)
+  void solve(const RowMatrixXd& B, RowMatrixXd& out);
 
   struct Run {  // consecutive indices [k0, k1)
     int k0, k1;
@@ -61,7 +61,7 @@ class Kkt {
   std::vector<int> urun_off_, crun_off_;  // per row of U, per column of Y: its runs
   std::vector<Run> urun_, crun_;
   std::vector<double> U_, Y_;  // U and Y (nv x nc) row-major
-  std::vector<double> invd_, schur_, invs_, zeros_, z_, w_, zm_, lm_, am_, bm_;
+  std::vector<double> invd_, schur_, invs_, zeros_, z_, w_, zm_;
 };
 
 }  // namespace coopid

@@ -68,9 +68,8 @@ class Loop {
     const int stride = r_->traj_stride;
     const double time = (idx / stride + 0.5 * (idx % stride)) * r_->dt;  // t_k, t_k + dt/2, t_k + dt
     const CoopidControlBuffers& b = *r_->control_buffers;
-    using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const auto put = [](double* dst, const auto& src) {
-      Eigen::Map<RowMat>(dst, src.rows(), src.cols()) = src;
+      Eigen::Map<RowMatrixXd>(dst, src.rows(), src.cols()) = src;
     };
     dyn.fill_mass(t);  // M (in Pinocchio's data since crba) is the controller's to read
     put(b.q, q);
@@ -166,21 +165,21 @@ class Loop {
 
 // coopid.simulator.project; false when M or the constraint's metric is singular. The Gauss-Newton
 // steps read only Jc and perr (Dynamics::grasp_errors); the velocity projection M at the final q,
-// through the KKT factorisation (M^-1 = U^-T D^-1 U^-1).
+// through the KKT factorisation (M^-1 = U^-T D^-1 U^-1). The grasp errors come from crba, which
+// leaves M beside them: one step almost always reaches the tolerance, so the errors at the new q
+// are the last ones and their M the one the velocity projection needs.
 bool Loop::project(VectorXd& q, VectorXd& v, Terms& t) {
   const double tol = r_->projection_tolerance;
-  bool moved = false;  // t's q-only terms (M, Jc, perr) are at q: full_terms(q, v) on entry
+  // t's q terms (M, Jc, perr) are at q: grasp_errors(q, t, true) on entry, and after every step
   for (int it = 0; it < 20; ++it) {
-    if (it > 0) plant_.grasp_errors(q, t);
+    if (it > 0) plant_.grasp_errors(q, t, true);
     if (max_abs(t.perr) <= 0.01 * tol) break;
     dq_ = -min_norm_full_rank(t.Jc, t.perr);
     q_old_ = q;
     plant_.integrate(q_old_, dq_, q);
-    moved = true;
-    if (it == 19) plant_.grasp_errors(q, t);
+    if (it == 19) plant_.grasp_errors(q, t, true);
   }
-  if (moved) plant_.mass_matrix(q, t);
-  else plant_.fill_mass(t);
+  plant_.fill_mass(t);
   if (!plant_.factor(t)) return false;
   plant_.project_velocity(t, v);
   return true;
@@ -229,14 +228,19 @@ void Loop::loop(CoopidEngineOut& o) {
   o.rows = n;
   int k = 0;
   for (k = 0; k < n; ++k) {
-    plant_.full_terms(q, v, t);
+    // the test for a projection reads only the grasp errors and Jc v, so the velocity terms and
+    // the task frames wait for the q and v the step keeps (coopid.simulator computes them twice
+    // when it projects); Jc v is the constraint velocity full_terms computes again from the frames'
+    plant_.grasp_errors(q, t, true);
+    t.vrel.noalias() = t.Jc * v;
     bool factored = false;  // the KKT factorisation at this q, which the projection leaves
-    if (std::max(max_abs(t.perr), max_abs(t.vrel)) > tol) {
-      if (!project(q, v, t)) {
-        o.status = COOPID_SINGULAR;
-        break;
-      }
-      plant_.full_terms(q, v, t, true);  // the projection left M, the placements and J at the new q
+    const bool projecting = std::max(max_abs(t.perr), max_abs(t.vrel)) > tol;
+    if (projecting && !project(q, v, t)) {
+      o.status = COOPID_SINGULAR;
+      break;
+    }
+    plant_.full_terms(q, v, t, true);  // M, the placements, J, Jc and perr are at q
+    if (projecting) {
       factored = true;
       ++o.projections;
       const double residual = max_abs(t.perr);
@@ -274,13 +278,15 @@ void Loop::loop(CoopidEngineOut& o) {
         for (int i = 0; i < d; ++i) row[d + i] = std::fabs(eb[i]);
       }
     }
-    // the forward dynamics at the controller's sample: its affine map [v'; lam] = A u + b holds them
-    // (the same KKT solve of the same terms) unless Baumgarte correction changes the right-hand side
-    // or the controller's model is not the plant
+    // the forward dynamics where the controller was just computed on the same terms (its sample, and
+    // every Runge-Kutta stage when it runs at each): its affine map [v'; lam] = A u + b holds them
+    // (the same KKT solve of the same terms) unless Baumgarte correction, passive torques or pushes
+    // change the right-hand side, the controller's model is not the plant or it runs in Python
     const double tk = k * dt;
     find_pushes(tk);
     const bool passive = r.damping != nullptr || !pushing_.empty();
-    if (sample && !model_ && !bg && !r.control && !passive) ctrl_.affine(u, vdot, lam);
+    const bool affine = !model_ && !bg && !r.control && !passive;  // the stages' too (hold 0)
+    if (sample && affine) ctrl_.affine(u, vdot, lam);
     else plant_.forward(t, u, r.bg_kp, r.bg_kd, vdot, lam, passive_torque(v));
     if (r.record) record(k, q, v, t, u, u_cmd, vdot, lam, o);
     if (k == n - 1) break;
@@ -304,7 +310,8 @@ void Loop::loop(CoopidEngineOut& o) {
         if (model_) plant_.constraint_terms(qi_, vi_, ti);
         else plant_.full_terms(qi_, vi_, ti);
         singular = !plant_.factor(ti) || !control(k * stride + (st == 2 ? 2 : 1), qi_, vi_, ti, uc_, ui_, nullptr);
-        if (!singular) plant_.forward(ti, ui_, r.bg_kp, r.bg_kd, kv_[st + 1], lami_, passive_torque(vi_));
+        if (!singular && affine) ctrl_.affine(ui_, kv_[st + 1], lami_);
+        else if (!singular) plant_.forward(ti, ui_, r.bg_kp, r.bg_kd, kv_[st + 1], lami_, passive_torque(vi_));
       }
       plant_.dexp_inv(q0_, theta_, vi_, kth_[st + 1]);
     }

@@ -55,9 +55,10 @@ void weld_rows(const Dynamics& dyn, const Dynamics::Impl& m, int k, const pinocc
 
 }  // namespace
 
-void Dynamics::grasp_errors(const VectorXd& q, Terms& t) {
+void Dynamics::grasp_errors(const VectorXd& q, Terms& t, bool mass) {
   Impl& m = *impl_;
-  pinocchio::computeJointJacobians(m.model, m.data, cref(q));  // oMi and J^0, as crba WORLD leaves them
+  if (mass) pinocchio::crba(m.model, m.data, cref(q), pinocchio::Convention::WORLD);
+  else pinocchio::computeJointJacobians(m.model, m.data, cref(q));  // oMi and J^0, as crba WORLD leaves them
   for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(m.model, m.data, f);
   t.Jc.setZero(nc, nv);
   t.perr.resize(nc);
@@ -67,11 +68,6 @@ void Dynamics::grasp_errors(const VectorXd& q, Terms& t) {
     const Vec6 lg = pinocchio::log6(m.data.oMf[s.obj_frame[k]].actInv(oMe)).toVector();
     for (int i = 0; i < d; ++i) t.perr[d * k + i] = lg[s.axes[i]];
   }
-}
-
-void Dynamics::mass_matrix(const VectorXd& q, Terms& t) {
-  pinocchio::crba(impl_->model, impl_->data, cref(q), pinocchio::Convention::WORLD);
-  fill_mass(t);
 }
 
 void Dynamics::fill_mass(Terms& t) {
