@@ -71,11 +71,10 @@ class Dynamics {
   void constraint_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool pose_errors = true,
                         bool same_q = false);
   void full_terms(const VectorXd& q, const VectorXd& v, Terms& t, bool same_q = false);
-  // The pose part of constraint_terms alone (Jc and perr at q, from the kinematics): what a
-  // Gauss-Newton step of the projection reads. mass: from crba, which also leaves M (and the
-  // placements and J, as computeJointJacobians does), so that constraint_terms with same_q
-  // completes the terms at q
-  void grasp_errors(const VectorXd& q, Terms& t, bool mass = false);
+  // The configuration part of constraint_terms alone: crba at q (M, the joint placements and the
+  // world-frame joint Jacobians), the welds' placements, Jc and perr. What the test for a
+  // projection and a Gauss-Newton step of it read; constraint_terms with same_q completes the terms
+  void grasp_errors(const VectorXd& q, Terms& t);
   // Factors the KKT matrix of `t`, the terms computed last; false when it is singular
   bool factor(Terms& t);
   // t.M from the last crba (constraint_terms keeps it in Pinocchio's data; only the projection

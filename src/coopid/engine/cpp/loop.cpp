@@ -170,14 +170,14 @@ class Loop {
 // are the last ones and their M the one the velocity projection needs.
 bool Loop::project(VectorXd& q, VectorXd& v, Terms& t) {
   const double tol = r_->projection_tolerance;
-  // t's q terms (M, Jc, perr) are at q: grasp_errors(q, t, true) on entry, and after every step
+  // t's q terms (M, Jc, perr) are at q: grasp_errors(q, t) on entry, and after every step
   for (int it = 0; it < 20; ++it) {
-    if (it > 0) plant_.grasp_errors(q, t, true);
+    if (it > 0) plant_.grasp_errors(q, t);
     if (max_abs(t.perr) <= 0.01 * tol) break;
     dq_ = -min_norm_full_rank(t.Jc, t.perr);
     q_old_ = q;
     plant_.integrate(q_old_, dq_, q);
-    if (it == 19) plant_.grasp_errors(q, t, true);
+    if (it == 19) plant_.grasp_errors(q, t);
   }
   plant_.fill_mass(t);
   if (!plant_.factor(t)) return false;
@@ -231,7 +231,7 @@ void Loop::loop(CoopidEngineOut& o) {
     // the test for a projection reads only the grasp errors and Jc v, so the velocity terms and
     // the task frames wait for the q and v the step keeps (coopid.simulator computes them twice
     // when it projects); Jc v is the constraint velocity full_terms computes again from the frames'
-    plant_.grasp_errors(q, t, true);
+    plant_.grasp_errors(q, t);
     t.vrel.noalias() = t.Jc * v;
     bool factored = false;  // the KKT factorisation at this q, which the projection leaves
     const bool projecting = std::max(max_abs(t.perr), max_abs(t.vrel)) > tol;

@@ -6,8 +6,6 @@
 // and nonLinearEffects); the weld rows and the task Jacobians from the world-frame joint Jacobian
 // crba leaves (what Pinocchio's getFrameJacobian reads), frame velocities and accelerations in
 // LOCAL and LOCAL_WORLD_ALIGNED axes, log6 and log3.
-#include <pinocchio/algorithm/jacobian.hpp>
-
 #include "pinocchio_context.hpp"
 
 #include <cmath>
@@ -55,10 +53,9 @@ void weld_rows(const Dynamics& dyn, const Dynamics::Impl& m, int k, const pinocc
 
 }  // namespace
 
-void Dynamics::grasp_errors(const VectorXd& q, Terms& t, bool mass) {
+void Dynamics::grasp_errors(const VectorXd& q, Terms& t) {
   Impl& m = *impl_;
-  if (mass) pinocchio::crba(m.model, m.data, cref(q), pinocchio::Convention::WORLD);
-  else pinocchio::computeJointJacobians(m.model, m.data, cref(q));  // oMi and J^0, as crba WORLD leaves them
+  pinocchio::crba(m.model, m.data, cref(q), pinocchio::Convention::WORLD);  // WORLD: also oMi and J
   for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(m.model, m.data, f);
   t.Jc.setZero(nc, nv);
   t.perr.resize(nc);
