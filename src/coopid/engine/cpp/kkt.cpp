@@ -55,43 +55,6 @@ inline __attribute__((always_inline)) void rows(int w, double* out, const double
   }
 }
 
-// A block of U whose columns have no rows above them (an arm's joints, a fixed base's object):
-// M(s + i, s + j) reversed, W x W, factored in registers with the loops unrolled, each entry summed
-// over the same rows in the same order as the general rows; false at a pivot that is not positive
-template <int W>
-bool root_block(double* U, double* invd, const double* M, int nv, int s) {
-  double a[W][W];
-  for (int i = 0; i < W; ++i)
-    for (int j = i; j < W; ++j) a[i][j] = M[static_cast<long>(nv - 1 - s - i) * nv + (nv - 1 - s - j)];
-  for (int i = 0; i < W; ++i) {
-    for (int j = i; j < W; ++j)
-      for (int k = 0; k < i; ++k) a[i][j] -= a[k][i] * a[k][j];
-    const double d = a[i][i];
-    if (!(d > 0) || !std::isfinite(d)) return false;
-    const double root = std::sqrt(d);
-    a[i][i] = root;
-    invd[s + i] = 1.0 / root;
-    for (int j = i + 1; j < W; ++j) a[i][j] *= invd[s + i];
-  }
-  for (int i = 0; i < W; ++i)
-    for (int j = i; j < W; ++j) U[static_cast<long>(s + i) * nv + s + j] = a[i][j];
-  return true;
-}
-
-// root_block of width w (at most 8)
-bool root_block(int w, double* U, double* invd, const double* M, int nv, int s) {
-  switch (w) {
-    case 1: return root_block<1>(U, invd, M, nv, s);
-    case 2: return root_block<2>(U, invd, M, nv, s);
-    case 3: return root_block<3>(U, invd, M, nv, s);
-    case 4: return root_block<4>(U, invd, M, nv, s);
-    case 5: return root_block<5>(U, invd, M, nv, s);
-    case 6: return root_block<6>(U, invd, M, nv, s);
-    case 7: return root_block<7>(U, invd, M, nv, s);
-    default: return root_block<8>(U, invd, M, nv, s);
-  }
-}
-
 // index k appended to the runs from `begin` on: it extends the last run when it follows it
 void add_run(std::vector<Kkt::Run>& runs, int begin, int k) {
   if (static_cast<int>(runs.size()) > begin && runs.back().k1 == k)
@@ -156,11 +119,6 @@ bool Kkt::factor(const MatrixXd& M, const MatrixXd& Jc) {
   double* U = U_.data();
   for (int s = 0; s < nv;) {  // M = U^T U, a block of columns [s, e) at a time, row by row
     const int e = block_end_[s], f = first_[s];
-    if (f == s && e - s <= 8) {  // no rows above the block: its triangle alone, unrolled
-      if (!root_block(e - s, U, invd_.data(), M.data(), nv, s)) return false;
-      s = e;
-      continue;
-    }
     for (int i = f; i < e; ++i) {
       const int j0 = std::max(i, s), w = e - j0;
       // row i of U over the block's columns from j0, in place: M(i, j) reversed (upper entries), minus

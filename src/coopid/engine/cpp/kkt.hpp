@@ -21,11 +21,10 @@
 // tree branch: an arm's joints, a free joint's six entries) form a block, and U is computed one row
 // of a block at a time; a row of Y, over the constraint columns it can reach (a contiguous range:
 // an arm's own weld, or every weld below a base); a row of S over the rows of Y where its column
-// may be nonzero; and the right-hand sides' columns together. A block with no rows above it (an
-// arm's joints, a fixed base's object) is factored in registers, its loops unrolled at its width
-// (up to 8). Each sum still runs over the same rows in the same order as the dense algorithm's, so
-// the results are the dot products' to the last bit; only exact zeros are skipped (or added). The
-// inputs and outputs are in the natural order (the multi-column solve's row-major).
+// may be nonzero; and the right-hand sides' columns together. Each sum still runs over the same
+// rows in the same order as the dense algorithm's, so the results are the dot products' to the last
+// bit; only exact zeros are skipped (or added). The inputs and outputs are in the natural order
+// (the multi-column solve's row-major).
 #pragma once
 
 #include <vector>
