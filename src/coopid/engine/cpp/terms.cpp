@@ -57,7 +57,7 @@ void Dynamics::grasp_errors(const VectorXd& q, Terms& t) {
   Impl& m = *impl_;
   pinocchio::crba(m.model, m.data, cref(q), pinocchio::Convention::WORLD);  // WORLD: also oMi and J
   for (const auto f : m.weld_frames) pinocchio::updateFramePlacement(m.model, m.data, f);
-  t.Jc.setZero(nc, nv);
+  if (t.Jc.rows() != nc || t.Jc.cols() != nv) t.Jc.setZero(nc, nv);  // weld_rows fills the same entries each time
   t.perr.resize(nc);
   for (int k = 0; k < ng; ++k) {
     const pinocchio::SE3& oMe = m.data.oMf[s.ee_frame[k]];
