@@ -23,7 +23,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -32,14 +31,7 @@ import coopid  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from kernel_ab import export_baseline  # noqa: E402
-from simulate_speed import DT, RUNS  # noqa: E402
-
-
-def timed_run(package, system, controller, t_final: float) -> tuple[float, object]:
-    """Wall time [s] of one ``simulate`` on the engine of ``package``, and its result."""
-    start = time.perf_counter()
-    result = package.simulate(system, controller, t_final=t_final, dt=DT, engine="compiled")
-    return time.perf_counter() - start, result
+from simulate_speed import DT, RUNS, run_simulate  # noqa: E402
 
 
 def main() -> None:
@@ -54,17 +46,14 @@ def main() -> None:
         print(f"{'system':>10} {'base':>8} {'t [s]':>5} {'baseline [s]':>12} {'coopid [s]':>10} {'ratio':>6} "
               f"{'max |pose diff|':>15}")
         for name, base, t_final, gains in RUNS:
-            runs = {}
-            for tag, package in packages.items():
-                system = package.load_system(name, base=base, visual=False)
-                controller = package.CooperativeController(system, **gains)
-                timed_run(package, system, controller, 0.01)  # build (once per environment), load the C++ model
-                runs[tag] = (package, system, controller)
-            times: dict[str, list[float]] = {tag: [] for tag in runs}
+            systems = {tag: package.load_system(name, base=base, visual=False) for tag, package in packages.items()}
+            for tag, package in packages.items():  # build (once per environment), load the C++ model
+                run_simulate(systems[tag], 0.01, "compiled", package, **gains)
+            times: dict[str, list[float]] = {tag: [] for tag in packages}
             results = {}
             for _ in range(args.repeat):
-                for tag, (package, system, controller) in runs.items():
-                    wall, results[tag] = timed_run(package, system, controller, t_final)
+                for tag, package in packages.items():
+                    wall, results[tag] = run_simulate(systems[tag], t_final, "compiled", package, **gains)
                     times[tag].append(wall)
             old, new = min(times["baseline"]), min(times["coopid"])
             diff = np.abs(results["coopid"].object_pose - results["baseline"].object_pose).max()

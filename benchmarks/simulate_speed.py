@@ -59,11 +59,13 @@ def bare_loop(system: coopid.System, n_steps: int) -> float:
     return time.perf_counter() - start
 
 
-def run_simulate(system: coopid.System, t_final: float, engine: str, **gains) -> tuple[float, coopid.SimulationResult]:
-    """Wall time [s] of one simulation on ``engine``, and its result."""
-    controller = coopid.CooperativeController(system, **gains)
+def run_simulate(system: coopid.System, t_final: float, engine: str, package=coopid,
+                 **gains) -> tuple[float, coopid.SimulationResult]:
+    """Wall time [s] of one simulation on ``engine``, and its result (``package``: coopid, or an
+    earlier coopid imported under another name, ``benchmarks/simulate_ab.py``)."""
+    controller = package.CooperativeController(system, **gains)
     start = time.perf_counter()
-    result = coopid.simulate(system, controller, t_final=t_final, dt=DT, engine=engine)
+    result = package.simulate(system, controller, t_final=t_final, dt=DT, engine=engine)
     assert result.meta["engine"] == engine and not result.diverged
     return time.perf_counter() - start, result
 
